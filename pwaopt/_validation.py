@@ -169,3 +169,25 @@ def mode_sequence(
             f"modes must be in 0..{n_modes - 1}, got values in {int(mv.min())}..{int(mv.max())}"
         )
     return mv.astype(int)
+
+
+def check_limits(value: Any, name: str) -> tuple[float, float]:
+    """A ``(lo, hi)`` pair of limits as floats (``None`` sides become -inf / inf).
+
+    ``value`` is ``None`` (no limit) or a pair whose entries are finite real
+    numbers or ``None`` (also ``-inf`` for ``lo`` and ``inf`` for ``hi``: no
+    limit on that side); ``lo < hi`` is required.
+    """
+    if value is None:
+        return -np.inf, np.inf
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise TypeError(f"{name} must be a (lo, hi) pair or None, got {value!r}")
+    lo = -np.inf if value[0] is None or _is_inf(value[0], -1) else check_real(value[0], f"{name}[0]")
+    hi = np.inf if value[1] is None or _is_inf(value[1], 1) else check_real(value[1], f"{name}[1]")
+    if not lo < hi:
+        raise ValueError(f"{name} needs lo < hi, got ({lo}, {hi})")
+    return lo, hi
+
+
+def _is_inf(value: Any, sign: int) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and value == sign * np.inf

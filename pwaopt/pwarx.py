@@ -18,6 +18,15 @@ n_a, n_b are one less) and the modified regressor x~(t), which drops u(t)
    smallest ``|e_j(t)|`` and a classifier (:mod:`pwaopt.classifiers`) is
    trained on x(t) or x~(t), section 3.4.
 
+Output limits (beyond the thesis): with ``output_limits=(lo, hi)`` every
+prediction is saturated, ``y(t+1) = min(hi, max(lo, phi(t)^T theta_sigma(t)))``,
+for a plant whose output is known to saturate (a tank's overflow level, an
+actuator-limited speed).  The model stays piecewise affine: on the part of a
+region where the affine submodel exceeds ``hi`` the constant submodel
+``y(t+1) = hi`` is active.  ``fit`` then leaves the targets at or beyond a
+limit out of both steps: such a target says only that the affine value is
+beyond the limit (a censored sample), not what it is.
+
 The model predicts one step ahead (:meth:`PWARX.predict`), simulates in
 free run (:meth:`PWARX.simulate`), exports itself as a CasADi graph
 (:meth:`PWARX.to_casadi`) and is saved as versioned, checksummed JSON
@@ -42,7 +51,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, clone
 
 from pwaopt import classifiers as _classifiers
-from pwaopt._validation import as_array, as_generator, as_signal, check_choice, check_int
+from pwaopt._validation import as_array, as_generator, as_signal, check_choice, check_int, check_limits
 from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError, SimulationDivergedWarning
 from pwaopt.identification import SwitchedFit, get_method
@@ -57,6 +66,7 @@ __all__ = [
     "RegressorLayout",
     "SimulationDivergedWarning",
     "regressor_layout",
+    "saturate",
 ]
 
 logger = logging.getLogger(__name__)
@@ -75,7 +85,9 @@ DIVERGENCE_LIMIT = 1e150
 _TOP_KEYS = ("format", "format_version", "params", "n_u", "theta", "classifier", "fit", "labels",
              "written_by", "sha256")
 _PARAM_KEYS = ("n_models", "na", "nb", "method", "classifier", "regressor", "method_options",
-               "classifier_options", "random_state")
+               "classifier_options", "random_state", "output_limits")
+#: Entries of ``params`` a file may lack (files written before they existed): their defaults.
+_OPTIONAL_PARAMS = {"output_limits": None}
 _FIT_KEYS = ("method", "cost", "cost_history", "n_iter", "converged", "start_costs", "seconds")
 
 
@@ -198,6 +210,27 @@ def _argmax_select(scores: Any, values: Sequence[Any]) -> Any:
         out = ca.if_else(better, values[j], out)
         best = ca.if_else(better, scores[j], best)
     return out
+
+
+def saturate(value: Any, limits: tuple[float, float]) -> Any:
+    """``min(hi, max(lo, value))`` of a number, a numpy array or a CasADi expression.
+
+    ``limits`` is a pair from :func:`~pwaopt._validation.check_limits`
+    (infinite sides are no limit).
+    """
+    lo, hi = limits
+    if isinstance(value, (ca.SX, ca.MX, ca.DM)):
+        if lo > -np.inf:
+            value = ca.fmax(value, lo)
+        return ca.fmin(value, hi) if hi < np.inf else value
+    return np.clip(value, lo, hi)
+
+
+def _limits_to_json(limits: Any) -> list[float | None] | None:
+    if limits is None:
+        return None
+    lo, hi = check_limits(limits, "output_limits")
+    return [None if lo == -np.inf else lo, None if hi == np.inf else hi]
 
 
 def _to_json_value(value: Any, where: str) -> Any:
@@ -479,6 +512,10 @@ class PWARX(BaseEstimator):
     random_state : int, numpy Generator or None
         Seed of both steps (random starts and classifier initialisation):
         same seed, same model.
+    output_limits : (lo, hi), optional
+        Known saturation of the output: predictions and free runs are
+        clipped to ``[lo, hi]`` (either side ``None`` for no limit), and
+        ``fit`` leaves the targets at or beyond a limit out (module docstring).
 
     Attributes
     ----------
@@ -489,7 +526,8 @@ class PWARX(BaseEstimator):
     classifier_ : Classifier
         The fitted mode classifier ``sigma = h(x)`` or ``h(x~)``.
     labels_ : ndarray of int or None
-        Mode of every training regressor, ``argmin_j |e_j(t)|`` (section 3.4).
+        Mode of every training regressor, ``argmin_j |e_j(t)|`` (section 3.4)
+        (of those whose target is within ``output_limits``).
     n_u_ : int
         Number of inputs seen in ``fit``.
     n_iter_ : int
@@ -515,6 +553,7 @@ class PWARX(BaseEstimator):
         method_options: Mapping[str, Any] | None = None,
         classifier_options: Mapping[str, Any] | None = None,
         random_state: Any = None,
+        output_limits: tuple[float | None, float | None] | None = None,
     ) -> None:
         self.n_models = n_models
         self.na = na
@@ -525,6 +564,7 @@ class PWARX(BaseEstimator):
         self.method_options = method_options
         self.classifier_options = classifier_options
         self.random_state = random_state
+        self.output_limits = output_limits
 
     # ------------------------------------------------------------------ checks
     def _check_params(self) -> None:
@@ -555,6 +595,12 @@ class PWARX(BaseEstimator):
             raise ValueError("method_options must not set n_models: use PWARX(n_models=...)")
         if self.classifier_options and "n_classes" in self.classifier_options:
             raise ValueError("classifier_options must not set n_classes: it is n_models")
+        check_limits(self.output_limits, "output_limits")
+
+    @property
+    def limits(self) -> tuple[float, float]:
+        """``output_limits`` as floats, ``(-inf, inf)`` when there are none."""
+        return check_limits(self.output_limits, "output_limits")
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "theta_"):
@@ -608,14 +654,18 @@ class PWARX(BaseEstimator):
         reg = arx_regressors(u, y, layout.na, layout.nb)
         n_u = (reg.X.shape[1] - layout.na) // layout.nb if layout.nb else as_signal(u, "u").shape[1]
         layout = regressor_layout(layout.na, layout.nb, n_u, self.regressor)
-        Phi = add_constant(reg.X)
+        lo, hi = self.limits
+        inside = (reg.Y > lo) & (reg.Y < hi)  # censored targets (at a limit) are left out
+        X, Y = reg.X[inside], reg.Y[inside]
+        Phi = add_constant(X)
         n_rows, d = Phi.shape
         if n_rows < d:
+            censored = f" ({int(np.sum(~inside))} targets at the output limits left out)" if not inside.all() else ""
             raise DataError(
-                f"u and y give {n_rows} regressors but each model has {d} parameters: "
+                f"u and y give {n_rows} regressors{censored} but each model has {d} parameters: "
                 f"need at least {d + first_index(layout.na, layout.nb) + 1} samples"
             )
-        Xc = reg.X[:, layout.classifier_index]
+        Xc = X[:, layout.classifier_index]
         if Xc.shape[1] == 0:
             raise ValueError(
                 f"the modified regressor is empty for na={layout.na}, nb={layout.nb}: "
@@ -624,9 +674,9 @@ class PWARX(BaseEstimator):
         rng = as_generator(self.random_state)
         seed_method, seed_clf = (int(s) for s in rng.integers(0, 2**31 - 1, size=2))
         fit = get_method(self.method)(
-            Phi, reg.Y, self.n_models, random_state=seed_method, **dict(self.method_options or {})
+            Phi, Y, self.n_models, random_state=seed_method, **dict(self.method_options or {})
         )
-        labels = fit.labels(Phi, reg.Y)
+        labels = fit.labels(Phi, Y)
         clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models)
         logger.debug(
             "PWARX fit: %s (%d sweeps, %.3g s), %s classifier on %d samples",
@@ -652,6 +702,7 @@ class PWARX(BaseEstimator):
         n_u: int = 1,
         method: str = "lhm",
         random_state: Any = None,
+        output_limits: tuple[float | None, float | None] | None = None,
     ) -> PWARX:
         """A fitted model from known parameters and a known partition.
 
@@ -674,6 +725,8 @@ class PWARX(BaseEstimator):
             Recorded as the model's ``method`` parameter (used by a refit).
         random_state : optional
             Recorded as the model's ``random_state``.
+        output_limits : (lo, hi), optional
+            Output saturation (see :class:`PWARX`).
 
         Returns
         -------
@@ -713,7 +766,7 @@ class PWARX(BaseEstimator):
             )
         model = cls(
             n_models=n_models, na=layout.na, nb=layout.nb, method=method, classifier=clf.kind,
-            regressor=regressor, random_state=random_state,
+            regressor=regressor, random_state=random_state, output_limits=output_limits,
         )
         model._check_params()
         model.theta_ = th
@@ -794,7 +847,7 @@ class PWARX(BaseEstimator):
         Xc = self.classifier_input(X)
         X = as_array(X, "X", ndim=2)
         modes = self.classifier_.predict(Xc)
-        return np.einsum("ij,ij->i", add_constant(X), self.theta_[modes])
+        return saturate(np.einsum("ij,ij->i", add_constant(X), self.theta_[modes]), self.limits)
 
     def _check_u(self, U: np.ndarray) -> None:
         if U.shape[1] != self.n_u_:
@@ -850,10 +903,11 @@ class PWARX(BaseEstimator):
         self._check_fitted()
         U, y0 = _check_free_run(self, u, y_init)
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
+        lo, hi = self.limits
 
         def argmax_submodel(s: np.ndarray, x: np.ndarray) -> float:
             m = int(np.argmax(s))
-            return float(theta_x[m] @ x + theta_c[m])
+            return min(hi, max(lo, float(theta_x[m] @ x + theta_c[m])))
 
         return _free_run(self, U, y0, argmax_submodel)
 
@@ -908,7 +962,8 @@ class PWARX(BaseEstimator):
         ``s`` is the score vector of the classifier (on x~(t) = x(t) without
         u(t) for Classifier II, so ``s`` does not depend on the u(t) entries
         then), and ``y_next = phi(x)^T theta_argmax(s)`` with the first
-        index on ties, exactly as :meth:`predict_from_regressors`.
+        index on ties (saturated to ``output_limits``), exactly as
+        :meth:`predict_from_regressors`.
 
         Parameters
         ----------
@@ -927,7 +982,7 @@ class PWARX(BaseEstimator):
         s = self.classifier_.to_casadi(self._classifier_part(x, layout))
         phi = ca.vertcat(x, 1)
         preds = [ca.dot(ca.DM(row), phi) for row in self.theta_]
-        y_next = _argmax_select(s, preds)
+        y_next = saturate(_argmax_select(s, preds), self.limits)
         return ca.Function("pwarx", [x], [y_next, s], ["x"], ["y_next", "s"])
 
     @staticmethod
@@ -960,6 +1015,7 @@ class PWARX(BaseEstimator):
             "method_options": _options_to_json(self.method_options, "method_options"),
             "classifier_options": _options_to_json(self.classifier_options, "classifier_options"),
             "random_state": _json_seed(self.random_state),
+            "output_limits": _limits_to_json(self.output_limits),
         }
         fit = None
         if self.fit_ is not None:
@@ -1038,7 +1094,7 @@ class PWARX(BaseEstimator):
         params = doc["params"]
         if not isinstance(params, dict):
             raise ModelFileError("'params' must be a JSON object")
-        missing = [k for k in _PARAM_KEYS if k not in params]
+        missing = [k for k in _PARAM_KEYS if k not in params and k not in _OPTIONAL_PARAMS]
         unknown = sorted(set(params) - set(_PARAM_KEYS))
         if missing or unknown:
             raise ModelFileError(f"'params' lacks {missing} / has unknown {unknown}")
@@ -1048,7 +1104,12 @@ class PWARX(BaseEstimator):
         rs = params["random_state"]
         if rs is not None and (isinstance(rs, bool) or not isinstance(rs, int)):
             raise ModelFileError(f"params['random_state'] must be an integer or null, got {rs!r}")
-        model = cls(**params)
+        limits = params.get("output_limits", _OPTIONAL_PARAMS["output_limits"])
+        if limits is not None:
+            if not isinstance(limits, list) or len(limits) != 2:
+                raise ModelFileError(f"params['output_limits'] must be null or a [lo, hi] list, got {limits!r}")
+            limits = tuple(limits)
+        model = cls(**{**params, "output_limits": limits})
         try:
             model._check_params()
         except (TypeError, ValueError) as exc:

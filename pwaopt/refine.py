@@ -57,7 +57,15 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import as_array, as_generator, as_signal, check_choice, check_int, check_real
+from pwaopt._validation import (
+    as_array,
+    as_generator,
+    as_signal,
+    check_choice,
+    check_int,
+    check_limits,
+    check_real,
+)
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.pwarx import PWARX
 from pwaopt.smooth import SmoothPWARX
@@ -397,7 +405,7 @@ def refine(
     for name, flag in (("refine_gate", refine_gate), ("refine_initial", refine_initial)):
         if not isinstance(flag, bool):
             raise TypeError(f"{name} must be a bool, got {type(flag).__name__}")
-    lo, hi = _check_bounds(output_bounds)
+    lo, hi = check_limits(output_bounds, "output_bounds")
     if patience is not None:
         patience = check_int(patience, "patience", minimum=1)
     if validation is not None:
@@ -609,14 +617,3 @@ def refine(
         stopped_early=bool(stopped),
     )
 
-
-def _check_bounds(output_bounds: Any) -> tuple[float, float]:
-    if output_bounds is None:
-        return -np.inf, np.inf
-    if not isinstance(output_bounds, (tuple, list)) or len(output_bounds) != 2:
-        raise TypeError(f"output_bounds must be a (lo, hi) pair or None, got {output_bounds!r}")
-    lo = -np.inf if output_bounds[0] is None else check_real(output_bounds[0], "output_bounds[0]")
-    hi = np.inf if output_bounds[1] is None else check_real(output_bounds[1], "output_bounds[1]")
-    if not lo < hi:
-        raise ValueError(f"output_bounds needs lo < hi, got ({lo}, {hi})")
-    return lo, hi

@@ -47,7 +47,7 @@ import casadi as ca
 import numpy as np
 
 from pwaopt import classifiers as _classifiers
-from pwaopt._validation import as_array, as_signal, check_real
+from pwaopt._validation import as_array, as_signal, check_limits, check_real
 from pwaopt.classifiers.base import EMPTY_SCORE, Classifier
 from pwaopt.classifiers.mlp import _act_casadi
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
@@ -65,6 +65,7 @@ from pwaopt.pwarx import (
     _verify_checksum,
     _write_json,
     regressor_layout,
+    saturate,
 )
 from pwaopt.regressors import add_constant
 
@@ -225,6 +226,9 @@ class SmoothPWARX:
         Recorded for :meth:`to_pwarx` (the first-step method of a refit).
     random_state : int or None
         Recorded for :meth:`to_pwarx`.
+    output_limits : (lo, hi), optional
+        Output saturation, as :class:`pwaopt.PWARX`: the mixture is clipped,
+        ``y(t+1) = min(hi, max(lo, sum_m w_m phi^T theta_m))``.
 
     Attributes
     ----------
@@ -245,6 +249,7 @@ class SmoothPWARX:
         n_u: int = 1,
         method: str = "lhm",
         random_state: Any = None,
+        output_limits: tuple[float | None, float | None] | None = None,
     ) -> None:
         layout = regressor_layout(na, nb, n_u, regressor)
         th = _check_theta(theta, layout)
@@ -258,12 +263,16 @@ class SmoothPWARX:
         self.regressor = layout.regressor
         self.method = method
         self.random_state = _json_seed(random_state)  # only an int seed has a JSON form
+        self.limits = check_limits(output_limits, "output_limits")
+        self.output_limits = None if output_limits is None else self.limits
 
     def __repr__(self) -> str:
         return (
             f"SmoothPWARX(n_models={self.n_models}, na={self.na}, nb={self.nb}, "
             f"regressor={self.regressor!r}, classifier={self.classifier_.kind!r}, "
-            f"temperature={self.temperature:g})"
+            f"temperature={self.temperature:g}"
+            + ("" if self.output_limits is None else f", output_limits={self.output_limits}")
+            + ")"
         )
 
     # ------------------------------------------------------------ conversions
@@ -299,6 +308,7 @@ class SmoothPWARX:
             n_u=model.n_u_,
             method=model.method,
             random_state=model.random_state,
+            output_limits=model.output_limits,
         )
 
     def to_pwarx(self) -> PWARX:
@@ -318,6 +328,7 @@ class SmoothPWARX:
             n_u=self.n_u_,
             method=self.method,
             random_state=self.random_state,
+            output_limits=self.output_limits,
         )
 
     def with_temperature(self, temperature: float) -> SmoothPWARX:
@@ -388,6 +399,7 @@ class SmoothPWARX:
             theta, clf, self.na, self.nb, self.regressor,
             temperature=self.temperature if temperature is None else temperature,
             n_u=self.n_u_, method=self.method, random_state=self.random_state,
+            output_limits=self.output_limits,
         )
 
     # ------------------------------------------------------------ numpy evaluation
@@ -414,7 +426,7 @@ class SmoothPWARX:
         """One-step predictions ``sum_m w_m phi^T theta_m`` of standard regressor rows (numpy)."""
         X = self._check_x(X)
         W = self.weights(X)
-        return np.einsum("ij,ij->i", W, add_constant(X) @ self.theta_.T)
+        return saturate(np.einsum("ij,ij->i", W, add_constant(X) @ self.theta_.T), self.limits)
 
     def _check_u(self, U: np.ndarray) -> None:
         if U.shape[1] != self.n_u_:
@@ -452,11 +464,12 @@ class SmoothPWARX:
         U, y0 = _check_free_run(self, u, y_init)
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
         tau = self.temperature
+        lo, hi = self.limits
 
         def softmax_mixture(s: np.ndarray, x: np.ndarray) -> float:
             s = s / tau
             e = np.exp(s - s.max())
-            return float((e @ (theta_x @ x + theta_c)) / e.sum())
+            return min(hi, max(lo, float((e @ (theta_x @ x + theta_c)) / e.sum())))
 
         return _free_run(self, U, y0, softmax_mixture)
 
@@ -484,7 +497,7 @@ class SmoothPWARX:
         w = _softmax_casadi(s, self.temperature)
         theta_t = ca.reshape(p[: self.n_theta], layout.n_phi, self.n_models)  # column m = theta_m
         preds = ca.mtimes(theta_t.T, ca.vertcat(x, 1))
-        return ca.dot(w, preds), w
+        return saturate(ca.dot(w, preds), self.limits), w
 
     def to_casadi(self, symbol: str = "SX") -> ca.Function:
         """The one-step predictor ``casadi.Function('smooth_pwarx', [x], [y_next, w])``.
