@@ -1,4 +1,4 @@
-"""The ``pwaopt`` command line: identify, simulate, predict, control, transition, study, report, demo.
+"""The ``pwaopt`` command line: identify, refine, simulate, predict, control, transition, study, report, demo.
 
 This is the application on top of the library: the one place that imports
 the plant catalogue and the studies, prints, and sets process-wide things
@@ -105,6 +105,10 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="--select criterion: one-step or free-run validation Fit (default: one-step)")
     ide.add_argument("--validation", type=Path, default=None, metavar="VAL.csv",
                      help="validation data with the same columns")
+    ide.add_argument("--output-limits", nargs=2, default=None, metavar=("LO", "HI"),
+                     help="known output saturation (e.g. a tank overflowing at 10): predictions and free "
+                     "runs are clipped to [LO, HI] and targets at a limit are left out of the fit; "
+                     "'none' for no limit on that side, e.g. --output-limits none 10 (default: no limits)")
     ide.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     ide.add_argument("--jobs", type=int, default=1, help="processes for --select (default: 1)")
     ide.add_argument("-o", "--output", type=Path, default=Path("model.json"), metavar="MODEL.json",
@@ -112,12 +116,53 @@ def _build_parser() -> argparse.ArgumentParser:
     ide.add_argument("--figure", type=Path, default=None, metavar="PATH",
                      help="figure to write (default: MODEL.png beside MODEL.json)")
 
+    # refine ----------------------------------------------------------------
+    ref = sub.add_parser(
+        "refine", parents=[common], help="refine a saved model by minimising its free-run simulation error",
+        description="Refine a saved PWARX (or SmoothPWARX) model on DATA by minimising its free-run "
+        "simulation error with IPOPT (pwaopt.refine: softmax-gated SmoothPWARX at --temperature, "
+        "multiple shooting, regularised toward the start).  With --validation every iterate is also "
+        "run on that record and the best one on it is kept (early stopping).  Prints IPOPT's status, "
+        "the cost and the free-run RMS error before -> after (runs started from the first max(na, nb) "
+        "measured outputs, as 'pwaopt simulate' does); writes the refined SmoothPWARX model as JSON, "
+        "optionally its hard-limit PWARX (--hard), and a PNG figure.",
+    )
+    ref.add_argument("model", type=Path, metavar="MODEL.json", help="starting model (PWARX or SmoothPWARX file)")
+    ref.add_argument("data", type=Path, metavar="DATA.csv", help="estimation data (the record refined on)")
+    _add_signal_columns(ref, y_required=True)
+    ref.add_argument("--validation", type=Path, default=None, metavar="VAL.csv",
+                     help="held-out data with the same columns: the iterate with the lowest free-run error "
+                     "on it is returned (never worse than the start on it)")
+    ref.add_argument("--temperature", type=float, default=None, metavar="T",
+                     help="softmax temperature > 0 of the gate (default: the model's own for a SmoothPWARX "
+                     "file, 1 for a PWARX file); smaller keeps the smooth model closer to its hard limit")
+    ref.add_argument("--reg", type=float, default=1e-4, metavar="R",
+                     help="weight of ||p - p_start||^2, the pull toward the starting model (default: 1e-4)")
+    ref.add_argument("--segments", type=int, default=None, metavar="K",
+                     help="multiple-shooting segments, 1 = single shooting (default: about one per 64 samples)")
+    ref.add_argument("--max-iter", type=int, default=300, metavar="M", help="IPOPT iteration limit (default: 300)")
+    ref.add_argument("--hessian", default="limited-memory", choices=("limited-memory", "exact"),
+                     help="IPOPT's L-BFGS approximation or CasADi's exact Hessian (default: limited-memory)")
+    ref.add_argument("--output-bounds", nargs=2, default=None, metavar=("LO", "HI"),
+                     help="constraints LO <= y_sim(t) <= HI on the simulated outputs; 'none' for no bound "
+                     "on that side (default: none)")
+    ref.add_argument("--patience", type=int, default=None, metavar="P",
+                     help="with --validation: stop after P iterations without a held-out improvement "
+                     "(default: run to --max-iter, still returning the best iterate)")
+    ref.add_argument("-o", "--output", type=Path, default=None, metavar="OUT.json",
+                     help="refined SmoothPWARX model to write (default: MODEL-refined.json beside MODEL)")
+    ref.add_argument("--hard", type=Path, default=None, metavar="OUT_HARD.json",
+                     help="also write the refined model's hard limit as a PWARX file (for control, "
+                     "pwaopt.PWARX.load)")
+    ref.add_argument("--figure", type=Path, default=None, metavar="PATH",
+                     help="figure to write (default: OUT.png beside OUT.json)")
+
     # simulate / predict ----------------------------------------------------
     for name, what in (("simulate", "free-run simulation (the model's own outputs feed back)"),
                        ("predict", "one-step-ahead prediction (measured outputs feed the regressor)")):
         sp = sub.add_parser(
             name, parents=[common], help=f"{what.split(' (')[0]} of a saved model on a CSV file",
-            description=f"{what[0].upper() + what[1:]} of a saved PWARX model.  Writes a CSV with the "
+            description=f"{what[0].upper() + what[1:]} of a saved PWARX or SmoothPWARX model.  Writes a CSV with the "
             "input(s), the measured output (if any) and the model output, and a PNG figure; prints the "
             "Fit (3.27) when the output column is present."
             + (" Without an output column the first max(na, nb) outputs are taken as 0 (or give --y-init)."
@@ -264,17 +309,86 @@ def _fit_text(value: float) -> str:
     return "n/a (diverged)" if not np.isfinite(value) else f"{value:.2f} %"
 
 
-def _load_model(path: Path) -> Any:
-    from pwaopt.pwarx import PWARX
-
+def _load_model(path: Path, *, smooth: bool = False) -> Any:
+    """The PWARX model of a file; with ``smooth``, also a SmoothPWARX file (of ``pwaopt refine``)."""
     from pwaopt.exceptions import ModelFileError
+    from pwaopt.pwarx import PWARX, _read_json
+    from pwaopt.smooth import SMOOTH_FILE_FORMAT, SmoothPWARX
 
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     try:
-        return PWARX.load(path)
+        doc = _read_json(path)
+        if isinstance(doc, dict) and doc.get("format") == SMOOTH_FILE_FORMAT:
+            if not smooth:
+                raise ModelFileError(
+                    "this is a SmoothPWARX model (of 'pwaopt refine'), this command needs a PWARX model: "
+                    "write the refined model's hard limit with 'pwaopt refine --hard OUT_HARD.json'"
+                )
+            return SmoothPWARX.from_dict(doc)
+        return PWARX.from_dict(doc)
     except ModelFileError as exc:
         raise ModelFileError(f"{path}: {exc}") from None
+
+
+def _parse_limits(values: Sequence[str] | None, option: str) -> tuple[float | None, float | None] | None:
+    """The ``(lo, hi)`` of a two-value option such as ``--output-limits none 10`` (None: no limits)."""
+    if values is None:
+        return None
+    out: list[float | None] = []
+    for v in values:
+        text = str(v).strip()
+        if text.lower() == "none":
+            out.append(None)
+            continue
+        try:
+            x = float(text)
+        except ValueError:
+            raise ValueError(f"{option} takes two numbers LO HI ('none' for no limit on a side), got {v!r}") from None
+        if not np.isfinite(x):
+            raise ValueError(f"{option}: {v!r} is not a finite number (use 'none' for no limit on that side)")
+        out.append(x)
+    lo, hi = out
+    if lo is None and hi is None:
+        return None
+    if lo is not None and hi is not None and not lo < hi:
+        raise ValueError(f"{option} needs LO < HI, got {values[0]} {values[1]}")
+    return lo, hi
+
+
+def _limits_text(limits: Any) -> str:
+    lo, hi = limits
+    return f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
+
+
+def _score(model: Any, u: Any, y: np.ndarray, kind: str) -> float:
+    """Fit (3.27) as :meth:`pwaopt.PWARX.score` (which a SmoothPWARX lacks)."""
+    if hasattr(model, "score"):
+        return model.score(u, y, kind=kind)
+    from pwaopt.metrics import fit_percent
+
+    if kind == "one-step":
+        return float(fit_percent(y, model.predict(u, y)))
+    n0 = model.n_start
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = model.simulate(u, y[:n0])
+    return float(fit_percent(y[n0:], sim[n0:])) if np.all(np.isfinite(sim)) else -np.inf
+
+
+def _free_run_rms(model: Any, u: Any, y: np.ndarray) -> tuple[float, np.ndarray]:
+    """RMS free-run error over ``t >= max(na, nb)``, started from the measured first outputs (inf: diverged)."""
+    n0 = model.n_start
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = model.simulate(u, y[:n0])
+    if not np.all(np.isfinite(sim)):
+        return float("inf"), sim
+    return float(np.sqrt(np.mean((sim[n0:] - y[n0:]) ** 2))), sim
+
+
+def _rms_text(value: float) -> str:
+    return "diverged" if not np.isfinite(value) else f"{value:.6g}"
 
 
 # --------------------------------------------------------------------------- identify
@@ -288,6 +402,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
     if not args.select and max(len(Ns), len(nas), len(nbs)) > 1:
         raise ValueError("lists of N, na or nb need --select (to choose among them)")
+    limits = _parse_limits(args.output_limits, "--output-limits")
+    if args.select and args.output_limits is not None:
+        raise ValueError("--output-limits cannot be combined with --select (pwaopt.selection.select_order "
+                         "does not take output limits): identify with one N, na, nb instead")
     n0 = max(max(nas), max(nbs))
     _, u, y, _ = _read_signals(args.data, args.u, args.y, min_rows=n0 + 3)
     u_val = y_val = None
@@ -307,13 +425,13 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         print(_md_table([{c: r.get(c) for c in cols} for r in sel.table]))
         model = sel.model
         if u_val is None:
-            n_val = int(round(0.3 * len(y)))
+            n_val = round(0.3 * len(y))
             u_fit, y_fit, u_val, y_val = u[:-n_val], y[:-n_val], u[-n_val:], y[-n_val:]
         else:
             u_fit, y_fit = u, y
     else:
         model = PWARX(n_models=Ns[0], na=nas[0], nb=nbs[0], method=args.method, classifier=args.classifier,
-                      regressor=args.regressor, random_state=args.seed).fit(u, y)
+                      regressor=args.regressor, random_state=args.seed, output_limits=limits).fit(u, y)
         u_fit, y_fit = u, y
     seconds = time.perf_counter() - start
     args.output.parent.mkdir(parents=True, exist_ok=True)
@@ -321,8 +439,9 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     fit1 = model.score(u_fit, y_fit, kind="one-step")
     fits = model.score(u_fit, y_fit, kind="simulation")
     print(f"identified PWARX: N={model.n_models}, na={model.na}, nb={model.nb}, method={model.method}, "
-          f"classifier={model.classifier}, regressor={model.regressor} ({seconds:.1f} s, "
-          f"{len(y_fit)} samples)")
+          f"classifier={model.classifier}, regressor={model.regressor}"
+          + ("" if limits is None else f", output limits {_limits_text(limits)}")
+          + f" ({seconds:.1f} s, {len(y_fit)} samples)")
     print(f"Fit on the estimation data: one-step {_fit_text(fit1)}, free run {_fit_text(fits)}")
     if u_val is not None:
         v1 = model.score(u_val, y_val, kind="one-step")
@@ -360,11 +479,104 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- refine
+def _cmd_refine(args: argparse.Namespace) -> int:
+    from pwaopt.refine import refine
+    from pwaopt.smooth import SmoothPWARX
+
+    if args.temperature is not None and not (np.isfinite(args.temperature) and args.temperature > 0):
+        raise ValueError(f"--temperature must be a positive number, got {args.temperature:g}")
+    if not (np.isfinite(args.reg) and args.reg >= 0):
+        raise ValueError(f"--reg must be a number >= 0, got {args.reg:g}")
+    if args.max_iter < 1:
+        raise ValueError(f"--max-iter must be at least 1, got {args.max_iter}")
+    if args.segments is not None and args.segments < 1:
+        raise ValueError(f"--segments must be at least 1, got {args.segments}")
+    if args.patience is not None:
+        if args.patience < 1:
+            raise ValueError(f"--patience must be at least 1, got {args.patience}")
+        if args.validation is None:
+            raise ValueError("--patience needs --validation (early stopping is on held-out data)")
+    bounds = _parse_limits(args.output_bounds, "--output-bounds")
+    out = args.output or _default_beside(args.model, "-refined.json")
+    if args.hard is not None and args.hard.resolve() == out.resolve():
+        raise ValueError(f"--hard and -o/--output name the same file {out}: give two files")
+    model = _load_model(args.model, smooth=True)
+    n0 = model.n_start
+    records = []
+    for path in (args.data, args.validation):
+        if path is not None:
+            _, uu, yy, u_cols = _read_signals(path, args.u, args.y, min_rows=n0 + 2)
+            if len(u_cols) != model.n_u_:
+                raise ValueError(f"{path}: --u gives {len(u_cols)} input column(s) but {args.model.name} "
+                                 f"has {model.n_u_} input(s)")
+            records.append((uu, yy))
+    (u, y), val = records[0], (records[1] if len(records) > 1 else None)
+    if args.segments is not None and args.segments > len(y) - n0:
+        raise ValueError(f"--segments must be at most the {len(y) - n0} simulated samples of {args.data.name}, "
+                         f"got {args.segments}")
+    res = refine(model, u, y, temperature=args.temperature, segments=args.segments, reg=args.reg,
+                 output_bounds=bounds, max_iter=args.max_iter, hessian=args.hessian, validation=val,
+                 patience=args.patience)
+    refined, start = res.model, res.start
+    hard_before, hard_after = start.to_pwarx(), res.pwarx
+    kind = "SmoothPWARX" if isinstance(model, SmoothPWARX) else "PWARX"
+    print(f"refined {kind} {args.model.name} (N={refined.n_models}, na={refined.na}, nb={refined.nb}) on "
+          f"{args.data.name} ({len(y)} samples): temperature {res.temperature:g}, {res.segments} segment(s), "
+          f"reg {args.reg:g}, {args.hessian} Hessian" + ("" if bounds is None else
+                                                          f", output bounds {_limits_text(bounds)}"))
+    print(f"IPOPT: {res.status}, {res.iterations} iterations, {res.seconds:.1f} s"
+          + (f", stopped early (--patience {args.patience})" if res.stopped_early else ""))
+    print(f"cost J: {res.initial_cost:.6g} -> {res.final_cost:.6g}"
+          + ("" if res.accepted else " (no improvement: the starting model is kept)"))
+    rms0, sim0 = _free_run_rms(start, u, y)
+    rms1, sim1 = _free_run_rms(refined, u, y)
+    h0, _ = _free_run_rms(hard_before, u, y)
+    h1, _ = _free_run_rms(hard_after, u, y)
+    print(f"free-run RMS on {args.data.name}: {_rms_text(rms0)} -> {_rms_text(rms1)} "
+          f"(hard limit: {_rms_text(h0)} -> {_rms_text(h1)})")
+    if val is not None:
+        v0, vsim0 = _free_run_rms(start, *val)
+        v1, vsim1 = _free_run_rms(refined, *val)
+        vh0, _ = _free_run_rms(hard_before, *val)
+        vh1, _ = _free_run_rms(hard_after, *val)
+        chosen = "the start" if res.best_iteration < 0 else f"iterate {res.best_iteration}"
+        print(f"free-run RMS on {args.validation.name}: {_rms_text(v0)} -> {_rms_text(v1)} "
+              f"(hard limit: {_rms_text(vh0)} -> {_rms_text(vh1)}); kept {chosen}, the best on it")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    refined.save(out)
+    written = [out]
+    if args.hard is not None:
+        args.hard.parent.mkdir(parents=True, exist_ok=True)
+        hard_after.save(args.hard)
+        written.append(args.hard)
+    panels = [(args.data.name, y, sim0, sim1, rms0, rms1)]
+    if val is not None:
+        panels.append((args.validation.name, val[1], vsim0, vsim1, v0, v1))
+    fig, axes = _new_figure(len(panels))
+    for k, (ax, (name, yy, s0, s1, r0, r1)) in enumerate(zip(axes, panels)):
+        n_show = min(len(yy), _FIGURE_SAMPLES)
+        t = np.arange(n_show)
+        ax.plot(t, yy[:n_show], "k", lw=1, label="measured")
+        ax.plot(t, s0[:n_show], "C1--", lw=1, label=f"free run before (RMS {_rms_text(r0)})")
+        ax.plot(t, s1[:n_show], "C0", lw=1, label=f"free run after (RMS {_rms_text(r1)})")
+        ax.set_ylabel("y")
+        ax.legend(loc="upper right", fontsize=8)
+        shown = f", first {n_show} of {len(yy)} samples" if n_show < len(yy) else ""
+        ax.set_title(("refinement of " + args.model.name + ": " if k == 0 else "validation: ") + name + shown)
+    axes[-1].set_xlabel("sample")
+    fig.tight_layout()
+    fig_path = _save_figure(fig, args.figure or out.with_suffix(".png"))
+    written.append(fig_path)
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 # --------------------------------------------------------------------------- simulate / predict
 def _cmd_simulate_predict(args: argparse.Namespace) -> int:
     from pwaopt.io import split_columns, write_csv
 
-    model = _load_model(args.model)
+    model = _load_model(args.model, smooth=True)
     simulate = args.command == "simulate"
     n0 = model.n_start
     y_col = args.y
@@ -372,7 +584,7 @@ def _cmd_simulate_predict(args: argparse.Namespace) -> int:
         from pwaopt.io import read_csv
 
         y_col = "y" if "y" in read_csv(args.data).columns else None
-    table, u, y, u_cols = _read_signals(args.data, args.u, y_col, min_rows=n0 + 1)
+    table, u, y, _ = _read_signals(args.data, args.u, y_col, min_rows=n0 + 1)
     if simulate:
         if args.y_init is not None:
             try:
@@ -404,7 +616,7 @@ def _cmd_simulate_predict(args: argparse.Namespace) -> int:
     t = np.arange(len(y_model))
     title = f"{args.command} of {args.model.name} on {args.data.name}"
     if y is not None:
-        fit = model.score(u, y, kind=kind)
+        fit = _score(model, u, y, kind)
         print(f"Fit ({kind}, 3.27): {_fit_text(fit)} over {len(y)} samples")
         ax.plot(t, y, "k", lw=1, label="measured")
         title += f": Fit {_fit_text(fit)}"
@@ -749,6 +961,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 _COMMANDS = {
     "demo": _cmd_demo,
     "identify": _cmd_identify,
+    "refine": _cmd_refine,
     "simulate": _cmd_simulate_predict,
     "predict": _cmd_simulate_predict,
     "control": _cmd_control,
