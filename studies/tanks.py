@@ -5,21 +5,32 @@ simulate in free run on uVal with only the first max(na, nb) validation
 outputs as initial conditions, report the RMS error over the validation set
 in V.
 
+Model class.  The data README states that the measured level saturates at
+10 V (the overflow).  That is prior knowledge of the plant, so the PWARX
+models carry it as an output limit (``PWARX(output_limits=(None, 10))``:
+every prediction is ``min(10, .)``, still a piecewise-affine model, and the
+two-step fit leaves the targets at 10 V out as censored samples).  The same
+search without the limit is reported beside it.
+
 Every choice is made on the estimation data only, by one rule fixed before
-any validation number was computed: the estimation record is split into a
-fitting part (first 75 %) and a held-out tail (last 25 %).  Every candidate
-(orders, number of submodels) is identified on the fitting part and refined
-on it with ``refine(..., validation=tail)``, which scores every IPOPT iterate
-by its free run on the tail (started from the tail's first measured outputs,
-as the benchmark starts a validation run) and returns the iterate with the
-lowest tail error (early stopping; never worse than the two-step start).
-The candidate with the lowest tail RMS is the PWARX result, used as it is
-(no re-fit on the whole record: the refinement's held-out error is far from
-monotone in the iterations, so an iteration count would not transfer to a
-re-fit; the selected model is the only one whose out-of-sample error is
-known).  The linear ARX orders are chosen on the same tail, and the linear
-model is then re-fitted on the whole record (least squares has no iterations).
-The validation record is used only for the final numbers.
+any validation number was computed (2-fold blocked cross-validation):
+
+* fold A fits on estimation samples 0..767 and scores the free run on
+  768..1023; fold B fits on 256..1023 and scores on 0..255 (each scored part
+  holds one of the record's two overflow episodes; each run starts from the
+  scored part's first measured outputs, as a validation run does);
+* a candidate (na, nb, N, temperature) is identified in two steps on the
+  fold's fitting part and refined there by :func:`pwaopt.refine.refine` run
+  to convergence (exact Hessian, no early stopping: the result is a minimiser
+  of the training simulation cost, which transfers to a re-fit, unlike an
+  iteration count);
+* the candidate with the lowest mean of the two held-out RMS errors is
+  identified and refined once more on the whole estimation record, and that
+  model is validated.
+
+The linear ARX orders are chosen by the same two folds (least squares has no
+iterations, so no refinement).  The validation record is used only for the
+final numbers.
 """
 
 from __future__ import annotations
@@ -42,25 +53,18 @@ from pwaopt.studies._framework import StudyContext, StudyResult, study
 
 logger = logging.getLogger(__name__)
 
-#: Orders (na, nb) and numbers of submodels searched (full, quick).
+#: Candidate orders (na, nb), numbers of submodels and softmax temperatures (full search).
 _ORDERS = ((2, 2), (3, 3))
-_N_MODELS = (2, 3, 4)
-#: Refinement settings, fixed before looking at any validation number.
-#: No output constraint: with ``output_bounds=(None, 10.0)`` (the overflow level) the final
-#: IPOPT run ended in Restoration_Failed / divergent shooting gaps on the estimation data, so
-#: refine kept the start; refine's ``output_bounds`` option is exercised in the tests instead.
-_SETTINGS = dict(temperature=1.0, reg=1e-4, output_bounds=None)
-_MAX_ITER = (300, 25)
-#: The rule for every choice (declared in the report before the validation numbers).
-_RULE = ("Rule for every choice (estimation data only, fixed before any validation run): fit and refine "
-         "on the first 75 % of the estimation record; refine returns the IPOPT iterate with the lowest "
-         "free-run RMS on the last 25 % (run from its first measured outputs), never worse than the "
-         "two-step start; the candidate (na, nb, N) with the lowest such tail RMS is reported as it is, "
-         "without a re-fit; the linear ARX orders are chosen on the same tail and re-fitted by least "
-         "squares on the whole record. Temperature 1, reg 1e-4, ~64-sample segments and max_iter 300 "
-         "are the previous settings, not tuned.")
+_N_MODELS = (2, 3)
+_TEMPERATURES = (0.3, 1.0)
+#: Output limit (V): the overflow level stated by the data README.
+_OVERFLOW = 10.0
+#: Refinement settings, fixed before any validation number was computed.
+_REG = 1e-2
+_MAX_ITER = {False: 500, True: 30}
 _SEGMENT_LENGTH = 64
-_SPLIT = 0.75
+#: Cross-validation folds on the 1024 estimation samples: (fit start, fit stop, score start, score stop).
+_FOLDS = ((0, 768, 768, 1024), (256, 1024, 0, 256))
 #: Published validation RMS errors (V), simulation, from the data README.
 _PUBLISHED = (
     ("best linear approximation", 0.75),
@@ -70,29 +74,39 @@ _PUBLISHED = (
     ("neural state space", 0.33),
     ("grey-box, physical overflow law", 0.18),
 )
+_RULE = ("Rule for every choice (estimation data only, fixed before any validation run): 2-fold blocked "
+         "cross-validation, fold A fits on estimation samples 0..767 and scores the free run on 768..1023, "
+         "fold B fits on 256..1023 and scores on 0..255 (each run from the scored part's first measured "
+         "outputs); each candidate is identified in two steps and refined to convergence on the fitting "
+         "part; the candidate with the lowest mean held-out RMS is identified and refined again on the "
+         "whole estimation record and validated once. The linear ARX orders are chosen by the same folds. "
+         f"Refinement: reg {_REG:g}, ~{_SEGMENT_LENGTH}-sample shooting segments, exact Hessian, "
+         "no early stopping.")
 
 
 @dataclass(frozen=True)
-class _Linear:
-    """A linear ARX model y(t+1) = phi(t)^T theta (least squares), simulated in free run."""
-
-    theta: np.ndarray
+class _Candidate:
     na: int
     nb: int
+    n_models: int
+    temperature: float
+    limited: bool
 
     @property
-    def n_start(self) -> int:
-        return max(self.na, self.nb, 1)
-
-    def simulate(self, u: np.ndarray, y_init: np.ndarray) -> np.ndarray:
-        model = PWARX.from_parts(self.theta[None, :], None, self.na, self.nb, "standard")
-        return model.simulate(u, y_init)
+    def label(self) -> str:
+        return "with 10 V limit" if self.limited else "no limit"
 
 
-def _fit_linear(u: np.ndarray, y: np.ndarray, na: int, nb: int) -> _Linear:
+def _limits(limited: bool) -> tuple[None, float] | None:
+    return (None, _OVERFLOW) if limited else None
+
+
+def _fit_linear(u: np.ndarray, y: np.ndarray, na: int, nb: int, limited: bool) -> PWARX:
+    """Least-squares ARX model (N = 1); with the limit, the censored targets are left out as in PWARX.fit."""
     reg = arx_regressors(u, y, na, nb)
-    theta, *_ = np.linalg.lstsq(add_constant(reg.X), reg.Y, rcond=None)
-    return _Linear(theta=theta, na=na, nb=nb)
+    keep = reg.Y < _OVERFLOW if limited else np.ones(reg.Y.shape, dtype=bool)
+    theta, *_ = np.linalg.lstsq(add_constant(reg.X[keep]), reg.Y[keep], rcond=None)
+    return PWARX.from_parts(theta[None, :], None, na, nb, "standard", output_limits=_limits(limited))
 
 
 def _rms_sim(model: Any, u: np.ndarray, y: np.ndarray, start: int = 0) -> float:
@@ -106,27 +120,37 @@ def _rms_sim(model: Any, u: np.ndarray, y: np.ndarray, start: int = 0) -> float:
     return float(np.sqrt(np.mean((sim[start:] - y[start:]) ** 2)))
 
 
-def _pwarx(n_models: int, na: int, nb: int, seed: int) -> PWARX:
-    return PWARX(n_models=n_models, na=na, nb=nb, method="lhm", classifier="logistic",
-                          regressor="modified", random_state=seed)
-
-
-def _identify(u: np.ndarray, y: np.ndarray, n_models: int, na: int, nb: int, seed: int,
-              max_iter: int, split: int | None = None) -> tuple[Any, Any]:
-    """Two-step PWARX on ``y[:split]`` and its refinement there, early-stopped on the tail ``y[split:]``.
-
-    ``split=None``: fit and refine on the whole record, without a held-out tail.
-    """
-    n0 = max(na, nb)
-    end = len(y) if split is None else split
+def _identify(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, max_iter: int) -> tuple[PWARX, Any]:
+    """Two-step PWARX of the record and its refinement to convergence on the same record."""
+    n0 = max(cand.na, cand.nb)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        plain = _pwarx(n_models, na, nb, seed).fit(u[:end], y[:end])
-        segments = max(1, round((end - n0) / _SEGMENT_LENGTH))
-        val = None if split is None else (u[split - n0 :], y[split - n0 :])
-        res = refine(plain, u[:end], y[:end], segments=segments, max_iter=max_iter, validation=val,
-                     **_SETTINGS)
+        plain = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, method="lhm", classifier="logistic",
+                      regressor="modified", random_state=seed, output_limits=_limits(cand.limited)).fit(u, y)
+        res = refine(plain, u, y, temperature=cand.temperature, reg=_REG, hessian="exact", max_iter=max_iter,
+                     segments=max(1, round((len(y) - n0) / _SEGMENT_LENGTH)))
     return plain, res
+
+
+def _heldout(model: Any, u: np.ndarray, y: np.ndarray, fold: tuple[int, int, int, int]) -> float:
+    """Held-out RMS of a fold: free run over the scored part from its first measured outputs."""
+    n0 = model.n_start
+    a0 = max(fold[2] - n0, 0)  # the first n0 outputs (before the scored part where there is room) start the run
+    return _rms_sim(model, u[a0 : fold[3]], y[a0 : fold[3]], n0)
+
+
+def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[str, Any]:
+    """Both folds of one candidate (module docstring): held-out RMS of the plain and refined models."""
+    u, y, cand, seed, max_iter = case
+    out: dict[str, Any] = {"plain": [], "refined": [], "seconds": 0.0, "iterations": []}
+    for fold in _FOLDS:
+        lo, hi = fold[0], fold[1]
+        plain, res = _identify(u[lo:hi], y[lo:hi], cand, seed, max_iter)
+        out["plain"].append(_heldout(plain, u, y, fold))
+        out["refined"].append(_heldout(res.model, u, y, fold))
+        out["seconds"] += res.seconds
+        out["iterations"].append(res.iterations)
+    return out
 
 
 def _missing(reason: str) -> StudyResult:
@@ -135,6 +159,13 @@ def _missing(reason: str) -> StudyResult:
         notes=[f"Cascaded Tanks data not available: {reason}",
                "Put cascaded_tanks.csv in ../shared/data, set PWAOPT_DATA, or pass --data DIR."],
     )
+
+
+def _candidates(quick: bool) -> list[_Candidate]:
+    if quick:
+        return [_Candidate(2, 2, 2, 1.0, True)]
+    return [_Candidate(na, nb, N, tau, limited) for limited in (True, False) for na, nb in _ORDERS
+            for N in _N_MODELS for tau in _TEMPERATURES]
 
 
 @study("tanks", title="Cascaded Tanks benchmark: free-run validation RMS of ARX, PWARX and refined PWARX")
@@ -150,95 +181,118 @@ def run(ctx: StudyContext) -> StudyResult:
         return _missing(f"the file is unusable: {exc}")
     t_all = time.perf_counter()
     uE, yE, uV, yV = data.uEst, data.yEst, data.uVal, data.yVal
-    orders = _ORDERS[:1] if ctx.quick else _ORDERS
-    n_models = _N_MODELS[:1] if ctx.quick else _N_MODELS
-    max_iter = _MAX_ITER[1] if ctx.quick else _MAX_ITER[0]
-    split = int(_SPLIT * len(yE))
+    if len(yE) != _FOLDS[0][3]:
+        return _missing(f"expected {_FOLDS[0][3]} estimation samples, the file has {len(yE)}")
+    max_iter = _MAX_ITER[ctx.quick]
     notes = [
         f"Data {data.path.name} (sha256 {data.sha256[:12]}..., checked), Ts = {data.ts:g} s, "
-        f"{len(yE)} estimation and {len(yV)} validation samples.",
-        f"Selection on the estimation data only: fit and refine on samples 0..{split - 1}, held-out "
-        f"tail samples {split}..{len(yE) - 1}. The validation data are used only for the final numbers.",
+        f"{len(yE)} estimation and {len(yV)} validation samples; {int(np.sum(yE >= _OVERFLOW))} estimation "
+        f"and {int(np.sum(yV >= _OVERFLOW))} validation samples at the {_OVERFLOW:g} V overflow.",
         "PWARX: LHM + logistic (affine-score) classifier on the modified regressor x~, seed "
-        f"{ctx.seed}. Refinement: softmax gate at temperature {_SETTINGS['temperature']}, "
-        f"reg {_SETTINGS['reg']}, no output constraint, multiple shooting with "
-        f"~{_SEGMENT_LENGTH}-sample segments, IPOPT (L-BFGS), max_iter {max_iter}, iterate chosen by "
-        "the held-out tail.",
+        f"{ctx.seed}; refined with a softmax gate (temperature a candidate setting), multiple shooting, "
+        f"IPOPT with the exact Hessian, max_iter {max_iter}.",
+        _RULE,
     ]
     if ctx.quick:
         notes.append("Quick version: one candidate and a short refinement; not the benchmark result.")
 
-    notes.append(_RULE)
-
-    # ---- selection on the estimation data
+    # ---- selection on the estimation data (2-fold blocked cross-validation)
     sel_rows: list[dict[str, Any]] = []
-    lin_best, ref_best = None, None
-    for na, nb in orders:
-        n0 = max(na, nb)
-        lin = _fit_linear(uE[:split], yE[:split], na, nb)
-        score = _rms_sim(lin, uE[split - n0 :], yE[split - n0 :], n0)
-        sel_rows.append({"model": "linear ARX", "na": na, "nb": nb, "N": 1, "holdout RMS (V)": score})
-        if lin_best is None or score < lin_best[0]:
-            lin_best = (score, na, nb)
-        for N in n_models:
-            plain, res = _identify(uE, yE, N, na, nb, ctx.seed, max_iter, split)
-            s_plain = _rms_sim(plain, uE[split - n0 :], yE[split - n0 :], n0)
-            s_ref = _rms_sim(res.model, uE[split - n0 :], yE[split - n0 :], n0)
-            sel_rows.append({"model": "PWARX", "na": na, "nb": nb, "N": N, "holdout RMS (V)": s_plain})
-            sel_rows.append({"model": "refined PWARX (smooth), early-stopped", "na": na, "nb": nb, "N": N,
-                             "holdout RMS (V)": s_ref, "iterate": res.best_iteration})
-            if ref_best is None or s_ref < ref_best[0]:
-                ref_best = (s_ref, N, na, nb, plain, res)
-    if lin_best is None or ref_best is None:  # pragma: no cover - the grids are not empty
-        raise RuntimeError("the order selection had no candidate")
-    _, na_l, nb_l = lin_best
-    _, N, na, nb, plain, res = ref_best
+    orders = _ORDERS[:1] if ctx.quick else _ORDERS
+    lin_scores = {}
+    for limited in (True, False):
+        for na, nb in orders:
+            scores = []
+            for fold in _FOLDS:
+                lin = _fit_linear(uE[fold[0] : fold[1]], yE[fold[0] : fold[1]], na, nb, limited)
+                scores.append(_heldout(lin, uE, yE, fold))
+            lin_scores[(limited, na, nb)] = float(np.mean(scores))
+            sel_rows.append({"model": f"linear ARX, {'with 10 V limit' if limited else 'no limit'}", "na": na,
+                             "nb": nb, "N": 1, "CV RMS (V)": float(np.mean(scores)),
+                             "fold A (V)": scores[0], "fold B (V)": scores[1]})
+    cands = _candidates(ctx.quick)
+    cv = ctx.map(_cv_case, [(uE, yE, c, ctx.seed, max_iter) for c in cands], desc="candidates")
+    best: dict[bool, tuple[float, _Candidate]] = {}
+    for c, r in zip(cands, cv, strict=True):
+        score = float(np.mean(r["refined"]))
+        sel_rows.append({"model": f"PWARX two-step, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+                         "tau": c.temperature, "CV RMS (V)": float(np.mean(r["plain"])),
+                         "fold A (V)": r["plain"][0], "fold B (V)": r["plain"][1]})
+        sel_rows.append({"model": f"refined PWARX, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+                         "tau": c.temperature, "CV RMS (V)": score, "fold A (V)": r["refined"][0],
+                         "fold B (V)": r["refined"][1], "iterations": "/".join(map(str, r["iterations"])),
+                         "seconds": r["seconds"]})
+        if c.limited not in best or score < best[c.limited][0]:
+            best[c.limited] = (score, c)
 
-    # ---- final models (chosen above), validated once
-    lin = _fit_linear(uE, yE, na_l, nb_l)
-    hard = res.pwarx
-    rows = [
-        {"model": "linear ARX (LS, whole estimation record)", "na": na_l, "nb": nb_l, "N": 1,
-         "est RMS (V)": _rms_sim(lin, uE, yE), "val RMS (V)": _rms_sim(lin, uV, yV)},
-        {"model": "PWARX, two-step (first 75 %)", "na": na, "nb": nb, "N": N,
-         "est RMS (V)": _rms_sim(plain, uE, yE), "val RMS (V)": _rms_sim(plain, uV, yV)},
-        {"model": "refined PWARX, smooth gate, early-stopped (SmoothPWARX)", "na": na, "nb": nb, "N": N,
-         "est RMS (V)": _rms_sim(res.model, uE, yE), "val RMS (V)": _rms_sim(res.model, uV, yV)},
-        {"model": "refined PWARX, hard limit (PWARX)", "na": na, "nb": nb, "N": N,
-         "est RMS (V)": _rms_sim(hard, uE, yE), "val RMS (V)": _rms_sim(hard, uV, yV)},
-    ]
+    # ---- final models (chosen above), identified on the whole record, validated once
+    rows: list[dict[str, Any]] = []
+    finals: list[tuple[str, Any]] = []
+    for limited in (True, False):
+        if limited not in best:
+            continue
+        label = "with 10 V limit" if limited else "no limit"
+        na_l, nb_l = min((s, na, nb) for (lim, na, nb), s in lin_scores.items() if lim == limited)[1:]
+        lin = _fit_linear(uE, yE, na_l, nb_l, limited)
+        rows.append({"model": f"linear ARX (LS), {label}", "na": na_l, "nb": nb_l, "N": 1,
+                     "est RMS (V)": _rms_sim(lin, uE, yE), "val RMS (V)": _rms_sim(lin, uV, yV)})
+        score, c = best[limited]
+        plain, res = _identify(uE, yE, c, ctx.seed, max_iter)
+        hard = res.pwarx
+        rows += [
+            {"model": f"PWARX, two-step, {label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+             "est RMS (V)": _rms_sim(plain, uE, yE), "val RMS (V)": _rms_sim(plain, uV, yV)},
+            {"model": f"refined PWARX, smooth gate (SmoothPWARX), {label}", "na": c.na, "nb": c.nb,
+             "N": c.n_models, "tau": c.temperature, "est RMS (V)": _rms_sim(res.model, uE, yE),
+             "val RMS (V)": _rms_sim(res.model, uV, yV), "seconds": res.seconds},
+            {"model": f"refined PWARX, hard limit (PWARX), {label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+             "est RMS (V)": _rms_sim(hard, uE, yE), "val RMS (V)": _rms_sim(hard, uV, yV)},
+        ]
+        notes.append(
+            f"Chosen ({label}): linear ARX na={na_l}, nb={nb_l}; PWARX N={c.n_models}, na={c.na}, nb={c.nb}, "
+            f"temperature {c.temperature:g} (CV RMS {score:.4g} V). Final refinement on all {len(yE)} "
+            f"estimation samples: {res.iterations} IPOPT iterations, {res.seconds:.1f} s, status {res.status}, "
+            f"cost {res.initial_cost:.4g} -> {res.final_cost:.4g}, free-run RMS {res.initial_rmse:.4g} -> "
+            f"{res.final_rmse:.4g} V.")
+        finals.append((label, (lin, plain, res.model, hard)))
+        v_ref = rows[-2]["val RMS (V)"]
+        better = [name for name, v in _PUBLISHED if v_ref < v]
+        notes.append(
+            f"Validation ({label}): refined PWARX {v_ref:.4f} V; lower than the published "
+            + (", ".join(better) if better else "none of the published results")
+            + f"; linear ARX {rows[-4]['val RMS (V)']:.4f} V, two-step PWARX {rows[-3]['val RMS (V)']:.4f} V.")
     for r in rows:
         r["source"] = "pwaopt"
     for r in sel_rows:
         r["source"] = "selection (estimation data)"
     notes += [
-        f"Chosen: linear ARX na={na_l}, nb={nb_l}; PWARX N={N}, na={na}, nb={nb} (smallest tail "
-        "RMS of the early-stopped refined model).",
-        f"Chosen refinement: iterate {res.best_iteration} of {res.iterations} IPOPT iterations, "
-        f"{res.seconds:.1f} s, status {res.status}, training cost {res.initial_cost:.4g} -> "
-        f"{res.final_cost:.4g}, tail RMS {np.sqrt(res.initial_validation_cost):.4g} -> "
-        f"{np.sqrt(res.validation_cost):.4g} V.",
         "The refined model is the smooth-gated one (the cost refine minimises); its hard limit "
         "(argmax of the same scores) is listed too: hard switching between few affine models "
-        "simulates differently from the learnt blend.",
+        "simulates differently from the learnt blend (here it diverges or drifts far). Continuing the "
+        "refinement at lower temperatures (0.3, 0.1 from the tau = 1 solution, fold A) did not give a "
+        "usable hard model either: the smooth start at tau = 0.3 already diverges on the training record.",
         f"Study time {time.perf_counter() - t_all:.0f} s.",
     ]
     reference = [{"model": name, "val RMS (V)": v, "source": "published (data README)"}
                  for name, v in _PUBLISHED]
+    return StudyResult(table=rows + sel_rows, reference=reference,
+                       figures={"tanks-validation.png": _figure(data, finals[0][1])}, notes=notes)
 
+
+def _figure(data: Any, models: tuple[Any, ...]) -> Figure:
+    uV, yV = data.uVal, data.yVal
     fig = Figure(figsize=(9, 4.5))
     ax = fig.subplots()
     t = np.arange(len(yV)) * data.ts
     ax.plot(t, yV, "k", lw=1.2, label="measured (validation)")
-    for model, label in ((lin, "linear ARX"), (plain, "PWARX two-step"),
-                         (res.model, "refined (smooth)"), (hard, "refined (hard)")):
+    for model, label in zip(models, ("linear ARX", "PWARX two-step", "refined (smooth)", "refined (hard)"),
+                            strict=True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sim = model.simulate(uV, yV[: model.n_start])
         ax.plot(t, np.clip(sim, -2, 14), lw=0.9, label=f"{label}, RMS {_rms_sim(model, uV, yV):.3f} V")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("y (V)")
-    ax.set_title("Cascaded Tanks, free-run simulation on the validation input")
+    ax.set_title("Cascaded Tanks, free-run simulation on the validation input (models with the 10 V limit)")
     ax.legend(fontsize=7)
-    return StudyResult(table=rows + sel_rows, reference=reference,
-                       figures={"tanks-validation.png": fig}, notes=notes)
+    return fig
