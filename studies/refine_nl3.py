@@ -36,6 +36,8 @@ from pwaopt.studies._framework import StudyContext, StudyResult, study
 _SIZES = {False: (4000, 1000, 200, 200), True: (800, 300, 200, 10)}
 _TEMPERATURE = 0.1  # the smooth start is then (nearly) the hard two-step model
 _THESIS_FIT = 68.4
+#: How close (Fit points) a reading of Table 3.7 must come to be called reproduced.
+_READING_TOL = 3.0
 
 
 def _free_fit(model: Any, u: np.ndarray, y: np.ndarray) -> float:
@@ -46,6 +48,18 @@ def _free_fit(model: Any, u: np.ndarray, y: np.ndarray) -> float:
     if not np.all(np.isfinite(sim)):
         return float("-inf")
     return float(po.fit_percent(y[n0:], sim[n0:]))
+
+
+def _reading(one_step: float, free_run: float) -> str:
+    """Which reading of Table 3.7's Fit (one-step or free run) the two-step model reproduces."""
+    close = [name for name, v in (("one-step", one_step), ("free-run", free_run))
+             if abs(v - _THESIS_FIT) <= _READING_TOL]
+    if close == ["one-step"]:
+        return ("Table 3.7 reproduces as a one-step Fit (see table-3-7), so a free-run Fit above 68.4 % is a "
+                "stricter target than the thesis's own number.")
+    if not close:
+        return f"neither reading is within {_READING_TOL:g} points of Table 3.7 here."
+    return f"the {' and '.join(close)} reading(s) are within {_READING_TOL:g} points of Table 3.7."
 
 
 @study("refine-nl3", title="Simulation-error refinement of the PWARX model of nonlinear system 3 (Table 3.7)")
@@ -71,16 +85,18 @@ def run(ctx: StudyContext) -> StudyResult:
     res = runs[gate]
     rows = [
         {"model": "two-step PWARX (hard)", "N": 4, "one-step Fit (%)": model.score(ut, yt),
-         "free-run Fit (%)": _free_fit(model, ut, yt), "train sim RMS": float("nan"), "seconds": t_fit},
+         "free-run Fit (%)": _free_fit(model, ut, yt), "held-out free-run Fit (%)": _free_fit(model, *val),
+         "train sim RMS": float("nan"), "seconds": t_fit},
         {"model": f"smooth start (tau={_TEMPERATURE:g})", "N": 4, "one-step Fit (%)": float("nan"),
-         "free-run Fit (%)": _free_fit(res.start, ut, yt), "train sim RMS": res.initial_rmse,
-         "seconds": float("nan")},
-        {"model": f"refined (smooth), early-stopped, gate {'free' if gate else 'fixed'}", "N": 4, "one-step Fit (%)": float("nan"),
-         "free-run Fit (%)": _free_fit(res.model, ut, yt), "train sim RMS": res.final_rmse,
+         "free-run Fit (%)": _free_fit(res.start, ut, yt), "held-out free-run Fit (%)": _free_fit(res.start, *val),
+         "train sim RMS": res.initial_rmse, "seconds": float("nan")},
+        {"model": f"refined (smooth), early-stopped, gate {'free' if gate else 'fixed'}", "N": 4,
+         "one-step Fit (%)": float("nan"), "free-run Fit (%)": _free_fit(res.model, ut, yt),
+         "held-out free-run Fit (%)": _free_fit(res.model, *val), "train sim RMS": res.final_rmse,
          "seconds": sum(r.seconds for r in runs.values())},
         {"model": "refined (hard limit)", "N": 4, "one-step Fit (%)": float("nan"),
-         "free-run Fit (%)": _free_fit(res.pwarx, ut, yt), "train sim RMS": float("nan"),
-         "seconds": float("nan")},
+         "free-run Fit (%)": _free_fit(res.pwarx, ut, yt), "held-out free-run Fit (%)": _free_fit(res.pwarx, *val),
+         "train sim RMS": float("nan"), "seconds": float("nan")},
     ]
     reference = [{"model": "thesis Table 3.7, Classifier I", "N": 4, "free-run Fit (%)": _THESIS_FIT,
                   "source": "thesis (Fit (3.39); the thesis does not say one-step or free run)"}]
@@ -100,6 +116,13 @@ def run(ctx: StudyContext) -> StudyResult:
         f"Reported: gate {'free' if gate else 'fixed'} (lower held-out error).",
         "The held-out record has the training input's distribution (uniform random), not the test "
         "input's (3.38): a lower held-out error need not carry over to the sinusoidal test input.",
+        f"The two-step model's one-step Fit on the test input is {rows[0]['one-step Fit (%)']:.1f} % "
+        f"(thesis {_THESIS_FIT} %) and its free-run Fit {rows[0]['free-run Fit (%)']:.1f} %: "
+        + _reading(rows[0]["one-step Fit (%)"], rows[0]["free-run Fit (%)"])
+        + " On the uniform-random held-out record the N = 4 model "
+        f"simulates poorly ({rows[0]['held-out free-run Fit (%)']:.1f} % before, "
+        f"{rows[2]['held-out free-run Fit (%)']:.1f} % after refinement): the model class, not only the "
+        "fitting criterion, limits its free run.",
     ]
     if ctx.quick:
         notes.append("Quick version: fewer samples and iterations; not the study's result.")

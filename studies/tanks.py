@@ -258,9 +258,9 @@ def run(ctx: StudyContext) -> StudyResult:
         v_ref = rows[-2]["val RMS (V)"]
         better = [name for name, v in _PUBLISHED if v_ref < v]
         notes.append(
-            f"Validation ({label}): refined PWARX {v_ref:.4f} V; lower than the published "
-            + (", ".join(better) if better else "none of the published results")
-            + f"; linear ARX {rows[-4]['val RMS (V)']:.4f} V, two-step PWARX {rows[-3]['val RMS (V)']:.4f} V.")
+            f"Validation ({label}): refined PWARX {v_ref:.4g} V, "
+            + (f"lower than the published {', '.join(better)}" if better else "above every published result")
+            + f"; linear ARX {rows[-4]['val RMS (V)']:.4g} V, two-step PWARX {rows[-3]['val RMS (V)']:.4g} V.")
     for r in rows:
         r["source"] = "pwaopt"
     for r in sel_rows:
