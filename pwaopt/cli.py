@@ -305,6 +305,19 @@ def _save_figure(fig: Any, path: Path) -> Path:
     return path
 
 
+def _plot_outputs(ax: Any, y: np.ndarray, curves: list[tuple[np.ndarray, str, str]], title: str) -> int:
+    """Measured ``y`` and model ``curves`` (series, style, label) over the first samples; returns how many."""
+    n_show = min(len(y), _FIGURE_SAMPLES)
+    t = np.arange(n_show)
+    ax.plot(t, y[:n_show], "k", lw=1, label="measured")
+    for series, style, label in curves:
+        ax.plot(t, series[:n_show], style, lw=1, label=label)
+    ax.set_ylabel("y")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title + (f", first {n_show} of {len(y)} samples" if n_show < len(y) else ""))
+    return n_show
+
+
 def _fit_text(value: float) -> str:
     return "n/a (diverged)" if not np.isfinite(value) else f"{value:.2f} %"
 
@@ -461,15 +474,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     reg = arx_regressors(u_fit, y_fit, model.na, model.nb)
     modes[reg.t + 1] = model.mode(model.classifier_input(reg.X))
     fig, (ax, axm) = _new_figure(2)
-    n_show = min(len(y_fit), _FIGURE_SAMPLES)
+    n_show = _plot_outputs(ax, y_fit, [(y_pred, "C0", f"one step ({_fit_text(fit1)})"),
+                                       (y_sim, "C1--", f"free run ({_fit_text(fits)})")],
+                           f"PWARX N={model.n_models}, na={model.na}, nb={model.nb}: {args.data.name}")
     t = np.arange(n_show)
-    ax.plot(t, y_fit[:n_show], "k", lw=1, label="measured")
-    ax.plot(t, y_pred[:n_show], "C0", lw=1, label=f"one step ({_fit_text(fit1)})")
-    ax.plot(t, y_sim[:n_show], "C1--", lw=1, label=f"free run ({_fit_text(fits)})")
-    ax.set_ylabel("y")
-    ax.legend(loc="upper right", fontsize=8)
-    shown = f", first {n_show} of {len(y_fit)} samples" if n_show < len(y_fit) else ""
-    ax.set_title(f"PWARX N={model.n_models}, na={model.na}, nb={model.nb}: {args.data.name}{shown}")
     modes = modes[:n_show]
     axm.step(t, modes, "C2", where="post", lw=0.8)
     axm.set_ylabel("mode (one step)")
@@ -555,15 +563,9 @@ def _cmd_refine(args: argparse.Namespace) -> int:
         panels.append((args.validation.name, val[1], vsim0, vsim1, v0, v1))
     fig, axes = _new_figure(len(panels))
     for k, (ax, (name, yy, s0, s1, r0, r1)) in enumerate(zip(axes, panels)):
-        n_show = min(len(yy), _FIGURE_SAMPLES)
-        t = np.arange(n_show)
-        ax.plot(t, yy[:n_show], "k", lw=1, label="measured")
-        ax.plot(t, s0[:n_show], "C1--", lw=1, label=f"free run before (RMS {_rms_text(r0)})")
-        ax.plot(t, s1[:n_show], "C0", lw=1, label=f"free run after (RMS {_rms_text(r1)})")
-        ax.set_ylabel("y")
-        ax.legend(loc="upper right", fontsize=8)
-        shown = f", first {n_show} of {len(yy)} samples" if n_show < len(yy) else ""
-        ax.set_title(("refinement of " + args.model.name + ": " if k == 0 else "validation: ") + name + shown)
+        _plot_outputs(ax, yy, [(s0, "C1--", f"free run before (RMS {_rms_text(r0)})"),
+                               (s1, "C0", f"free run after (RMS {_rms_text(r1)})")],
+                      ("refinement of " + args.model.name + ": " if k == 0 else "validation: ") + name)
     axes[-1].set_xlabel("sample")
     fig.tight_layout()
     fig_path = _save_figure(fig, args.figure or out.with_suffix(".png"))
