@@ -416,9 +416,6 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     if not args.select and max(len(Ns), len(nas), len(nbs)) > 1:
         raise ValueError("lists of N, na or nb need --select (to choose among them)")
     limits = _parse_limits(args.output_limits, "--output-limits")
-    if args.select and args.output_limits is not None:
-        raise ValueError("--output-limits cannot be combined with --select (pwaopt.selection.select_order "
-                         "does not take output limits): identify with one N, na, nb instead")
     n0 = max(max(nas), max(nbs))
     _, u, y, _ = _read_signals(args.data, args.u, args.y, min_rows=n0 + 3)
     u_val = y_val = None
@@ -430,7 +427,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
         sel = select_order(u, y, u_val, y_val, n_models=Ns, na=nas, nb=nbs, kind=args.criterion,
                               method=args.method, classifier=args.classifier, regressor=args.regressor,
-                              random_state=args.seed, n_jobs=args.jobs)
+                              output_limits=limits, random_state=args.seed, n_jobs=args.jobs)
         from pwaopt.report import _md_table
 
         cols = ("n_models", "na", "nb", "n_params", "fit_estimation", "fit_one_step", "fit_simulation", "error")

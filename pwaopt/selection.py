@@ -124,6 +124,7 @@ def select_order(
     regressor: str = "modified",
     method_options: Mapping[str, Any] | None = None,
     classifier_options: Mapping[str, Any] | None = None,
+    output_limits: tuple[float | None, float | None] | None = None,
     quiet: bool = True,
     random_state: Any = None,
     n_jobs: int | None = None,
@@ -153,7 +154,7 @@ def select_order(
         (then the best criterion) is chosen.  0 keeps the best.
     val_fraction : float, default 0.3
         Share of the record held out when no validation record is given.
-    method, classifier, regressor, method_options, classifier_options
+    method, classifier, regressor, method_options, classifier_options, output_limits
         Passed to every :class:`PWARX`.
     quiet : bool, default True
         Silence ``ConvergenceWarning`` inside the sweep (approximations of
@@ -215,7 +216,8 @@ def select_order(
         raise ValueError("classifier_grid must hold at least one entry")
     seed = int(as_generator(random_state).integers(0, 2**31 - 1))
     params = {"method": method, "classifier": classifier, "regressor": regressor,
-              "method_options": None if method_options is None else dict(method_options)}
+              "method_options": None if method_options is None else dict(method_options),
+              "output_limits": output_limits}
     PWARX(**params)._check_params()  # fail early on bad shared parameters
     cases = [
         {

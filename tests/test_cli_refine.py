@@ -172,7 +172,6 @@ def test_refine_help_lists_its_options():
         (("refine", "{d}/model.json", "{d}/data.csv", "--output-bounds", "2", "1"), "needs LO < HI"),
         (("identify", "{d}/data.csv", "--output-limits", "5", "1"), "--output-limits needs LO < HI, got 5 1"),
         (("identify", "{d}/data.csv", "--output-limits", "low", "1"), "--output-limits takes two numbers"),
-        (("identify", "{d}/data.csv", "--select", "--output-limits", "0", "1"), "cannot be combined with --select"),
         (("control", "{d}/model-refined.json", "--plant", "nl2", "--reference", "4.21"), "refine --hard"),
     ],
 )

@@ -118,3 +118,14 @@ def test_bad_input_rejected(data):
     y_nan[5] = np.nan
     with pytest.raises(DataError):
         select_order(u, y_nan)
+
+
+def test_output_limits_reach_every_candidate(data):
+    _, u, y, u_val, y_val = data
+    hi = float(np.quantile(y, 0.9))
+    res = select_order(u, np.minimum(y, hi), u_val, np.minimum(y_val, hi), n_models=2, na=1, nb=(1, 2),
+                       classifier="logistic", output_limits=(None, hi), random_state=0)
+    assert res.model.output_limits == (None, hi)
+    assert np.nanmax(res.model.simulate(u_val, [0.0, 0.0])) <= hi
+    with pytest.raises(ValueError):
+        select_order(u, y, n_models=1, na=1, nb=1, output_limits=(1.0, 0.0))
