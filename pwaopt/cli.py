@@ -504,6 +504,10 @@ def _cmd_refine(args: argparse.Namespace) -> int:
             raise ValueError("--patience needs --validation (early stopping is on held-out data)")
     bounds = _parse_limits(args.output_bounds, "--output-bounds")
     out = args.output or _default_beside(args.model, "-refined.json")
+    outputs = {"-o/--output": out, **({"--hard": args.hard} if args.hard is not None else {})}
+    for name, path in outputs.items():
+        if path.resolve() == args.model.resolve():
+            raise ValueError(f"{name} names the input model {args.model}: write the refined model elsewhere")
     if args.hard is not None and args.hard.resolve() == out.resolve():
         raise ValueError(f"--hard and -o/--output name the same file {out}: give two files")
     model = _load_model(args.model, smooth=True)

@@ -660,9 +660,14 @@ class PWARX(BaseEstimator):
         Phi = add_constant(X)
         n_rows, d = Phi.shape
         if n_rows < d:
-            censored = f" ({int(np.sum(~inside))} targets at the output limits left out)" if not inside.all() else ""
+            if not inside.all():
+                raise DataError(
+                    f"only {n_rows} of {inside.size} targets lie strictly inside output_limits="
+                    f"{self.output_limits} (the others are censored and left out), but each model has "
+                    f"{d} parameters: need at least {d} targets inside the limits"
+                )
             raise DataError(
-                f"u and y give {n_rows} regressors{censored} but each model has {d} parameters: "
+                f"u and y give {n_rows} regressors but each model has {d} parameters: "
                 f"need at least {d + first_index(layout.na, layout.nb) + 1} samples"
             )
         Xc = X[:, layout.classifier_index]
@@ -1015,8 +1020,9 @@ class PWARX(BaseEstimator):
             "method_options": _options_to_json(self.method_options, "method_options"),
             "classifier_options": _options_to_json(self.classifier_options, "classifier_options"),
             "random_state": _json_seed(self.random_state),
-            "output_limits": _limits_to_json(self.output_limits),
         }
+        if self.output_limits is not None:  # written only when set: files without limits stay readable by
+            params["output_limits"] = _limits_to_json(self.output_limits)  # pwaopt versions before it
         fit = None
         if self.fit_ is not None:
             f = self.fit_

@@ -173,6 +173,11 @@ def test_refine_help_lists_its_options():
         (("identify", "{d}/data.csv", "--output-limits", "5", "1"), "--output-limits needs LO < HI, got 5 1"),
         (("identify", "{d}/data.csv", "--output-limits", "low", "1"), "--output-limits takes two numbers"),
         (("control", "{d}/model-refined.json", "--plant", "nl2", "--reference", "4.21"), "refine --hard"),
+        (("refine", "{d}/model.json", "{d}/data.csv", "-o", "{d}/model.json"), "names the input model"),
+        (("refine", "{d}/model.json", "{d}/data.csv", "--hard", "{d}/model.json"), "names the input model"),
+        (("refine", "{d}/model.json", "{d}/data.csv", "--max-iter", "0"), "--max-iter must be at least 1"),
+        (("refine", "{d}/model.json", "{d}/data.csv", "--reg", "-1"), "reg"),
+        (("identify", "{d}/data.csv", "--output-limits", "nan", "1"), "--output-limits"),
     ],
 )
 def test_bad_input_is_one_line(session, args, message):

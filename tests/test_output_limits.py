@@ -10,7 +10,10 @@ import numpy as np
 import pytest
 
 import pwaopt as po
-from pwaopt.exceptions import ConvergenceWarning, ModelFileError
+from sklearn.base import clone
+
+from pwaopt._validation import check_limits
+from pwaopt.exceptions import ConvergenceWarning, DataError, ModelFileError
 from pwaopt.pwarx import PWARX, _checksum, saturate
 from pwaopt.refine import refine, simulation_cost
 from pwaopt.smooth import SmoothPWARX
@@ -86,11 +89,18 @@ def test_files_keep_limits_and_old_files_load(tmp_path):
     smooth = SmoothPWARX.from_pwarx(model, 0.1)
     smooth.save(tmp_path / "s.json")
     assert SmoothPWARX.load(tmp_path / "s.json").output_limits == (-np.inf, HI)
-    # a file written before output_limits existed has no such entry: no limits
+    # without limits the entry is not written, so the file is what earlier versions wrote and read
     doc = PWARX.from_parts(THETA, (W, B), 1, 1, "modified").to_dict()
-    del doc["params"]["output_limits"], doc["sha256"]
+    assert "output_limits" not in doc["params"]
+    assert PWARX.from_dict(doc).output_limits is None
+    # an explicit null reads as no limits too
+    doc["params"]["output_limits"] = None
+    del doc["sha256"]
     doc["sha256"] = _checksum(doc)
     assert PWARX.from_dict(doc).output_limits is None
+    # a SmoothPWARX file around such a document
+    env = SmoothPWARX.from_pwarx(PWARX.from_dict(doc), 0.2).to_dict()
+    assert SmoothPWARX.from_dict(env).output_limits is None
 
 
 def test_bad_limits_are_refused():
@@ -100,8 +110,15 @@ def test_bad_limits_are_refused():
             _limited(bad)
         with pytest.raises(err):
             PWARX(output_limits=bad).fit(*_record(50))
+    for bad in ((True, 1.0), (np.bool_(False), 1.0), (np.inf, 1.0), (0.0, -np.inf), (1.0, 1.0)):
+        with pytest.raises((TypeError, ValueError)):
+            check_limits(bad, "limits")
+        with pytest.raises((TypeError, ValueError)):
+            SmoothPWARX(THETA, _limited().classifier_, 1, 1, output_limits=bad)
+    assert check_limits([np.float32(-1), np.int64(2)], "limits") == (-1.0, 2.0)
+    assert check_limits((-np.inf, np.inf), "limits") == (-np.inf, np.inf)
     doc = _limited().to_dict()
-    for bad in ([2.0, 1.0], "high", [1.0]):
+    for bad in ([2.0, 1.0], "high", [1.0], [True, 10.0], ["a", 1.0]):
         d = json.loads(json.dumps(doc))
         d["params"]["output_limits"] = bad
         del d["sha256"]
@@ -122,3 +139,20 @@ def test_refinement_of_a_limited_model_recovers_it():
     assert res.model.output_limits == (-np.inf, HI)
     assert res.final_cost <= res.initial_cost
     assert simulation_cost(res.model, u, y) < 1e-3 * simulation_cost(start, u, y)
+
+
+def test_censored_fit_with_too_few_targets_inside_says_so():
+    u, y = _record(100)
+    with pytest.raises(DataError, match="strictly inside output_limits"):
+        PWARX(n_models=1, na=1, nb=1, output_limits=(None, float(np.min(y[1:])) + 1e-9)).fit(u, y)
+
+
+def test_limits_survive_clone_and_set_params_and_lower_limit_in_mx_graph():
+    est = PWARX(n_models=2, na=1, nb=1, output_limits=(None, HI))
+    assert clone(est).output_limits == (None, HI)
+    assert est.set_params(output_limits=(-0.2, None)).output_limits == (-0.2, None)
+    model = _limited((-0.2, None))
+    F = model.to_casadi("MX")
+    X = po.arx_regressors(*_record(80), 1, 1).X
+    assert np.allclose([float(F(x)[0]) for x in X], model.predict_from_regressors(X))
+    assert model.predict_from_regressors(X).min() >= -0.2

@@ -219,7 +219,10 @@ class OneStepAhead:
         A fitted PWARX model (``theta_``, ``classifier_``, ``na``, ``nb``,
         ``regressor``, ``n_u_``).  Methods I-IV need ``regressor="standard"``
         (Classifier I; Method I also accepts "modified"); Method V needs
-        ``regressor="modified"`` (Classifier II).
+        ``regressor="modified"`` (Classifier II).  The laws (4.7)-(4.10)
+        use the affine submodels; a model's ``output_limits`` play no part
+        (inside the limits the saturated and the affine predictions agree, and
+        no input moves a saturated prediction).
     method : {"I", "II", "III", "IV", "V"}, default "IV"
         How the active mode is chosen (module docstring, section 4.3).
     solver : {"exact", "ipopt", "qp"}, default "exact"
