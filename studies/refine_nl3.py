@@ -71,6 +71,9 @@ def run(ctx: StudyContext) -> StudyResult:
     y = plant.simulate(u)
     ut = po.signals.input_3_26(n_test)
     yt = plant.simulate(ut)
+    # a record neither step has seen, from the training input's distribution
+    u_fresh = po.signals.uniform(n_ref, -2.5, 2.5, random_state=ctx.seed + 1)
+    fresh = (u_fresh, plant.simulate(u_fresh))
     opts = {"max_iter": 300} if ctx.quick else None
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -85,17 +88,17 @@ def run(ctx: StudyContext) -> StudyResult:
     res = runs[gate]
     rows = [
         {"model": "two-step PWARX (hard)", "N": 4, "one-step Fit (%)": model.score(ut, yt),
-         "free-run Fit (%)": _free_fit(model, ut, yt), "held-out free-run Fit (%)": _free_fit(model, *val),
+         "free-run Fit (%)": _free_fit(model, ut, yt), "fresh random record free-run Fit (%)": _free_fit(model, *fresh),
          "train sim RMS": float("nan"), "seconds": t_fit},
         {"model": f"smooth start (tau={_TEMPERATURE:g})", "N": 4, "one-step Fit (%)": float("nan"),
-         "free-run Fit (%)": _free_fit(res.start, ut, yt), "held-out free-run Fit (%)": _free_fit(res.start, *val),
+         "free-run Fit (%)": _free_fit(res.start, ut, yt), "fresh random record free-run Fit (%)": _free_fit(res.start, *fresh),
          "train sim RMS": res.initial_rmse, "seconds": float("nan")},
         {"model": f"refined (smooth), early-stopped, gate {'free' if gate else 'fixed'}", "N": 4,
          "one-step Fit (%)": float("nan"), "free-run Fit (%)": _free_fit(res.model, ut, yt),
-         "held-out free-run Fit (%)": _free_fit(res.model, *val), "train sim RMS": res.final_rmse,
+         "fresh random record free-run Fit (%)": _free_fit(res.model, *fresh), "train sim RMS": res.final_rmse,
          "seconds": sum(r.seconds for r in runs.values())},
         {"model": "refined (hard limit)", "N": 4, "one-step Fit (%)": float("nan"),
-         "free-run Fit (%)": _free_fit(res.pwarx, ut, yt), "held-out free-run Fit (%)": _free_fit(res.pwarx, *val),
+         "free-run Fit (%)": _free_fit(res.pwarx, ut, yt), "fresh random record free-run Fit (%)": _free_fit(res.pwarx, *fresh),
          "train sim RMS": float("nan"), "seconds": float("nan")},
     ]
     reference = [{"model": "thesis Table 3.7, Classifier I", "N": 4, "free-run Fit (%)": _THESIS_FIT,
@@ -119,10 +122,10 @@ def run(ctx: StudyContext) -> StudyResult:
         f"The two-step model's one-step Fit on the test input is {rows[0]['one-step Fit (%)']:.1f} % "
         f"(thesis {_THESIS_FIT} %) and its free-run Fit {rows[0]['free-run Fit (%)']:.1f} %: "
         + _reading(rows[0]["one-step Fit (%)"], rows[0]["free-run Fit (%)"])
-        + " On the uniform-random held-out record the N = 4 model "
-        f"simulates poorly ({rows[0]['held-out free-run Fit (%)']:.1f} % before, "
-        f"{rows[2]['held-out free-run Fit (%)']:.1f} % after refinement): the model class, not only the "
-        "fitting criterion, limits its free run.",
+        + " On a fresh uniform-random record (seed + 1, seen by neither step) the N = 4 model "
+        f"simulates poorly ({rows[0]['fresh random record free-run Fit (%)']:.1f} % before, "
+        f"{rows[2]['fresh random record free-run Fit (%)']:.1f} % after refinement): the model class, not "
+        "only the fitting criterion, limits its free run.",
     ]
     if ctx.quick:
         notes.append("Quick version: fewer samples and iterations; not the study's result.")

@@ -16,14 +16,16 @@ Every choice is made on the estimation data only, by one rule fixed before
 any validation number was computed (2-fold blocked cross-validation):
 
 * fold A fits on estimation samples 0..767 and scores the free run on
-  768..1023; fold B fits on 256..1023 and scores on 0..255 (each scored part
-  holds one of the record's two overflow episodes; each run starts from the
-  scored part's first measured outputs, as a validation run does);
+  768..1023, started from the max(na, nb) measured outputs just before 768;
+  fold B fits on 256..1023 and scores the free run on max(na, nb)..255,
+  started from the first max(na, nb) outputs (each scored part holds one of
+  the record's two overflow episodes);
 * a candidate (na, nb, N, temperature) is identified in two steps on the
-  fold's fitting part and refined there by :func:`pwaopt.refine.refine` run
-  to convergence (exact Hessian, no early stopping: the result is a minimiser
-  of the training simulation cost, which transfers to a re-fit, unlike an
-  iteration count);
+  fold's fitting part and refined there by :func:`pwaopt.refine.refine`
+  with the exact Hessian and no early stopping, up to 500 IPOPT iterations
+  (aiming at a minimiser of the training simulation cost, which transfers to
+  a re-fit, unlike an iteration count; the study reports which runs stopped
+  at the iteration cap instead of converging);
 * the candidate with the lowest mean of the two held-out RMS errors is
   identified and refined once more on the whole estimation record, and that
   model is validated.
@@ -75,13 +77,13 @@ _PUBLISHED = (
     ("grey-box, physical overflow law", 0.18),
 )
 _RULE = ("Rule for every choice (estimation data only, fixed before any validation run): 2-fold blocked "
-         "cross-validation, fold A fits on estimation samples 0..767 and scores the free run on 768..1023, "
-         "fold B fits on 256..1023 and scores on 0..255 (each run from the scored part's first measured "
-         "outputs); each candidate is identified in two steps and refined to convergence on the fitting "
-         "part; the candidate with the lowest mean held-out RMS is identified and refined again on the "
-         "whole estimation record and validated once. The linear ARX orders are chosen by the same folds. "
-         f"Refinement: reg {_REG:g}, ~{_SEGMENT_LENGTH}-sample shooting segments, exact Hessian, "
-         "no early stopping.")
+         "cross-validation, fold A fits on estimation samples 0..767 and scores the free run on 768..1023 "
+         "(started from the outputs just before 768), fold B fits on 256..1023 and scores on 0..255 "
+         "(started from its first outputs); each candidate is identified in two steps and refined on the "
+         "fitting part (exact Hessian, no early stopping, up to the iteration cap); the candidate with the "
+         "lowest mean held-out RMS is identified and refined again on the whole estimation record and "
+         "validated once. The linear ARX orders are chosen by the same folds. "
+         f"Refinement: reg {_REG:g}, ~{_SEGMENT_LENGTH}-sample shooting segments.")
 
 
 @dataclass(frozen=True)
@@ -142,14 +144,25 @@ def _heldout(model: Any, u: np.ndarray, y: np.ndarray, fold: tuple[int, int, int
 def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[str, Any]:
     """Both folds of one candidate (module docstring): held-out RMS of the plain and refined models."""
     u, y, cand, seed, max_iter = case
-    out: dict[str, Any] = {"plain": [], "refined": [], "seconds": 0.0, "iterations": []}
+    out: dict[str, Any] = {"plain": [], "refined": [], "seconds": 0.0, "iterations": [], "converged": [],
+                           "error": None}
     for fold in _FOLDS:
         lo, hi = fold[0], fold[1]
-        plain, res = _identify(u[lo:hi], y[lo:hi], cand, seed, max_iter)
+        try:
+            plain, res = _identify(u[lo:hi], y[lo:hi], cand, seed, max_iter)
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
+            # one failing candidate must not stop the study: it scores inf and says why
+            out["error"] = f"{type(exc).__name__}: {exc}"
+            out["plain"].append(float("inf"))
+            out["refined"].append(float("inf"))
+            out["iterations"].append(0)
+            out["converged"].append(False)
+            continue
         out["plain"].append(_heldout(plain, u, y, fold))
         out["refined"].append(_heldout(res.model, u, y, fold))
         out["seconds"] += res.seconds
         out["iterations"].append(res.iterations)
+        out["converged"].append(bool(res.success))
     return out
 
 
@@ -213,17 +226,27 @@ def run(ctx: StudyContext) -> StudyResult:
     cands = _candidates(ctx.quick)
     cv = ctx.map(_cv_case, [(uE, yE, c, ctx.seed, max_iter) for c in cands], desc="candidates")
     best: dict[bool, tuple[float, _Candidate]] = {}
+    shown_plain: set[tuple[int, int, int, bool]] = set()
+    capped = 0
     for c, r in zip(cands, cv, strict=True):
         score = float(np.mean(r["refined"]))
-        sel_rows.append({"model": f"PWARX two-step, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
-                         "tau": c.temperature, "CV RMS (V)": float(np.mean(r["plain"])),
-                         "fold A (V)": r["plain"][0], "fold B (V)": r["plain"][1]})
+        key = (c.na, c.nb, c.n_models, c.limited)
+        if key not in shown_plain:  # the two-step model does not depend on the temperature
+            shown_plain.add(key)
+            sel_rows.append({"model": f"PWARX two-step, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+                             "CV RMS (V)": float(np.mean(r["plain"])),
+                             "fold A (V)": r["plain"][0], "fold B (V)": r["plain"][1]})
+        capped += sum(not ok for ok in r["converged"])
         sel_rows.append({"model": f"refined PWARX, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
                          "tau": c.temperature, "CV RMS (V)": score, "fold A (V)": r["refined"][0],
                          "fold B (V)": r["refined"][1], "iterations": "/".join(map(str, r["iterations"])),
-                         "seconds": r["seconds"]})
+                         "converged": "/".join("yes" if ok else "no" for ok in r["converged"]),
+                         "seconds": r["seconds"], **({"error": r["error"]} if r["error"] else {})})
         if c.limited not in best or score < best[c.limited][0]:
             best[c.limited] = (score, c)
+    notes.append(f"Of the {2 * len(cands)} cross-validation refinements, {capped} did not report "
+                 f"convergence (iteration cap {max_iter} or another IPOPT status; the 'converged' column): "
+                 "their CV scores come from the last iterate.")
 
     # ---- final models (chosen above), identified on the whole record, validated once
     rows: list[dict[str, Any]] = []
@@ -265,12 +288,15 @@ def run(ctx: StudyContext) -> StudyResult:
         r["source"] = "pwaopt"
     for r in sel_rows:
         r["source"] = "selection (estimation data)"
+    hard_rms = [r["val RMS (V)"] for r in rows if r["model"].startswith("refined PWARX, hard limit")]
+    smooth_rms = [r["val RMS (V)"] for r in rows if r["model"].startswith("refined PWARX, smooth gate")]
     notes += [
         "The refined model is the smooth-gated one (the cost refine minimises); its hard limit "
         "(argmax of the same scores) is listed too: hard switching between few affine models "
-        "simulates differently from the learnt blend (here it diverges or drifts far). Continuing the "
-        "refinement at lower temperatures (0.3, 0.1 from the tau = 1 solution, fold A) did not give a "
-        "usable hard model either: the smooth start at tau = 0.3 already diverges on the training record.",
+        "simulates differently from the learnt blend (validation RMS of the hard limits "
+        + ", ".join(f"{h:.4g}" for h in hard_rms) + " V against " + ", ".join(f"{v:.4g}" for v in smooth_rms)
+        + " V smooth). In a scratch experiment (not part of this study), continuing the refinement at "
+        "lower temperatures from the tau = 1 solution did not give a usable hard model either.",
         f"Study time {time.perf_counter() - t_all:.0f} s.",
     ]
     reference = [{"model": name, "val RMS (V)": v, "source": "published (data README)"}
