@@ -418,3 +418,50 @@ def test_constant_feature_is_handled() -> None:
         assert clf.scale_[2] == 1.0
         pts = random_points(500)
         assert rel_err(casadi_scores(clf, pts), clf.scores(pts), clf.present_classes_) < 1e-9
+
+
+# ---------------------------------------------------------------- regions
+def in_regions(regions: list, X: np.ndarray, tol: float = 0.0) -> np.ndarray:
+    """Boolean (n, n_modes): whether each point lies in a piece of each mode."""
+    out = np.zeros((len(X), len(regions)), dtype=bool)
+    for i, pieces in enumerate(regions):
+        for H, h in pieces:
+            out[:, i] |= np.all(X @ H.T <= h + tol, axis=1)
+    return out
+
+
+@pytest.mark.parametrize("kind", LINEAR)
+def test_regions_agree_with_predict(kind: str, fitted: dict, points: np.ndarray) -> None:
+    clf = fitted[kind]
+    assert clf.is_polyhedral
+    regs = clf.regions()
+    assert len(regs) == N_CLASSES and regs[2] == [] and regs[4] == []
+    for i in (0, 1, 3):
+        assert len(regs[i]) == 1
+        H, h = regs[i][0]
+        assert H.shape == (2, 3) and h.shape == (2,)
+    inside = in_regions(regs, points)
+    pred = clf.predict(points)
+    assert np.array_equal(inside.sum(axis=1), np.ones(len(points)))  # no ties at random points
+    assert np.array_equal(np.argmax(inside, axis=1), pred)
+
+
+@pytest.mark.parametrize("kind", LINEAR)
+def test_regions_of_one_mode_is_whole_space(kind: str) -> None:
+    X, _ = make_data(50)
+    clf = classifiers.get(kind).fit(X, np.full(50, 1), n_classes=3)
+    regs = clf.regions()
+    assert regs[0] == [] and regs[2] == [] and len(regs[1]) == 1
+    H, h = regs[1][0]
+    assert H.shape == (0, 3) and h.shape == (0,)
+
+
+@pytest.mark.parametrize("kind", ("mlp", "svm"))
+def test_regions_refused_for_nonpolyhedral(kind: str, fitted: dict) -> None:
+    assert not fitted[kind].is_polyhedral
+    with pytest.raises(TypeError, match="not polyhedra.*'logistic'"):
+        fitted[kind].regions()
+    with pytest.raises(TypeError, match="polyhedral"):
+        classifiers.get(kind).regions()
+    with pytest.raises(NotFittedError):
+        classifiers.get("logistic").regions()

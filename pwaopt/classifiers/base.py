@@ -132,6 +132,10 @@ class Classifier(BaseEstimator, ABC):
     kind: ClassVar[str] = ""
     #: Whether the scores are affine in x (polyhedral regions).
     is_linear: ClassVar[bool] = False
+    #: Whether every region is a finite union of polyhedra given by :meth:`regions`
+    #: (true for the linear kinds and for the LP-based kinds of
+    #: :mod:`pwaopt.classifiers.polyhedral`, whose scores are piecewise affine).
+    is_polyhedral: ClassVar[bool] = False
     #: Score scaling of the single decision function in the two-mode case.
     _binary_factor: ClassVar[float] = 1.0
 
@@ -430,6 +434,61 @@ class Classifier(BaseEstimator, ABC):
         W = (weights / self.scale_[:, None]).T
         b = self.score_bias_ - (self.mean_ / self.scale_) @ weights
         return W, b
+
+    def regions(self) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """The partition as unions of polyhedra, in the original coordinates.
+
+        Returns
+        -------
+        list of length n_classes_ of lists of (H, h)
+            ``regions()[i]`` lists the pieces of mode ``i``: ``x`` lies in
+            the region of mode ``i`` iff ``H @ x <= h`` for one of its pieces
+            ``(H, h)`` (``H`` of shape (m, n_features_in_), ``h`` of shape
+            (m,); ``m = 0`` is the whole space).  A mode without training
+            samples has no pieces (it is never predicted).  The pieces are
+            closed: on a common boundary (a tie of the scores, a set of
+            measure zero) ``predict`` returns the first mode, while ``x`` lies
+            in the pieces of every mode that ties.
+
+        Notes
+        -----
+        For the affine kinds (``is_linear``: scores ``s(x) = W x + b`` from
+        :meth:`linear_scores`) mode ``i`` has one piece: ``s_i(x) >= s_j(x)``
+        for every other trained mode ``j``, i.e. the rows
+        ``(W_j - W_i) x <= b_i - b_j``.  Modes without samples contribute no
+        rows: their constant score :data:`EMPTY_SCORE` is below the largest
+        score everywhere.  Rows of non-adjacent modes are redundant but kept
+        (removing them needs one LP per row).  Kinds with piecewise-affine
+        scores override this method.
+
+        Raises
+        ------
+        TypeError
+            If the regions are not polyhedra (``is_polyhedral`` is False,
+            e.g. ``"mlp"``, ``"svm"``); the message names the polyhedral kinds.
+        NotFittedError
+            Before :meth:`fit`.
+        """
+        if not self.is_polyhedral:
+            from pwaopt.classifiers import names, get
+
+            poly = [k for k in names() if get(k).is_polyhedral]
+            raise TypeError(
+                f"regions() needs a polyhedral classifier; the regions of a {self.kind!r} "
+                f"classifier are not polyhedra. Use one of {', '.join(map(repr, poly))}"
+            )
+        self._check_fitted()
+        if not self.is_linear:  # pragma: no cover - polyhedral subclasses override
+            raise NotImplementedError(f"{type(self).__name__} must implement regions()")
+        W, b = self.linear_scores()
+        present = [int(k) for k in self.present_classes_]
+        out: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(self.n_classes_)]
+        for i in present:
+            others = [j for j in present if j != i]
+            H = W[others] - W[i]
+            h = b[i] - b[others]
+            out[i] = [(H.reshape(len(others), W.shape[1]), h.reshape(len(others)))]
+        return out
 
     # -------------------------------------------------------- serialisation
     def to_dict(self) -> dict[str, Any]:

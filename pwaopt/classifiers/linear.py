@@ -32,6 +32,7 @@ class LinearClassifier(Classifier):
     """Common part of the linear kinds: the feature map is the identity."""
 
     is_linear = True
+    is_polyhedral = True
     #: scikit-learn estimator class, built with ``C``, ``max_iter``, ``tol``, ``random_state``.
     _estimator: ClassVar[type]
 
