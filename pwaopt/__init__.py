@@ -1,9 +1,13 @@
 """pwaopt: identification and control of switched and nonlinear systems with PWARX models.
 
-The subpackages ``pwaopt.models`` (plant catalogue), ``pwaopt.studies``
-(thesis tables and figures), ``pwaopt.solvers`` and ``pwaopt.classifiers``
-are imported on first use, so that the core library never depends on the
-catalogue or the studies.
+Capability subpackages: ``pwaopt.identification`` (switched least squares,
+online, multiple MLPs, baselines), ``pwaopt.classifiers`` (partitions),
+``pwaopt.pwarx`` (PWARX models, their file, refinement, order selection),
+``pwaopt.control`` (one-step-ahead control, closed loop, PID, transition-aware
+control), ``pwaopt.transition`` (N^p transition models) and
+``pwaopt.solvers`` (numerical back ends).  The plant catalogue
+``pwaopt.models`` and the studies ``pwaopt.studies`` are imported on first
+use (``po.models``), so that the core library never depends on them.
 """
 
 from __future__ import annotations
@@ -12,10 +16,23 @@ import importlib
 from typing import Any
 
 from pwaopt import exceptions, signals
-from pwaopt.closed_loop import ClosedLoopResult, closed_loop
-from pwaopt.control import PID, OneStepAhead, tune_pid
+from pwaopt._moved import install as _install_moved_paths
+from pwaopt.control import (
+    PID,
+    ClosedLoopResult,
+    NpModelMatch,
+    NpModelSetup,
+    OneStepAhead,
+    TransitionControlResult,
+    TransitionController,
+    closed_loop,
+    np_model_setup,
+    simulate_transition_control,
+    tune_pid,
+)
 from pwaopt.datasets import CascadedTanks, load_cascaded_tanks
 from pwaopt.identification import (
+    MultipleMLP,
     OnlineSwitchedLS,
     SwitchedFit,
     algebraic,
@@ -26,36 +43,34 @@ from pwaopt.identification import (
     switched_cost,
 )
 from pwaopt.metrics import delta_theta, fit_percent, match_models, max_parameter_error, rmse, sigma_eps2
-from pwaopt.multiple_mlp import MultipleMLP
 from pwaopt.plant import Plant
-from pwaopt.pwarx import PWARX, RegressorLayout, regressor_layout
+from pwaopt.pwarx import (
+    PWARX,
+    OrderSelection,
+    RefineResult,
+    RegressorLayout,
+    SmoothPWARX,
+    refine,
+    regressor_layout,
+    select_order,
+    simulation_cost,
+)
 from pwaopt.regressors import add_constant, arx_regressors
-from pwaopt.refine import RefineResult, refine, simulation_cost
-from pwaopt.selection import OrderSelection, select_order
-from pwaopt.smooth import SmoothPWARX
 from pwaopt.transition import (
+    NonlinearTransitionModel,
     TransitionModel,
+    linearize_switched,
+    local_transition_models,
+    nonlinear_transition_models,
     observability_matrix,
     simulate_switched,
+    simulate_switched_nonlinear,
     symbolic_observable_canonical,
     transition_models,
     verify_transition_models,
 )
-from pwaopt.transition_control import (
-    NpModelMatch,
-    NpModelSetup,
-    TransitionControlResult,
-    TransitionController,
-    np_model_setup,
-    simulate_transition_control,
-)
-from pwaopt.transition_nonlinear import (
-    NonlinearTransitionModel,
-    linearize_switched,
-    local_transition_models,
-    nonlinear_transition_models,
-    simulate_switched_nonlinear,
-)
+
+_install_moved_paths()  # old module paths (pwaopt.smooth, ...) keep importing for one release
 
 __version__ = "0.1.0"
 
@@ -116,7 +131,7 @@ __all__ = [
     "verify_transition_models",
 ]
 
-_LAZY_SUBPACKAGES = ("models", "studies", "solvers", "classifiers")
+_LAZY_SUBPACKAGES = ("models", "studies")
 
 
 def __getattr__(name: str) -> Any:

@@ -99,7 +99,7 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="classifier input: 'modified' x~(t) without u(t) (Classifier II, for control "
                      "Method V) or 'standard' x(t) (Classifier I, for Methods I-IV) (default: modified)")
     ide.add_argument("--select", action="store_true",
-                     help="choose N, na, nb by validation Fit (pwaopt.selection.select_order) over the "
+                     help="choose N, na, nb by validation Fit (pwaopt.pwarx.selection.select_order) over the "
                      "lists given; validation data: --validation, else the last 30%% of DATA")
     ide.add_argument("--criterion", default="one-step", choices=("one-step", "simulation"),
                      help="--select criterion: one-step or free-run validation Fit (default: one-step)")
@@ -120,7 +120,7 @@ def _build_parser() -> argparse.ArgumentParser:
     ref = sub.add_parser(
         "refine", parents=[common], help="refine a saved model by minimising its free-run simulation error",
         description="Refine a saved PWARX (or SmoothPWARX) model on DATA by minimising its free-run "
-        "simulation error with IPOPT (pwaopt.refine: softmax-gated SmoothPWARX at --temperature, "
+        "simulation error with IPOPT (pwaopt.pwarx.refine: softmax-gated SmoothPWARX at --temperature, "
         "multiple shooting, regularised toward the start).  With --validation every iterate is also "
         "run on that record and the best one on it is kept (early stopping).  Prints IPOPT's status, "
         "the cost and the free-run RMS error before -> after (runs started from the first max(na, nb) "
@@ -325,13 +325,14 @@ def _fit_text(value: float) -> str:
 def _load_model(path: Path, *, smooth: bool = False) -> Any:
     """The PWARX model of a file; with ``smooth``, also a SmoothPWARX file (of ``pwaopt refine``)."""
     from pwaopt.exceptions import ModelFileError
-    from pwaopt.pwarx import PWARX, _read_json
-    from pwaopt.smooth import SMOOTH_FILE_FORMAT, SmoothPWARX
+    from pwaopt.pwarx import PWARX
+    from pwaopt.pwarx.model_file import read_json
+    from pwaopt.pwarx.smooth import SMOOTH_FILE_FORMAT, SmoothPWARX
 
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     try:
-        doc = _read_json(path)
+        doc = read_json(path)
         if isinstance(doc, dict) and doc.get("format") == SMOOTH_FILE_FORMAT:
             if not smooth:
                 raise ModelFileError(
@@ -423,12 +424,12 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         _, u_val, y_val, _ = _read_signals(args.validation, args.u, args.y, min_rows=n0 + 3)
     start = time.perf_counter()
     if args.select:
-        from pwaopt.selection import select_order
+        from pwaopt.pwarx.selection import select_order
 
         sel = select_order(u, y, u_val, y_val, n_models=Ns, na=nas, nb=nbs, kind=args.criterion,
                               method=args.method, classifier=args.classifier, regressor=args.regressor,
                               output_limits=limits, random_state=args.seed, n_jobs=args.jobs)
-        from pwaopt.report import _md_table
+        from pwaopt.studies.report import _md_table
 
         cols = ("n_models", "na", "nb", "n_params", "fit_estimation", "fit_one_step", "fit_simulation", "error")
         print(f"order selection ({sel.kind} validation Fit, %):")
@@ -486,8 +487,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- refine
 def _cmd_refine(args: argparse.Namespace) -> int:
-    from pwaopt.refine import refine
-    from pwaopt.smooth import SmoothPWARX
+    from pwaopt.pwarx.refine import refine
+    from pwaopt.pwarx.smooth import SmoothPWARX
 
     if args.temperature is not None and not (np.isfinite(args.temperature) and args.temperature > 0):
         raise ValueError(f"--temperature must be a positive number, got {args.temperature:g}")
@@ -688,10 +689,10 @@ def parse_reference(spec: str, steps: int) -> np.ndarray:
 
 def _cmd_control(args: argparse.Namespace) -> int:
     from pwaopt import models
-    from pwaopt.closed_loop import closed_loop
+    from pwaopt.control.closed_loop import closed_loop
     from pwaopt.control import OneStepAhead
     from pwaopt.io import write_csv
-    from pwaopt.report import _md_table
+    from pwaopt.studies.report import _md_table
 
     model = _load_model(args.model)
     plant = models.get(args.plant)
@@ -923,7 +924,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
     finally:
         if args.backend == "dask":
             fw.close_dask()
-    from pwaopt.report import summary_row, write_report
+    from pwaopt.studies.report import summary_row, write_report
 
     md, html = write_report(args.out, docs, wall_seconds=wall)
     failed = [d for d in docs if d.get("error")]
@@ -943,7 +944,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from pwaopt.report import load_documents, write_report
+    from pwaopt.studies.report import load_documents, write_report
 
     docs = load_documents(args.folder)
     if not docs:

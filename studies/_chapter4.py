@@ -35,7 +35,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import pwaopt as po
-from pwaopt.closed_loop import ClosedLoopResult, closed_loop
+from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.control import OneStepAhead
 
 __all__ = [

@@ -22,7 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import pwaopt as po
-from pwaopt.closed_loop import closed_loop
+from pwaopt.control.closed_loop import closed_loop
 from pwaopt.control import OneStepAhead
 from pwaopt.studies._framework import markdown_table
 

@@ -30,7 +30,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from pwaopt.progress import progress
-from pwaopt.report import format_float, table_columns
+from pwaopt.studies.report import format_float, table_columns
 
 __all__ = [
     "BACKENDS",
@@ -71,7 +71,7 @@ class StudyResult:
     keys : list of str
         Columns that identify a row (e.g. ``["method", "noise std"]``), by
         which the report matches the thesis's rows to ours; by default every
-        text or integer column of both tables (:func:`pwaopt.report.compare`).
+        text or integer column of both tables (:func:`pwaopt.studies.report.compare`).
         Written as ``"keys"`` in the JSON document when given.
     """
 
@@ -460,7 +460,7 @@ def run_studies(
     the results equal those of :func:`run_study` one by one, whatever the
     back end.  A study that fails does not stop the others: its document
     carries an ``"error"`` entry.  The report is written by
-    :func:`pwaopt.report.write_report`.
+    :func:`pwaopt.studies.report.write_report`.
 
     Returns
     -------

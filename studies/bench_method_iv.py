@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 
 import pwaopt as po
 from pwaopt import signals
-from pwaopt.closed_loop import closed_loop
+from pwaopt.control.closed_loop import closed_loop
 from pwaopt.control import OneStepAhead
 from pwaopt.studies._chapter4 import U_BOUNDS, identify, result_row, run_controller
 from pwaopt.studies._framework import StudyContext, StudyResult, study

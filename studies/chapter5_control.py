@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 import pwaopt as po
 from pwaopt.studies._chapter5 import CONTROL
 from pwaopt.studies._framework import StudyContext, StudyResult, study
-from pwaopt.transition_control import simulate_transition_control
+from pwaopt.control.transition_control import simulate_transition_control
 
 LABELS = {False: "2 controllers (5.67)-(5.68)", True: "4 controllers (5.67)-(5.70)"}
 

@@ -17,7 +17,7 @@ import numpy as np
 import pwaopt as po
 from pwaopt.studies._chapter5 import MLP, network_rms, plot_tests, train_mlps
 from pwaopt.studies._framework import StudyContext, StudyResult, study
-from pwaopt.transition_control import np_model_setup
+from pwaopt.control.transition_control import np_model_setup
 
 N_TRAIN = 2000
 EPOCHS = 10000

@@ -5,7 +5,7 @@ uniform random input in [-2.5, 2.5], x(t) = [y(t), y(t-1), y(t-2), u(t),
 u(t-1), u(t-2)] (na = nb = 3), N = 4 submodels by LHM and an MLP classifier
 on x(t) (Classifier I).  Test: the input (3.38) for 200 samples, Fit (3.39)
 of the free-run simulation started from the first max(na, nb) = 3 measured
-test outputs, before and after :func:`pwaopt.refine.refine`; the thesis's
+test outputs, before and after :func:`pwaopt.pwarx.refine.refine`; the thesis's
 Table 3.7 gives 68.4 % for N = 4, Classifier I.
 
 Rule for every refinement choice (training data only, fixed before any test
@@ -29,7 +29,7 @@ from matplotlib.figure import Figure
 import pwaopt as po
 from pwaopt.exceptions import ConvergenceWarning
 from pwaopt.pwarx import PWARX
-from pwaopt.refine import refine
+from pwaopt.pwarx.refine import refine
 from pwaopt.studies._framework import StudyContext, StudyResult, study
 
 #: (training samples, samples used by the refinement, test samples, IPOPT iterations), full and quick.

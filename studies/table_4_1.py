@@ -16,7 +16,7 @@ from typing import Any
 
 import pwaopt as po
 from pwaopt import signals
-from pwaopt.closed_loop import closed_loop
+from pwaopt.control.closed_loop import closed_loop
 from pwaopt.control import tune_pid
 from pwaopt.studies._chapter4 import U_INIT, identify, result_row, run_controller, tracking_figure
 from pwaopt.studies._framework import StudyContext, StudyResult, study

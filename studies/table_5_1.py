@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 import pwaopt as po
 from pwaopt.studies._framework import StudyContext, StudyResult, study
-from pwaopt.transition_control import np_model_setup
+from pwaopt.control.transition_control import np_model_setup
 
 N_SAMPLES = 100
 N_DATASETS = 50

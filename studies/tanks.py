@@ -21,7 +21,7 @@ any validation number was computed (2-fold blocked cross-validation):
   started from the first max(na, nb) outputs (each scored part holds one of
   the record's two overflow episodes);
 * a candidate (na, nb, N, temperature) is identified in two steps on the
-  fold's fitting part and refined there by :func:`pwaopt.refine.refine`
+  fold's fitting part and refined there by :func:`pwaopt.pwarx.refine.refine`
   with the exact Hessian and no early stopping, up to 500 IPOPT iterations
   (aiming at a minimiser of the training simulation cost, which transfers to
   a re-fit, unlike an iteration count; the study reports which runs stopped
@@ -49,7 +49,7 @@ from matplotlib.figure import Figure
 from pwaopt.datasets import DataNotFoundError, load_cascaded_tanks
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.pwarx import PWARX
-from pwaopt.refine import refine
+from pwaopt.pwarx.refine import refine
 from pwaopt.regressors import add_constant, arx_regressors
 from pwaopt.studies._framework import StudyContext, StudyResult, study
 

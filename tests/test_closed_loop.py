@@ -7,7 +7,7 @@ import pytest
 
 import pwaopt as po
 from pwaopt import classifiers
-from pwaopt.closed_loop import ClosedLoopResult, closed_loop
+from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.control import PID, OneStepAhead, tune_pid
 from pwaopt.exceptions import DataError, SolverError
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from pwaopt import multiple_mlp as mm
+from pwaopt.identification import multiple_mlp as mm
 from pwaopt.exceptions import ConvergenceWarning, DataError, NotFittedError
-from pwaopt.multiple_mlp import MultipleMLP
+from pwaopt.identification.multiple_mlp import MultipleMLP
 
 # ---------------------------------------------------------------- system (2.68)
 

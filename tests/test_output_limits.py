@@ -14,9 +14,10 @@ from sklearn.base import clone
 
 from pwaopt._validation import check_limits
 from pwaopt.exceptions import ConvergenceWarning, DataError, ModelFileError
-from pwaopt.pwarx import PWARX, _checksum, saturate
-from pwaopt.refine import refine, simulation_cost
-from pwaopt.smooth import SmoothPWARX
+from pwaopt.pwarx import PWARX, saturate
+from pwaopt.pwarx.model_file import checksum
+from pwaopt.pwarx.refine import refine, simulation_cost
+from pwaopt.pwarx.smooth import SmoothPWARX
 
 # two modes on y(t) >= 0 (Classifier II, na = nb = 1); the affine parts exceed HI for large u
 THETA = np.array([[0.5, 1.0, 0.2], [-0.4, 0.8, -0.1]])
@@ -96,7 +97,7 @@ def test_files_keep_limits_and_old_files_load(tmp_path):
     # an explicit null reads as no limits too
     doc["params"]["output_limits"] = None
     del doc["sha256"]
-    doc["sha256"] = _checksum(doc)
+    doc["sha256"] = checksum(doc)
     assert PWARX.from_dict(doc).output_limits is None
     # a SmoothPWARX file around such a document
     env = SmoothPWARX.from_pwarx(PWARX.from_dict(doc), 0.2).to_dict()
@@ -122,7 +123,7 @@ def test_bad_limits_are_refused():
         d = json.loads(json.dumps(doc))
         d["params"]["output_limits"] = bad
         del d["sha256"]
-        d["sha256"] = _checksum(d)
+        d["sha256"] = checksum(d)
         with pytest.raises(ModelFileError):
             PWARX.from_dict(d)
 

@@ -14,7 +14,8 @@ from sklearn.base import clone
 import pwaopt as po
 from pwaopt import classifiers
 from pwaopt.exceptions import ConvergenceWarning, DataError, ModelFileError, NotFittedError
-from pwaopt.pwarx import PWARX, SimulationDivergedWarning, _checksum, regressor_layout
+from pwaopt.pwarx import PWARX, SimulationDivergedWarning, regressor_layout
+from pwaopt.pwarx.model_file import checksum
 from pwaopt.signals import input_3_23
 
 
@@ -299,7 +300,7 @@ def _write(path, doc, *, rehash: bool) -> None:
     if rehash:
         doc = dict(doc)
         doc.pop("sha256", None)
-        doc["sha256"] = _checksum(doc)
+        doc["sha256"] = checksum(doc)
     path.write_text(json.dumps(doc))
 
 

@@ -10,8 +10,8 @@ import pytest
 import pwaopt as po
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.pwarx import PWARX
-from pwaopt.refine import RefineResult, refine, simulation_cost
-from pwaopt.smooth import SmoothPWARX
+from pwaopt.pwarx.refine import RefineResult, refine, simulation_cost
+from pwaopt.pwarx.smooth import SmoothPWARX
 
 # true system: two affine ARX modes (na = nb = 1) switched by the sign of y(t)
 THETA = np.array([[0.6, 1.0, 0.3], [0.3, 0.7, -0.3]])

@@ -10,7 +10,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from pwaopt.exceptions import DataError
-from pwaopt.report import compare, format_cell, load_documents, summary_row, write_report
+from pwaopt.studies.report import compare, format_cell, load_documents, summary_row, write_report
 
 
 def doc(name="s", table=None, reference=None, figures=(), **extra):

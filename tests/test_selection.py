@@ -1,4 +1,4 @@
-"""Tests of pwaopt.selection.select_order (thesis section 6.2, item 6)."""
+"""Tests of pwaopt.pwarx.selection.select_order (thesis section 6.2, item 6)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from threadpoolctl import threadpool_limits
 import pwaopt as po
 from pwaopt.exceptions import DataError
 from pwaopt.pwarx import PWARX
-from pwaopt.selection import OrderSelection, select_order
+from pwaopt.pwarx.selection import OrderSelection, select_order
 
 
 

@@ -12,7 +12,7 @@ import pytest
 import pwaopt as po
 from pwaopt.exceptions import ConvergenceWarning, DataError, ModelFileError
 from pwaopt.pwarx import PWARX
-from pwaopt.smooth import SmoothPWARX, softmax_weights
+from pwaopt.pwarx.smooth import SmoothPWARX, softmax_weights
 
 # a two-mode PWARX with na = nb = 1, modes split by y(t) >= 0 (Classifier II: x~ = [y(t)])
 THETA = np.array([[0.5, 1.0, 0.2], [-0.4, 0.8, -0.1]])

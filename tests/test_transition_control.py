@@ -9,7 +9,7 @@ import pytest
 
 import pwaopt as po
 from pwaopt.exceptions import DataError, UnobservableError
-from pwaopt.transition_control import (
+from pwaopt.control.transition_control import (
     TransitionController,
     np_model_setup,
     simulate_transition_control,

@@ -8,7 +8,7 @@ import pytest
 
 from pwaopt.exceptions import DataError, SolverError, UnobservableError
 from pwaopt.transition import transition_models
-from pwaopt.transition_nonlinear import (
+from pwaopt.transition.nonlinear import (
     NonlinearTransitionModel,
     linearize_switched,
     local_transition_models,

@@ -4,10 +4,11 @@
 * :class:`OneStepAhead`: the switched controller with Methods I-V of
   section 4.3 (Method IV with the ``exact``, ``ipopt`` and ``qp`` solvers).
 * :class:`PID` and :func:`tune_pid`: the baseline of Table 4.1.
-
-Closed-loop simulation is :func:`pwaopt.closed_loop.closed_loop`.
+* :func:`closed_loop`: a plant and a controller in closed loop (:mod:`~.closed_loop`).
+* :mod:`~.transition_control`: control with N^p transition models (section 5.4).
 """
 
+from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.control.controller import (
     DEFAULT_MARGIN,
     FALLBACKS,
@@ -23,17 +24,33 @@ from pwaopt.control.laws import (
     weighted_one_step_ahead,
 )
 from pwaopt.control.pid import PID, tune_pid
+from pwaopt.control.transition_control import (
+    NpModelMatch,
+    NpModelSetup,
+    TransitionControlResult,
+    TransitionController,
+    np_model_setup,
+    simulate_transition_control,
+)
 
 __all__ = [
+    "ClosedLoopResult",
     "DEFAULT_MARGIN",
     "FALLBACKS",
     "METHODS",
+    "NpModelMatch",
+    "NpModelSetup",
     "PID",
     "SOLVERS",
     "OneStepAhead",
     "StepInfo",
+    "TransitionControlResult",
+    "TransitionController",
+    "closed_loop",
+    "np_model_setup",
     "one_step_ahead",
     "one_step_cost",
+    "simulate_transition_control",
     "split_theta",
     "tune_pid",
     "weighted_one_step_ahead",

@@ -149,7 +149,7 @@ def tune_pid(
     u_offset, u_bounds, preview
         Passed to :class:`PID`.
     x0, u_init
-        Passed to :func:`pwaopt.closed_loop.closed_loop`.
+        Passed to :func:`pwaopt.control.closed_loop.closed_loop`.
     start : (kp, ki, kd)
         Initial gains of Nelder-Mead.
     maxiter : int, default 300
@@ -162,7 +162,7 @@ def tune_pid(
     PID
         The tuned controller; ``tuned_variance_`` holds the variance reached.
     """
-    from pwaopt.closed_loop import closed_loop
+    from pwaopt.control.closed_loop import closed_loop
 
     maxiter = check_int(maxiter, "maxiter", minimum=1)
     ts = float(plant.ts) if ts is None else check_real(ts, "ts", minimum=0.0, strict=True)

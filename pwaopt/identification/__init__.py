@@ -1,4 +1,4 @@
-"""First-step methods: switched least squares (LGM, LHM), online and baseline methods.
+"""First-step methods: switched least squares (LGM, LHM), online, multiple MLPs, baselines.
 
 Importing this package registers every method under its name (see
 :func:`get_method`), so :class:`pwaopt.PWARX` can use any of them: "lgm",
@@ -13,10 +13,12 @@ from pwaopt.identification.clustering import clustering
 from pwaopt.identification.hmm_em import fit_hmm, hmm_em, hmm_viterbi
 from pwaopt.identification.klinreg import assignment_cost, klinreg
 from pwaopt.identification.mip import mip
+from pwaopt.identification.multiple_mlp import MultipleMLP
 from pwaopt.identification.online import OnlineSwitchedLS
 from pwaopt.identification.switched_ls import lgm, lhm, switched_cost
 
 __all__ = [
+    "MultipleMLP",
     "OnlineSwitchedLS",
     "SwitchedFit",
     "algebraic",

@@ -40,7 +40,7 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, SolverError
-from pwaopt.transition import DEFAULT_TOL, TransitionModel, transition_models
+from pwaopt.transition.linear import DEFAULT_TOL, TransitionModel, transition_models
 
 __all__ = [
     "NonlinearTransitionModel",

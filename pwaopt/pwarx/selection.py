@@ -24,7 +24,8 @@ import numpy as np
 
 from pwaopt._validation import as_generator, as_signal, check_choice, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError
-from pwaopt.pwarx import PWARX, SCORE_KINDS, regressor_layout
+from pwaopt.pwarx.estimator import PWARX, SCORE_KINDS
+from pwaopt.pwarx.layout import regressor_layout
 
 __all__ = ["OrderSelection", "select_order"]
 

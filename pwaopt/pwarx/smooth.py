@@ -24,7 +24,7 @@ standardisation ``mean, scale`` and an SVM's support vectors stay fixed).  The
 one-step predictor (:meth:`SmoothPWARX.step_function`) and the free-run
 simulator (:meth:`SmoothPWARX.simulator`, built with ``Function.mapaccum``) are
 differentiable in ``p`` and in the initial outputs, which is what
-:func:`pwaopt.refine.refine` optimises.
+:func:`pwaopt.pwarx.refine.refine` optimises.
 
 File format (choice): :meth:`SmoothPWARX.save` writes a JSON envelope
 ``{"format": "pwaopt.SmoothPWARX", "format_version": 1, "temperature": tau,
@@ -51,22 +51,17 @@ from pwaopt._validation import as_array, as_signal, check_limits, check_real
 from pwaopt.classifiers.base import EMPTY_SCORE, Classifier
 from pwaopt.classifiers.mlp import _act_casadi
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
-from pwaopt.pwarx import (
-    PWARX,
-    RegressorLayout,
-    _check_free_run,
-    _check_regressors,
-    _check_theta,
-    _checksum,
-    _free_run,
-    _json_seed,
-    _predict_record,
-    _read_json,
-    _verify_checksum,
-    _write_json,
-    regressor_layout,
+from pwaopt.pwarx.estimator import PWARX
+from pwaopt.pwarx.kernels import (
+    check_free_run,
+    check_regressors,
+    check_theta,
+    free_run,
+    predict_record,
     saturate,
 )
+from pwaopt.pwarx.layout import RegressorLayout, regressor_layout
+from pwaopt.pwarx.model_file import checksum, json_seed, read_json, verify_checksum, write_json
 from pwaopt.regressors import add_constant
 
 __all__ = ["SMOOTH_FILE_FORMAT", "SMOOTH_FORMAT_VERSION", "SmoothPWARX", "softmax_weights"]
@@ -252,7 +247,7 @@ class SmoothPWARX:
         output_limits: tuple[float | None, float | None] | None = None,
     ) -> None:
         layout = regressor_layout(na, nb, n_u, regressor)
-        th = _check_theta(theta, layout)
+        th = check_theta(theta, layout)
         self.temperature = check_real(temperature, "temperature", minimum=0.0, strict=True)
         self.classifier_ = _check_classifier(classifier, th.shape[0], layout.n_classifier)
         self.theta_ = th
@@ -262,7 +257,7 @@ class SmoothPWARX:
         self.n_u_ = layout.n_u
         self.regressor = layout.regressor
         self.method = method
-        self.random_state = _json_seed(random_state)  # only an int seed has a JSON form
+        self.random_state = json_seed(random_state)  # only an int seed has a JSON form
         self.limits = check_limits(output_limits, "output_limits")
         self.output_limits = None if output_limits is None else self.limits
 
@@ -404,7 +399,7 @@ class SmoothPWARX:
 
     # ------------------------------------------------------------ numpy evaluation
     def _check_x(self, X: Any) -> np.ndarray:
-        return _check_regressors(X, self.regressor_layout)
+        return check_regressors(X, self.regressor_layout)
 
     def weights(self, X: Any) -> np.ndarray:
         """Mode weights ``softmax(s(c) / tau)`` of standard regressor rows.
@@ -441,7 +436,7 @@ class SmoothPWARX:
             ``y_hat[t]`` predicts ``y[t]`` from data up to ``t - 1``; the first
             ``max(na, nb)`` entries are NaN.
         """
-        return _predict_record(self, u, y)
+        return predict_record(self, u, y)
 
     def simulate(self, u: Any, y_init: Any) -> np.ndarray:
         """Free-run simulation (numpy loop), conventions of :meth:`PWARX.simulate`.
@@ -461,7 +456,7 @@ class SmoothPWARX:
         SimulationDivergedWarning
             If ``|y|`` exceeds ``DIVERGENCE_LIMIT``; the rest is NaN.
         """
-        U, y0 = _check_free_run(self, u, y_init)
+        U, y0 = check_free_run(self, u, y_init)
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
         tau = self.temperature
         lo, hi = self.limits
@@ -471,7 +466,7 @@ class SmoothPWARX:
             e = np.exp(s - s.max())
             return min(hi, max(lo, float((e @ (theta_x @ x + theta_c)) / e.sum())))
 
-        return _free_run(self, U, y0, softmax_mixture)
+        return free_run(self, U, y0, softmax_mixture)
 
     # ------------------------------------------------------------ CasADi graphs
     def _gate_scores(self, c: Any, p_gate: Any) -> Any:
@@ -598,7 +593,7 @@ class SmoothPWARX:
 
     def simulate_casadi(self, u: Any, y_init: Any) -> np.ndarray:
         """Free-run simulation through :meth:`simulator` (the CasADi twin of :meth:`simulate`)."""
-        U, y0 = _check_free_run(self, u, y_init)
+        U, y0 = check_free_run(self, u, y_init)
         T, n0 = U.shape[0], self.n_start
         y = np.full(T, np.nan)
         y[:n0] = y0
@@ -620,12 +615,12 @@ class SmoothPWARX:
             "pwarx": self.to_pwarx().to_dict(),
             "written_by": f"pwaopt {__version__}",
         }
-        doc["sha256"] = _checksum(doc)
+        doc["sha256"] = checksum(doc)
         return doc
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the model as checksummed JSON (format described in the module docstring)."""
-        _write_json(self.to_dict(), path)
+        write_json(self.to_dict(), path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], temperature: float | None = None) -> SmoothPWARX:
@@ -645,7 +640,7 @@ class SmoothPWARX:
             (of the envelope or of the embedded PWARX document), or a plain
             PWARX file without ``temperature``.
         """
-        return cls.from_dict(_read_json(path), temperature=temperature)
+        return cls.from_dict(read_json(path), temperature=temperature)
 
     @classmethod
     def from_dict(cls, doc: Any, temperature: float | None = None) -> SmoothPWARX:
@@ -668,7 +663,7 @@ class SmoothPWARX:
             )
         if sorted(doc) != sorted(_SMOOTH_KEYS):
             raise ModelFileError(f"a SmoothPWARX file must have exactly the entries {list(_SMOOTH_KEYS)}")
-        _verify_checksum(doc, "SmoothPWARX file")
+        verify_checksum(doc, "SmoothPWARX file")
         tau = doc["temperature"]
         if isinstance(tau, bool) or not isinstance(tau, numbers.Real) or not np.isfinite(tau) or tau <= 0:
             raise ModelFileError(f"'temperature' must be a positive number, got {tau!r}")

@@ -57,7 +57,7 @@ import numpy as np
 from pwaopt._validation import as_array, as_generator, check_int, check_real
 from pwaopt.exceptions import DataError
 from pwaopt.metrics import match_models
-from pwaopt.transition import TransitionModel, _numeric_system, transition_models
+from pwaopt.transition.linear import TransitionModel, _numeric_system, transition_models
 
 __all__ = [
     "NpModelMatch",

@@ -35,15 +35,10 @@ free run (:meth:`PWARX.simulate`), exports itself as a CasADi graph
 
 from __future__ import annotations
 
-import hashlib
-import hmac
-import json
 import logging
-import numbers
 import os
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 import casadi as ca
@@ -53,274 +48,28 @@ from sklearn.base import BaseEstimator, clone
 from pwaopt import classifiers as _classifiers
 from pwaopt._validation import as_array, as_generator, as_signal, check_choice, check_int, check_limits
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError, ModelFileError, NotFittedError, SimulationDivergedWarning
-from pwaopt.identification import SwitchedFit, get_method
+from pwaopt.exceptions import DataError, NotFittedError, SimulationDivergedWarning
+from pwaopt.identification import get_method
 from pwaopt.metrics import fit_percent
+from pwaopt.pwarx.kernels import (
+    argmax_select,
+    check_free_run,
+    check_regressors,
+    check_theta,
+    free_run,
+    predict_record,
+    saturate,
+)
+from pwaopt.pwarx.layout import RegressorLayout, regressor_layout
+from pwaopt.pwarx.model_file import pwarx_from_dict, pwarx_to_dict, read_json, write_json
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
-__all__ = [
-    "FILE_FORMAT",
-    "FORMAT_VERSION",
-    "PWARX",
-    "REGRESSORS",
-    "RegressorLayout",
-    "SimulationDivergedWarning",
-    "regressor_layout",
-    "saturate",
-]
+__all__ = ["PWARX", "SCORE_KINDS"]
 
 logger = logging.getLogger(__name__)
 
-#: The ``"format"`` field of a saved model file.
-FILE_FORMAT = "pwaopt.PWARX"
-#: Version of the file layout written by :meth:`PWARX.save`.
-FORMAT_VERSION = 1
-#: Kinds of classifier input: ``"modified"`` x~(t) (Classifier II) or ``"standard"`` x(t) (Classifier I).
-REGRESSORS: tuple[str, ...] = ("modified", "standard")
 #: Score kinds of :meth:`PWARX.score`.
 SCORE_KINDS: tuple[str, ...] = ("one-step", "simulation")
-#: A free run is declared diverged when ``|y|`` exceeds this (before float overflow).
-DIVERGENCE_LIMIT = 1e150
-
-_TOP_KEYS = ("format", "format_version", "params", "n_u", "theta", "classifier", "fit", "labels",
-             "written_by", "sha256")
-_PARAM_KEYS = ("n_models", "na", "nb", "method", "classifier", "regressor", "method_options",
-               "classifier_options", "random_state", "output_limits")
-#: Entries of ``params`` a file may lack (files written before they existed): their defaults.
-_OPTIONAL_PARAMS = {"output_limits": None}
-_FIT_KEYS = ("method", "cost", "cost_history", "n_iter", "converged", "start_costs", "seconds")
-
-
-# --------------------------------------------------------------------------- layout
-@dataclass(frozen=True)
-class RegressorLayout:
-    """Where each signal sits in the regressor x(t), and what the classifier sees.
-
-    ``x(t) = [y(t), ..., y(t-na+1), u(t), ..., u(t-nb+1)]`` where each u-lag is
-    a block of ``n_u`` entries ``u_1, ..., u_q`` (see :mod:`pwaopt.regressors`);
-    ``phi(t) = [x(t); 1]`` so ``theta[:, n_x]`` is the affine term.
-
-    Attributes
-    ----------
-    na, nb, n_u : int
-        Orders and number of inputs.
-    regressor : {"modified", "standard"}
-        Classifier input: x~(t) (3.13) or x(t) (3.11).
-    """
-
-    na: int
-    nb: int
-    n_u: int
-    regressor: str
-
-    @property
-    def n_x(self) -> int:
-        """Length of x(t): ``na + nb * n_u``."""
-        return self.na + self.nb * self.n_u
-
-    @property
-    def n_phi(self) -> int:
-        """Length of phi(t) = [x(t); 1], the number of parameters per model."""
-        return self.n_x + 1
-
-    @property
-    def y_index(self) -> np.ndarray:
-        """Positions of y(t), ..., y(t-na+1) in x(t)."""
-        return np.arange(self.na)
-
-    @property
-    def u_now_index(self) -> np.ndarray:
-        """Positions of u(t) (its ``n_u`` entries) in x(t); empty when ``nb == 0``."""
-        return self.u_lag_index(0) if self.nb >= 1 else np.arange(0)
-
-    @property
-    def u_past_index(self) -> np.ndarray:
-        """Positions of u(t-1), ..., u(t-nb+1) in x(t)."""
-        return np.arange(self.na + self.n_u, self.n_x) if self.nb >= 1 else np.arange(0)
-
-    def u_lag_index(self, lag: int) -> np.ndarray:
-        """Positions of u(t - lag) in x(t), ``0 <= lag < nb``."""
-        lag = check_int(lag, "lag", minimum=0)
-        if lag >= self.nb:
-            raise ValueError(f"lag must be < nb={self.nb}, got {lag}")
-        start = self.na + lag * self.n_u
-        return np.arange(start, start + self.n_u)
-
-    @property
-    def classifier_index(self) -> np.ndarray:
-        """Positions in x(t) of the classifier's input (all of x, or x~ = x without u(t))."""
-        if self.regressor == "standard":
-            return np.arange(self.n_x)
-        return np.concatenate([self.y_index, self.u_past_index]).astype(int)
-
-    @property
-    def n_classifier(self) -> int:
-        """Length of the classifier's input."""
-        return int(self.classifier_index.size)
-
-    def assemble(self, y_lags: Any, u_lags: Any) -> np.ndarray:
-        """Build x(t) from ``[y(t), ..., y(t-na+1)]`` and ``[u(t), ..., u(t-nb+1)]``.
-
-        Parameters
-        ----------
-        y_lags : array_like of shape (na,)
-        u_lags : array_like of shape (nb,) or (nb, n_u)
-            Row ``k`` is u(t-k).
-
-        Returns
-        -------
-        ndarray of shape (n_x,)
-        """
-        yl = as_array(y_lags, "y_lags", ndim=(0, 1)).reshape(-1)
-        ul = as_array(u_lags, "u_lags", ndim=(0, 1, 2)).reshape(-1)
-        if yl.size != self.na:
-            raise DataError(f"y_lags must have {self.na} entries (na), got {yl.size}")
-        if ul.size != self.nb * self.n_u:
-            raise DataError(
-                f"u_lags must have nb * n_u = {self.nb * self.n_u} entries, got {ul.size}"
-            )
-        return np.concatenate([yl, ul])
-
-
-def regressor_layout(na: int, nb: int, n_u: int = 1, regressor: str = "standard") -> RegressorLayout:
-    """The :class:`RegressorLayout` of orders ``na``, ``nb`` with ``n_u`` inputs.
-
-    Raises
-    ------
-    TypeError, ValueError
-        On non-integer or negative orders, ``na + nb == 0``, ``n_u < 1`` or an
-        unknown ``regressor``.
-    """
-    na = check_int(na, "na", minimum=0)
-    nb = check_int(nb, "nb", minimum=0)
-    if na + nb == 0:
-        raise ValueError("na + nb must be at least 1")
-    n_u = check_int(n_u, "n_u", minimum=1)
-    check_choice(regressor, "regressor", REGRESSORS)
-    return RegressorLayout(na=na, nb=nb, n_u=n_u, regressor=regressor)
-
-
-# --------------------------------------------------------------------------- helpers
-def _argmax_select(scores: Any, values: Sequence[Any]) -> Any:
-    """CasADi expression of ``values[argmax(scores)]`` (first index on ties, as numpy)."""
-    best = scores[0]
-    out = values[0]
-    for j in range(1, len(values)):
-        better = scores[j] > best
-        out = ca.if_else(better, values[j], out)
-        best = ca.if_else(better, scores[j], best)
-    return out
-
-
-def saturate(value: Any, limits: tuple[float, float]) -> Any:
-    """``min(hi, max(lo, value))`` of a number, a numpy array or a CasADi expression.
-
-    ``limits`` is a pair from :func:`~pwaopt._validation.check_limits`
-    (infinite sides are no limit).
-    """
-    lo, hi = limits
-    if isinstance(value, (ca.SX, ca.MX, ca.DM)):
-        if lo > -np.inf:
-            value = ca.fmax(value, lo)
-        return ca.fmin(value, hi) if hi < np.inf else value
-    return np.clip(value, lo, hi)
-
-
-def _limits_to_json(limits: Any) -> list[float | None] | None:
-    if limits is None:
-        return None
-    lo, hi = check_limits(limits, "output_limits")
-    return [None if lo == -np.inf else lo, None if hi == np.inf else hi]
-
-
-def _to_json_value(value: Any, where: str) -> Any:
-    """Convert option values to plain JSON (numpy arrays and tuples become lists)."""
-    if value is None or isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real):
-        v = float(value)
-        if not np.isfinite(v):
-            raise TypeError(f"{where} is not finite")
-        return v
-    if isinstance(value, np.ndarray):
-        return _to_json_value(value.tolist(), where)
-    if isinstance(value, (list, tuple)):
-        return [_to_json_value(v, where) for v in value]
-    if isinstance(value, Mapping):
-        return {str(k): _to_json_value(v, f"{where}[{k!r}]") for k, v in value.items()}
-    raise TypeError(f"{where} of type {type(value).__name__} has no JSON form")
-
-
-def _options_to_json(options: Mapping[str, Any] | None, name: str) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in (options or {}).items():
-        try:
-            out[str(key)] = _to_json_value(value, f"{name}[{key!r}]")
-        except TypeError as exc:
-            warnings.warn(
-                f"{exc}: it is left out of the saved file (the fitted model is saved in full; "
-                "only a refit would miss it)",
-                UserWarning,
-                stacklevel=3,
-            )
-    return out
-
-
-def _float_to_json(v: float) -> float | str:
-    v = float(v)
-    if np.isfinite(v):
-        return v
-    return "nan" if np.isnan(v) else ("inf" if v > 0 else "-inf")
-
-
-def _float_from_json(v: Any, key: str) -> float:
-    if isinstance(v, str) and v in ("nan", "inf", "-inf"):
-        return float(v)
-    if isinstance(v, bool) or not isinstance(v, numbers.Real):
-        raise ModelFileError(f"{key!r} must be a number, got {v!r}")
-    return float(v)
-
-
-def _canonical(doc: Mapping[str, Any]) -> bytes:
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
-                      allow_nan=False).encode("ascii")
-
-
-def _checksum(doc: Mapping[str, Any]) -> str:
-    return hashlib.sha256(_canonical(doc)).hexdigest()
-
-
-def _reject_constant(name: str) -> None:
-    raise ModelFileError(f"model file holds the non-finite JSON constant {name}")
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise ModelFileError(f"model file repeats the key {k!r}")
-        out[k] = v
-    return out
-
-
-def _decode_matrix(value: Any, key: str, shape: tuple[int, int]) -> np.ndarray:
-    if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
-        raise ModelFileError(f"{key!r} must be a list of rows (shape {shape})")
-    for row in value:
-        for v in row:
-            if isinstance(v, bool) or not isinstance(v, numbers.Real):
-                raise ModelFileError(f"{key!r} must hold only numbers, found {v!r}")
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except ValueError:
-        raise ModelFileError(f"{key!r} is not a rectangular array") from None
-    if arr.shape != shape:
-        raise ModelFileError(f"{key!r} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ModelFileError(f"{key!r} holds NaN or infinite values")
-    return arr
 
 
 def _linear_classifier(W: Any, b: Any, n_models: int, n_features: int) -> Classifier:
@@ -350,137 +99,6 @@ def _linear_classifier(W: Any, b: Any, n_models: int, n_features: int) -> Classi
     return _classifiers.from_dict(d)
 
 
-# ------------------------------------------------ shared by PWARX and SmoothPWARX
-def _check_theta(theta: Any, layout: RegressorLayout) -> np.ndarray:
-    """``theta`` as an (N, n_phi) array, N >= 1, or a :class:`DataError` naming the orders."""
-    th = as_array(theta, "theta", ndim=2)
-    if th.shape[0] < 1 or th.shape[1] != layout.n_phi:
-        raise DataError(
-            f"theta must have shape (N, {layout.n_phi}) for na={layout.na}, nb={layout.nb}, "
-            f"n_u={layout.n_u}, got {th.shape}"
-        )
-    return th
-
-
-def _json_seed(random_state: Any) -> int | None:
-    """``random_state`` if it is an int seed (the only kind with a JSON form), else None."""
-    if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):
-        return int(random_state)
-    return None
-
-
-def _check_regressors(X: Any, layout: RegressorLayout) -> np.ndarray:
-    """Standard regressor rows ``X`` as an (n, n_x) array, or a :class:`DataError`."""
-    X = as_array(X, "X", ndim=2)
-    if X.shape[1] != layout.n_x:
-        raise DataError(f"X must have {layout.n_x} columns (the regressor x(t)), got shape {X.shape}")
-    return X
-
-
-def _predict_record(model: Any, u: Any, y: Any) -> np.ndarray:
-    """One-step predictions of a record through ``model.predict_from_regressors``.
-
-    ``model`` is a fitted PWARX or SmoothPWARX; ``y_hat[t]`` predicts ``y[t]``
-    and the first ``max(na, nb)`` entries are NaN.
-    """
-    model._check_u(as_signal(u, "u"))
-    y_arr = as_array(y, "y", ndim=(1, 2))
-    reg = arx_regressors(u, y_arr, model.na, model.nb)
-    out = np.full(y_arr.shape[0], np.nan)
-    out[reg.t + 1] = model.predict_from_regressors(reg.X)
-    return out.reshape(y_arr.shape)
-
-
-def _check_free_run(model: Any, u: Any, y_init: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Validated ``(U, y0)`` of a free run of ``model`` (a PWARX or SmoothPWARX)."""
-    U = as_signal(u, "u")
-    model._check_u(U)
-    n0 = model.n_start
-    y0 = as_array(y_init, "y_init", ndim=(0, 1, 2)).reshape(-1)
-    if y0.size != n0:
-        raise DataError(f"y_init must hold the first max(na, nb) = {n0} outputs, got {y0.size} value(s)")
-    if U.shape[0] < n0:
-        raise DataError(f"u needs at least {n0} samples (max(na, nb)), got {U.shape[0]}")
-    return U, y0
-
-
-def _free_run(
-    model: Any, U: np.ndarray, y0: np.ndarray, output: Callable[[np.ndarray, np.ndarray], float]
-) -> np.ndarray:
-    """Free run of ``model`` (a PWARX or SmoothPWARX) from checked ``U`` and ``y0``.
-
-    At each step the regressor ``x`` is built from the simulated outputs, the
-    classifier's scores ``s`` of its input (x or x~) are computed, and
-    ``output(s, x)`` gives y(t+1): the argmax submodel for the hard model,
-    the softmax-weighted mixture for the smooth one.  Stops with a
-    :class:`SimulationDivergedWarning` (attributed to the caller of the
-    model's ``simulate``) once ``|y|`` exceeds ``DIVERGENCE_LIMIT``.
-    """
-    T, n0 = U.shape[0], model.n_start
-    na, nb = int(model.na), int(model.nb)
-    y = np.full(T, np.nan)
-    y[:n0] = y0
-    clf = model.classifier_
-    idx = model.regressor_layout.classifier_index
-    mean, scale = clf.mean_, clf.scale_
-    W, b = clf.score_weights_, clf.score_bias_
-    Uf = U[::-1]  # reversed once, so each step slices the lags in order
-    x = np.empty(na + nb * U.shape[1])
-    for t in range(n0 - 1, T - 1):
-        x[:na] = y[t - na + 1 : t + 1][::-1]
-        if nb:
-            r = T - 1 - t
-            x[na:] = Uf[r : r + nb].ravel()
-        z = (x[idx] - mean) / scale
-        s = clf._features(z[None, :])[0] @ W + b
-        y_next = output(s, x)
-        if not abs(y_next) < DIVERGENCE_LIMIT:
-            warnings.warn(
-                f"free-run simulation diverged at t={t + 1} (|y| > {DIVERGENCE_LIMIT:g}); "
-                "the remaining outputs are NaN",
-                SimulationDivergedWarning,
-                stacklevel=3,
-            )
-            break
-        y[t + 1] = y_next
-    return y
-
-
-def _read_json(path: str | os.PathLike[str]) -> Any:
-    """The JSON document of a model file (NaN/inf and repeated keys rejected), or ModelFileError."""
-    with open(path, "rb") as fh:
-        raw = fh.read()
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ModelFileError(f"{os.fspath(path)!r} is not UTF-8 text") from None
-    try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
-    except json.JSONDecodeError as exc:
-        raise ModelFileError(f"{os.fspath(path)!r} is not valid JSON: {exc}") from None
-
-
-def _write_json(doc: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
-    text = json.dumps(doc, indent=1, allow_nan=False)
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write(text + "\n")
-
-
-def _verify_checksum(doc: Mapping[str, Any], what: str) -> None:
-    """Raise ModelFileError unless ``doc["sha256"]`` is the checksum of the rest of ``doc``."""
-    stored = doc["sha256"]
-    try:
-        actual = _checksum({k: v for k, v in doc.items() if k != "sha256"})
-    except (TypeError, ValueError) as exc:
-        raise ModelFileError(f"{what} content is not canonical JSON: {exc}") from None
-    if not isinstance(stored, str) or not hmac.compare_digest(stored, actual):
-        raise ModelFileError(
-            f"{what} checksum mismatch: the content was modified after it was saved "
-            "(or the file is corrupted)"
-        )
-
-
-# --------------------------------------------------------------------------- estimator
 class PWARX(BaseEstimator):
     """Piecewise-affine ARX model identified in two steps (thesis chapter 3).
 
@@ -746,7 +364,7 @@ class PWARX(BaseEstimator):
             If ``classifier`` is of the wrong kind.
         """
         layout = regressor_layout(na, nb, n_u, regressor)
-        th = _check_theta(theta, layout)
+        th = check_theta(theta, layout)
         n_models = th.shape[0]
         if classifier is None:
             if n_models != 1:
@@ -807,7 +425,7 @@ class PWARX(BaseEstimator):
         ndarray of shape (n, n_classifier)
         """
         layout = self.regressor_layout
-        return _check_regressors(X, layout)[:, layout.classifier_index]
+        return check_regressors(X, layout)[:, layout.classifier_index]
 
     # --------------------------------------------------------------- predict
     def mode(self, x: Any) -> np.ndarray | int:
@@ -880,7 +498,7 @@ class PWARX(BaseEstimator):
             too short to form a regressor.
         """
         self._check_fitted()
-        return _predict_record(self, u, y)
+        return predict_record(self, u, y)
 
     def simulate(self, u: Any, y_init: Any) -> np.ndarray:
         """Free-run simulation: the model's own past outputs feed its regressor.
@@ -906,7 +524,7 @@ class PWARX(BaseEstimator):
             of the output is NaN.
         """
         self._check_fitted()
-        U, y0 = _check_free_run(self, u, y_init)
+        U, y0 = check_free_run(self, u, y_init)
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
         lo, hi = self.limits
 
@@ -914,7 +532,7 @@ class PWARX(BaseEstimator):
             m = int(np.argmax(s))
             return min(hi, max(lo, float(theta_x[m] @ x + theta_c[m])))
 
-        return _free_run(self, U, y0, argmax_submodel)
+        return free_run(self, U, y0, argmax_submodel)
 
     def score(self, u: Any, y: Any, kind: str = "one-step") -> float:
         """Fit (3.27) in percent of the model on a record.
@@ -987,7 +605,7 @@ class PWARX(BaseEstimator):
         s = self.classifier_.to_casadi(self._classifier_part(x, layout))
         phi = ca.vertcat(x, 1)
         preds = [ca.dot(ca.DM(row), phi) for row in self.theta_]
-        y_next = saturate(_argmax_select(s, preds), self.limits)
+        y_next = saturate(argmax_select(s, preds), self.limits)
         return ca.Function("pwarx", [x], [y_next, s], ["x"], ["y_next", "s"])
 
     @staticmethod
@@ -1010,46 +628,7 @@ class PWARX(BaseEstimator):
     def to_dict(self) -> dict[str, Any]:
         """The JSON document of :meth:`save` (with its ``sha256`` checksum)."""
         self._check_fitted()
-        params = {
-            "n_models": int(self.n_models),
-            "na": int(self.na),
-            "nb": int(self.nb),
-            "method": str(self.method),
-            "classifier": self.classifier_.kind,
-            "regressor": str(self.regressor),
-            "method_options": _options_to_json(self.method_options, "method_options"),
-            "classifier_options": _options_to_json(self.classifier_options, "classifier_options"),
-            "random_state": _json_seed(self.random_state),
-        }
-        if self.output_limits is not None:  # written only when set: files without limits stay readable by
-            params["output_limits"] = _limits_to_json(self.output_limits)  # pwaopt versions before it
-        fit = None
-        if self.fit_ is not None:
-            f = self.fit_
-            fit = {
-                "method": f.method,
-                "cost": _float_to_json(f.cost),
-                "cost_history": [_float_to_json(c) for c in f.cost_history],
-                "n_iter": int(f.n_iter),
-                "converged": bool(f.converged),
-                "start_costs": [_float_to_json(c) for c in f.start_costs],
-                "seconds": float(f.seconds),
-            }
-        from pwaopt import __version__
-
-        doc: dict[str, Any] = {
-            "format": FILE_FORMAT,
-            "format_version": FORMAT_VERSION,
-            "params": params,
-            "n_u": int(self.n_u_),
-            "theta": self.theta_.tolist(),
-            "classifier": self.classifier_.to_dict(),
-            "fit": fit,
-            "labels": None if self.labels_ is None else [int(v) for v in self.labels_],
-            "written_by": f"pwaopt {__version__}",
-        }
-        doc["sha256"] = _checksum(doc)
-        return doc
+        return pwarx_to_dict(self)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the fitted model as versioned JSON with a SHA-256 checksum (no pickle).
@@ -1060,7 +639,7 @@ class PWARX(BaseEstimator):
         the canonical JSON (sorted keys, no spaces) of everything else, so
         :meth:`load` detects any change.  Floats are written exactly.
         """
-        _write_json(self.to_dict(), path)
+        write_json(self.to_dict(), path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> PWARX:
@@ -1075,103 +654,10 @@ class PWARX(BaseEstimator):
         OSError
             If the file cannot be read.
         """
-        return cls.from_dict(_read_json(path))
+        return cls.from_dict(read_json(path))
+
 
     @classmethod
     def from_dict(cls, doc: Any) -> PWARX:
         """Rebuild a model from :meth:`to_dict` output (checks as :meth:`load`)."""
-        if not isinstance(doc, dict):
-            raise ModelFileError(f"a PWARX model file must hold a JSON object, got {type(doc).__name__}")
-        if doc.get("format") != FILE_FORMAT:
-            raise ModelFileError(f"not a PWARX model file: 'format' is {doc.get('format')!r}, expected {FILE_FORMAT!r}")
-        version = doc.get("format_version")
-        if isinstance(version, bool) or version != FORMAT_VERSION:
-            raise ModelFileError(
-                f"unsupported PWARX format_version {version!r}; this pwaopt reads {FORMAT_VERSION}"
-            )
-        missing = [k for k in _TOP_KEYS if k not in doc]
-        if missing:
-            raise ModelFileError(f"PWARX model file lacks entries {missing}")
-        unknown = sorted(set(doc) - set(_TOP_KEYS))
-        if unknown:
-            raise ModelFileError(f"PWARX model file has unknown entries {unknown}")
-        _verify_checksum(doc, "PWARX model file")
-
-        params = doc["params"]
-        if not isinstance(params, dict):
-            raise ModelFileError("'params' must be a JSON object")
-        missing = [k for k in _PARAM_KEYS if k not in params and k not in _OPTIONAL_PARAMS]
-        unknown = sorted(set(params) - set(_PARAM_KEYS))
-        if missing or unknown:
-            raise ModelFileError(f"'params' lacks {missing} / has unknown {unknown}")
-        for key in ("method_options", "classifier_options"):
-            if not isinstance(params[key], dict):
-                raise ModelFileError(f"params[{key!r}] must be a JSON object")
-        rs = params["random_state"]
-        if rs is not None and (isinstance(rs, bool) or not isinstance(rs, int)):
-            raise ModelFileError(f"params['random_state'] must be an integer or null, got {rs!r}")
-        limits = params.get("output_limits", _OPTIONAL_PARAMS["output_limits"])
-        if limits is not None:
-            if not isinstance(limits, list) or len(limits) != 2:
-                raise ModelFileError(f"params['output_limits'] must be null or a [lo, hi] list, got {limits!r}")
-            limits = tuple(limits)
-        model = cls(**{**params, "output_limits": limits})
-        try:
-            model._check_params()
-        except (TypeError, ValueError) as exc:
-            raise ModelFileError(f"invalid PWARX parameters in the file: {exc}") from None
-        n_u = doc["n_u"]
-        if isinstance(n_u, bool) or not isinstance(n_u, int) or n_u < 1:
-            raise ModelFileError(f"'n_u' must be a positive integer, got {n_u!r}")
-        layout = regressor_layout(model.na, model.nb, n_u, model.regressor)
-        theta = _decode_matrix(doc["theta"], "theta", (model.n_models, layout.n_phi))
-        clf = _classifiers.from_dict(doc["classifier"])
-        if clf.kind != model.classifier:
-            raise ModelFileError(
-                f"the classifier is of kind {clf.kind!r} but params say {model.classifier!r}"
-            )
-        if clf.n_classes_ != model.n_models or clf.n_features_in_ != layout.n_classifier:
-            raise ModelFileError(
-                f"the classifier must have {model.n_models} classes and {layout.n_classifier} features, "
-                f"got {clf.n_classes_} and {clf.n_features_in_}"
-            )
-        fit = cls._fit_from_json(doc["fit"], theta)
-        labels = doc["labels"]
-        if labels is not None:
-            if not isinstance(labels, list) or not all(
-                isinstance(v, int) and not isinstance(v, bool) and 0 <= v < model.n_models for v in labels
-            ):
-                raise ModelFileError(f"'labels' must be a list of mode indices in 0..{model.n_models - 1}")
-            labels = np.asarray(labels, dtype=np.int64)
-        model.theta_ = theta
-        model.classifier_ = clf
-        model.fit_ = fit
-        model.labels_ = labels
-        model.n_u_ = n_u
-        model.n_iter_ = 0 if fit is None else fit.n_iter
-        return model
-
-    @staticmethod
-    def _fit_from_json(f: Any, theta: np.ndarray) -> SwitchedFit | None:
-        if f is None:
-            return None
-        if not isinstance(f, dict) or sorted(f) != sorted(_FIT_KEYS):
-            raise ModelFileError(f"'fit' must be null or an object with the entries {list(_FIT_KEYS)}")
-        for key in ("cost_history", "start_costs"):
-            if not isinstance(f[key], list):
-                raise ModelFileError(f"fit[{key!r}] must be a list")
-        n_iter = f["n_iter"]
-        if isinstance(n_iter, bool) or not isinstance(n_iter, int) or n_iter < 0:
-            raise ModelFileError(f"fit['n_iter'] must be a non-negative integer, got {n_iter!r}")
-        if not isinstance(f["converged"], bool) or not isinstance(f["method"], str):
-            raise ModelFileError("fit['converged'] must be a boolean and fit['method'] a string")
-        return SwitchedFit(
-            theta=theta.copy(),
-            cost=_float_from_json(f["cost"], "cost"),
-            cost_history=np.array([_float_from_json(c, "cost_history") for c in f["cost_history"]]),
-            n_iter=n_iter,
-            converged=f["converged"],
-            method=f["method"],
-            start_costs=np.array([_float_from_json(c, "start_costs") for c in f["start_costs"]]),
-            seconds=_float_from_json(f["seconds"], "seconds"),
-        )
+        return pwarx_from_dict(cls, doc)

@@ -7,7 +7,7 @@ with a good one-step Fit (3.27) can drift far in free run.  :func:`refine`
 starts from such a model and minimises its free-run simulation error
 directly, over the submodel parameters theta, the gate (classifier score)
 parameters and the initial outputs, for the smooth model
-:class:`~pwaopt.smooth.SmoothPWARX` (softmax of the scores at temperature
+:class:`~pwaopt.pwarx.smooth.SmoothPWARX` (softmax of the scores at temperature
 ``tau``, differentiable in all of them)::
 
     J(p, y0) = (1/T) [ sum_{t < n0} (y0(t) - y(t))^2 + sum_{t >= n0} (y_sim(t; p, y0) - y(t))^2 ]
@@ -67,8 +67,8 @@ from pwaopt._validation import (
     check_real,
 )
 from pwaopt.exceptions import ConvergenceWarning, DataError
-from pwaopt.pwarx import PWARX
-from pwaopt.smooth import SmoothPWARX
+from pwaopt.pwarx.estimator import PWARX
+from pwaopt.pwarx.smooth import SmoothPWARX
 
 __all__ = ["HESSIANS", "RefineResult", "refine", "simulation_cost"]
 

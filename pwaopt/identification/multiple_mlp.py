@@ -452,7 +452,7 @@ class MultipleMLP(BaseEstimator):
     Examples
     --------
     >>> import numpy as np
-    >>> from pwaopt.multiple_mlp import MultipleMLP
+    >>> from pwaopt.identification.multiple_mlp import MultipleMLP
     >>> rng = np.random.default_rng(0)
     >>> X = rng.uniform(size=(200, 1)); s = rng.integers(2, size=200)
     >>> y = np.where(s == 0, np.sin(3 * X[:, 0]), -X[:, 0])

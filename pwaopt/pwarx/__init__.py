@@ -1,0 +1,41 @@
+"""PWARX models: identification in two steps, smooth gating, refinement, order selection.
+
+===========================  ===================================================
+module                       job
+===========================  ===================================================
+:mod:`~.layout`              where y, u and the constant sit in x(t), phi(t), x~(t)
+:mod:`~.estimator`           :class:`PWARX`, identified in two steps (chapter 3)
+:mod:`~.kernels`             one-step and free-run loops shared by hard and smooth models
+:mod:`~.model_file`          the versioned, checksummed JSON model file
+:mod:`~.smooth`              :class:`SmoothPWARX`, the softmax-gated model
+:mod:`~.refine`              :func:`refine`, simulation-error refinement (IPOPT)
+:mod:`~.selection`           :func:`select_order`, choice of N, na, nb
+===========================  ===================================================
+"""
+
+from pwaopt.exceptions import SimulationDivergedWarning
+from pwaopt.pwarx.estimator import PWARX, SCORE_KINDS
+from pwaopt.pwarx.kernels import saturate
+from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
+from pwaopt.pwarx.model_file import FILE_FORMAT, FORMAT_VERSION
+from pwaopt.pwarx.refine import RefineResult, refine, simulation_cost
+from pwaopt.pwarx.selection import OrderSelection, select_order
+from pwaopt.pwarx.smooth import SmoothPWARX
+
+__all__ = [
+    "FILE_FORMAT",
+    "FORMAT_VERSION",
+    "PWARX",
+    "REGRESSORS",
+    "SCORE_KINDS",
+    "OrderSelection",
+    "RefineResult",
+    "RegressorLayout",
+    "SimulationDivergedWarning",
+    "SmoothPWARX",
+    "refine",
+    "regressor_layout",
+    "saturate",
+    "select_order",
+    "simulation_cost",
+]

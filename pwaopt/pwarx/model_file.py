@@ -1,0 +1,345 @@
+"""The PWARX model file: versioned, checksummed JSON (no pickle).
+
+One JSON reader (NaN/inf constants and repeated keys refused), one writer,
+the SHA-256 checksum of the canonical form, the exact encoding of floats,
+options and matrices, and the document of a :class:`~pwaopt.pwarx.PWARX`
+(:func:`pwarx_to_dict`, :func:`pwarx_from_dict`).  The smooth model's file
+(:mod:`pwaopt.pwarx.smooth`) embeds a PWARX document and uses the same
+reader, writer and checksum.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import json
+import numbers
+import os
+import warnings
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pwaopt import classifiers as _classifiers
+from pwaopt._validation import check_limits
+from pwaopt.exceptions import ModelFileError
+from pwaopt.identification import SwitchedFit
+from pwaopt.pwarx.layout import regressor_layout
+
+if TYPE_CHECKING:
+    from pwaopt.pwarx.estimator import PWARX
+
+__all__ = [
+    "FILE_FORMAT",
+    "FORMAT_VERSION",
+    "canonical",
+    "checksum",
+    "decode_matrix",
+    "float_from_json",
+    "float_to_json",
+    "json_seed",
+    "limits_to_json",
+    "options_to_json",
+    "pwarx_from_dict",
+    "pwarx_to_dict",
+    "read_json",
+    "to_json_value",
+    "verify_checksum",
+    "write_json",
+]
+
+#: The ``"format"`` field of a saved model file.
+FILE_FORMAT = "pwaopt.PWARX"
+#: Version of the file layout written by :meth:`PWARX.save`.
+FORMAT_VERSION = 1
+
+_TOP_KEYS = ("format", "format_version", "params", "n_u", "theta", "classifier", "fit", "labels",
+             "written_by", "sha256")
+_PARAM_KEYS = ("n_models", "na", "nb", "method", "classifier", "regressor", "method_options",
+               "classifier_options", "random_state", "output_limits")
+#: Entries of ``params`` a file may lack (files written before they existed): their defaults.
+_OPTIONAL_PARAMS = {"output_limits": None}
+_FIT_KEYS = ("method", "cost", "cost_history", "n_iter", "converged", "start_costs", "seconds")
+
+
+def limits_to_json(limits: Any) -> list[float | None] | None:
+    if limits is None:
+        return None
+    lo, hi = check_limits(limits, "output_limits")
+    return [None if lo == -np.inf else lo, None if hi == np.inf else hi]
+
+
+def to_json_value(value: Any, where: str) -> Any:
+    """Convert option values to plain JSON (numpy arrays and tuples become lists)."""
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        v = float(value)
+        if not np.isfinite(v):
+            raise TypeError(f"{where} is not finite")
+        return v
+    if isinstance(value, np.ndarray):
+        return to_json_value(value.tolist(), where)
+    if isinstance(value, (list, tuple)):
+        return [to_json_value(v, where) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): to_json_value(v, f"{where}[{k!r}]") for k, v in value.items()}
+    raise TypeError(f"{where} of type {type(value).__name__} has no JSON form")
+
+
+def options_to_json(options: Mapping[str, Any] | None, name: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in (options or {}).items():
+        try:
+            out[str(key)] = to_json_value(value, f"{name}[{key!r}]")
+        except TypeError as exc:
+            warnings.warn(
+                f"{exc}: it is left out of the saved file (the fitted model is saved in full; "
+                "only a refit would miss it)",
+                UserWarning,
+                stacklevel=3,
+            )
+    return out
+
+
+def float_to_json(v: float) -> float | str:
+    v = float(v)
+    if np.isfinite(v):
+        return v
+    return "nan" if np.isnan(v) else ("inf" if v > 0 else "-inf")
+
+
+def float_from_json(v: Any, key: str) -> float:
+    if isinstance(v, str) and v in ("nan", "inf", "-inf"):
+        return float(v)
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        raise ModelFileError(f"{key!r} must be a number, got {v!r}")
+    return float(v)
+
+
+def canonical(doc: Mapping[str, Any]) -> bytes:
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
+                      allow_nan=False).encode("ascii")
+
+
+def checksum(doc: Mapping[str, Any]) -> str:
+    return hashlib.sha256(canonical(doc)).hexdigest()
+
+
+def _reject_constant(name: str) -> None:
+    raise ModelFileError(f"model file holds the non-finite JSON constant {name}")
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise ModelFileError(f"model file repeats the key {k!r}")
+        out[k] = v
+    return out
+
+
+def decode_matrix(value: Any, key: str, shape: tuple[int, int]) -> np.ndarray:
+    if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
+        raise ModelFileError(f"{key!r} must be a list of rows (shape {shape})")
+    for row in value:
+        for v in row:
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise ModelFileError(f"{key!r} must hold only numbers, found {v!r}")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except ValueError:
+        raise ModelFileError(f"{key!r} is not a rectangular array") from None
+    if arr.shape != shape:
+        raise ModelFileError(f"{key!r} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelFileError(f"{key!r} holds NaN or infinite values")
+    return arr
+
+
+def json_seed(random_state: Any) -> int | None:
+    """``random_state`` if it is an int seed (the only kind with a JSON form), else None."""
+    if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):
+        return int(random_state)
+    return None
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """The JSON document of a model file (NaN/inf and repeated keys rejected), or ModelFileError."""
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ModelFileError(f"{os.fspath(path)!r} is not UTF-8 text") from None
+    try:
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(f"{os.fspath(path)!r} is not valid JSON: {exc}") from None
+
+
+def write_json(doc: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
+    text = json.dumps(doc, indent=1, allow_nan=False)
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text + "\n")
+
+
+def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
+    """Raise ModelFileError unless ``doc["sha256"]`` is the checksum of the rest of ``doc``."""
+    stored = doc["sha256"]
+    try:
+        actual = checksum({k: v for k, v in doc.items() if k != "sha256"})
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError(f"{what} content is not canonical JSON: {exc}") from None
+    if not isinstance(stored, str) or not hmac.compare_digest(stored, actual):
+        raise ModelFileError(
+            f"{what} checksum mismatch: the content was modified after it was saved "
+            "(or the file is corrupted)"
+        )
+
+
+def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
+    """The JSON document of :meth:`PWARX.save` (with its ``sha256`` checksum) of a fitted model."""
+    params = {
+        "n_models": int(model.n_models),
+        "na": int(model.na),
+        "nb": int(model.nb),
+        "method": str(model.method),
+        "classifier": model.classifier_.kind,
+        "regressor": str(model.regressor),
+        "method_options": options_to_json(model.method_options, "method_options"),
+        "classifier_options": options_to_json(model.classifier_options, "classifier_options"),
+        "random_state": json_seed(model.random_state),
+    }
+    if model.output_limits is not None:  # written only when set: files without limits stay readable by
+        params["output_limits"] = limits_to_json(model.output_limits)  # pwaopt versions before it
+    fit = None
+    if model.fit_ is not None:
+        f = model.fit_
+        fit = {
+            "method": f.method,
+            "cost": float_to_json(f.cost),
+            "cost_history": [float_to_json(c) for c in f.cost_history],
+            "n_iter": int(f.n_iter),
+            "converged": bool(f.converged),
+            "start_costs": [float_to_json(c) for c in f.start_costs],
+            "seconds": float(f.seconds),
+        }
+    from pwaopt import __version__
+
+    doc: dict[str, Any] = {
+        "format": FILE_FORMAT,
+        "format_version": FORMAT_VERSION,
+        "params": params,
+        "n_u": int(model.n_u_),
+        "theta": model.theta_.tolist(),
+        "classifier": model.classifier_.to_dict(),
+        "fit": fit,
+        "labels": None if model.labels_ is None else [int(v) for v in model.labels_],
+        "written_by": f"pwaopt {__version__}",
+    }
+    doc["sha256"] = checksum(doc)
+    return doc
+
+
+def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
+    """Rebuild a model of class ``cls`` from :func:`pwarx_to_dict` output (checks as :meth:`PWARX.load`)."""
+    if not isinstance(doc, dict):
+        raise ModelFileError(f"a PWARX model file must hold a JSON object, got {type(doc).__name__}")
+    if doc.get("format") != FILE_FORMAT:
+        raise ModelFileError(f"not a PWARX model file: 'format' is {doc.get('format')!r}, expected {FILE_FORMAT!r}")
+    version = doc.get("format_version")
+    if isinstance(version, bool) or version != FORMAT_VERSION:
+        raise ModelFileError(
+            f"unsupported PWARX format_version {version!r}; this pwaopt reads {FORMAT_VERSION}"
+        )
+    missing = [k for k in _TOP_KEYS if k not in doc]
+    if missing:
+        raise ModelFileError(f"PWARX model file lacks entries {missing}")
+    unknown = sorted(set(doc) - set(_TOP_KEYS))
+    if unknown:
+        raise ModelFileError(f"PWARX model file has unknown entries {unknown}")
+    verify_checksum(doc, "PWARX model file")
+
+    params = doc["params"]
+    if not isinstance(params, dict):
+        raise ModelFileError("'params' must be a JSON object")
+    missing = [k for k in _PARAM_KEYS if k not in params and k not in _OPTIONAL_PARAMS]
+    unknown = sorted(set(params) - set(_PARAM_KEYS))
+    if missing or unknown:
+        raise ModelFileError(f"'params' lacks {missing} / has unknown {unknown}")
+    for key in ("method_options", "classifier_options"):
+        if not isinstance(params[key], dict):
+            raise ModelFileError(f"params[{key!r}] must be a JSON object")
+    rs = params["random_state"]
+    if rs is not None and (isinstance(rs, bool) or not isinstance(rs, int)):
+        raise ModelFileError(f"params['random_state'] must be an integer or null, got {rs!r}")
+    limits = params.get("output_limits", _OPTIONAL_PARAMS["output_limits"])
+    if limits is not None:
+        if not isinstance(limits, list) or len(limits) != 2:
+            raise ModelFileError(f"params['output_limits'] must be null or a [lo, hi] list, got {limits!r}")
+        limits = tuple(limits)
+    model = cls(**{**params, "output_limits": limits})
+    try:
+        model._check_params()
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError(f"invalid PWARX parameters in the file: {exc}") from None
+    n_u = doc["n_u"]
+    if isinstance(n_u, bool) or not isinstance(n_u, int) or n_u < 1:
+        raise ModelFileError(f"'n_u' must be a positive integer, got {n_u!r}")
+    layout = regressor_layout(model.na, model.nb, n_u, model.regressor)
+    theta = decode_matrix(doc["theta"], "theta", (model.n_models, layout.n_phi))
+    clf = _classifiers.from_dict(doc["classifier"])
+    if clf.kind != model.classifier:
+        raise ModelFileError(
+            f"the classifier is of kind {clf.kind!r} but params say {model.classifier!r}"
+        )
+    if clf.n_classes_ != model.n_models or clf.n_features_in_ != layout.n_classifier:
+        raise ModelFileError(
+            f"the classifier must have {model.n_models} classes and {layout.n_classifier} features, "
+            f"got {clf.n_classes_} and {clf.n_features_in_}"
+        )
+    fit = _fit_from_json(doc["fit"], theta)
+    labels = doc["labels"]
+    if labels is not None:
+        if not isinstance(labels, list) or not all(
+            isinstance(v, int) and not isinstance(v, bool) and 0 <= v < model.n_models for v in labels
+        ):
+            raise ModelFileError(f"'labels' must be a list of mode indices in 0..{model.n_models - 1}")
+        labels = np.asarray(labels, dtype=np.int64)
+    model.theta_ = theta
+    model.classifier_ = clf
+    model.fit_ = fit
+    model.labels_ = labels
+    model.n_u_ = n_u
+    model.n_iter_ = 0 if fit is None else fit.n_iter
+    return model
+
+
+def _fit_from_json(f: Any, theta: np.ndarray) -> SwitchedFit | None:
+    """The first-step summary ``fit`` of a model file (``None`` for ``null``)."""
+    if f is None:
+        return None
+    if not isinstance(f, dict) or sorted(f) != sorted(_FIT_KEYS):
+        raise ModelFileError(f"'fit' must be null or an object with the entries {list(_FIT_KEYS)}")
+    for key in ("cost_history", "start_costs"):
+        if not isinstance(f[key], list):
+            raise ModelFileError(f"fit[{key!r}] must be a list")
+    n_iter = f["n_iter"]
+    if isinstance(n_iter, bool) or not isinstance(n_iter, int) or n_iter < 0:
+        raise ModelFileError(f"fit['n_iter'] must be a non-negative integer, got {n_iter!r}")
+    if not isinstance(f["converged"], bool) or not isinstance(f["method"], str):
+        raise ModelFileError("fit['converged'] must be a boolean and fit['method'] a string")
+    return SwitchedFit(
+        theta=theta.copy(),
+        cost=float_from_json(f["cost"], "cost"),
+        cost_history=np.array([float_from_json(c, "cost_history") for c in f["cost_history"]]),
+        n_iter=n_iter,
+        converged=f["converged"],
+        method=f["method"],
+        start_costs=np.array([float_from_json(c, "start_costs") for c in f["start_costs"]]),
+        seconds=float_from_json(f["seconds"], "seconds"),
+    )

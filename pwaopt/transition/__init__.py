@@ -1,0 +1,41 @@
+"""N^p input-output transition models of switched state-space systems (thesis chapter 5).
+
+* :mod:`~.linear`: the exact models (5.39) of a switched linear system, numeric
+  or symbolic (CasADi SX), their check and the switched simulation.
+* :mod:`~.nonlinear`: local models of switched nonlinear systems by
+  linearisation at the origin (section 5.6) and their simulation.
+
+Control with these models (section 5.4) is :mod:`pwaopt.control.transition_control`.
+"""
+
+from pwaopt.transition.linear import (
+    DEFAULT_TOL,
+    TransitionModel,
+    observability_matrix,
+    simulate_switched,
+    symbolic_observable_canonical,
+    transition_models,
+    verify_transition_models,
+)
+from pwaopt.transition.nonlinear import (
+    NonlinearTransitionModel,
+    linearize_switched,
+    local_transition_models,
+    nonlinear_transition_models,
+    simulate_switched_nonlinear,
+)
+
+__all__ = [
+    "DEFAULT_TOL",
+    "NonlinearTransitionModel",
+    "TransitionModel",
+    "linearize_switched",
+    "local_transition_models",
+    "nonlinear_transition_models",
+    "observability_matrix",
+    "simulate_switched",
+    "simulate_switched_nonlinear",
+    "symbolic_observable_canonical",
+    "transition_models",
+    "verify_transition_models",
+]
