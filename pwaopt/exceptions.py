@@ -18,8 +18,9 @@ the specific class or the generic one:
 
 Warnings: :class:`ConvergenceWarning` (scikit-learn's) when an iteration stops
 at ``max_iter``; :class:`RankWarning` when a weighted least-squares update is
-skipped because it is ill-posed; :class:`SimulationDivergedWarning` when a
-free-run simulation leaves the range of floats.
+skipped because it is ill-posed; :class:`DivergenceWarning` when a free run,
+a simulation or a closed loop leaves its bound (``SimulationDivergedWarning``
+is its pwaopt 0.1 name, kept for one release).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ __all__ = [
     "ConvergenceWarning",
     "DataError",
     "DataNotFoundError",
+    "DivergenceWarning",
     "InfeasibleProblemError",
     "ModelFileError",
     "NotFittedError",
@@ -67,5 +69,9 @@ class RankWarning(UserWarning):
     """A weighted least-squares step was ill-posed and was handled as documented."""
 
 
-class SimulationDivergedWarning(UserWarning):
-    """A free-run simulation left the range of floats; the remaining outputs are NaN."""
+class DivergenceWarning(UserWarning):
+    """A free run, simulation or closed loop left its bound; the message names the first sample."""
+
+
+#: The pwaopt 0.1 name of :class:`DivergenceWarning` (one class: catching either catches both).
+SimulationDivergedWarning = DivergenceWarning
