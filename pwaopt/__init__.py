@@ -7,7 +7,11 @@ online, multiple MLPs, baselines), ``pwaopt.classifiers`` (partitions),
 control), ``pwaopt.transition`` (N^p transition models) and
 ``pwaopt.solvers`` (numerical back ends).  The plant catalogue
 ``pwaopt.models`` and the studies ``pwaopt.studies`` are imported on first
-use (``po.models``), so that the core library never depends on them.
+use, so that the core library never depends on them.
+
+Every public name below is imported on first use (PEP 562), so that
+``import pwaopt`` stays cheap (a CLI call pays only for what it uses):
+``po.PWARX`` imports :mod:`pwaopt.pwarx` and scikit-learn at that moment.
 """
 
 from __future__ import annotations
@@ -15,126 +19,58 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from pwaopt import exceptions, signals
 from pwaopt._moved import install as _install_moved_paths
-from pwaopt.control import (
-    PID,
-    ClosedLoopResult,
-    NpModelMatch,
-    NpModelSetup,
-    OneStepAhead,
-    TransitionControlResult,
-    TransitionController,
-    closed_loop,
-    np_model_setup,
-    simulate_transition_control,
-    tune_pid,
-)
-from pwaopt.datasets import CascadedTanks, load_cascaded_tanks
-from pwaopt.identification import (
-    MultipleMLP,
-    OnlineSwitchedLS,
-    SwitchedFit,
-    algebraic,
-    get_method,
-    lgm,
-    lhm,
-    method_names,
-    switched_cost,
-)
-from pwaopt.metrics import delta_theta, fit_percent, match_models, max_parameter_error, rmse, sigma_eps2
-from pwaopt.plant import Plant
-from pwaopt.pwarx import (
-    PWARX,
-    OrderSelection,
-    RefineResult,
-    RegressorLayout,
-    SmoothPWARX,
-    refine,
-    regressor_layout,
-    select_order,
-    simulation_cost,
-)
-from pwaopt.regressors import add_constant, arx_regressors
-from pwaopt.transition import (
-    NonlinearTransitionModel,
-    TransitionModel,
-    linearize_switched,
-    local_transition_models,
-    nonlinear_transition_models,
-    observability_matrix,
-    simulate_switched,
-    simulate_switched_nonlinear,
-    symbolic_observable_canonical,
-    transition_models,
-    verify_transition_models,
-)
 
 _install_moved_paths()  # old module paths (pwaopt.smooth, ...) keep importing for one release
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "CascadedTanks",
-    "ClosedLoopResult",
-    "MultipleMLP",
-    "NonlinearTransitionModel",
-    "NpModelMatch",
-    "NpModelSetup",
-    "OneStepAhead",
-    "OnlineSwitchedLS",
-    "OrderSelection",
-    "PID",
-    "PWARX",
-    "RefineResult",
-    "RegressorLayout",
-    "SmoothPWARX",
-    "Plant",
-    "SwitchedFit",
-    "TransitionControlResult",
-    "TransitionController",
-    "TransitionModel",
-    "__version__",
-    "add_constant",
-    "algebraic",
-    "arx_regressors",
-    "closed_loop",
-    "delta_theta",
-    "exceptions",
-    "fit_percent",
-    "get_method",
-    "lgm",
-    "lhm",
-    "load_cascaded_tanks",
-    "linearize_switched",
-    "local_transition_models",
-    "match_models",
-    "max_parameter_error",
-    "method_names",
-    "nonlinear_transition_models",
-    "np_model_setup",
-    "refine",
-    "regressor_layout",
-    "observability_matrix",
-    "rmse",
-    "select_order",
-    "sigma_eps2",
-    "signals",
-    "simulate_switched",
-    "simulate_switched_nonlinear",
-    "simulate_transition_control",
-    "simulation_cost",
-    "switched_cost",
-    "symbolic_observable_canonical",
-    "transition_models",
-    "tune_pid",
-    "verify_transition_models",
-]
+#: module -> the public names it gives ``pwaopt``
+_PUBLIC: dict[str, tuple[str, ...]] = {
+    "pwaopt.control": (
+        "PID", "ClosedLoopResult", "NpModelMatch", "NpModelSetup", "OneStepAhead",
+        "TransitionControlResult", "TransitionController", "closed_loop", "np_model_setup",
+        "simulate_transition_control", "tune_pid",
+    ),
+    "pwaopt.datasets": ("CascadedTanks", "load_cascaded_tanks"),
+    "pwaopt.identification": (
+        "MultipleMLP", "OnlineSwitchedLS", "SwitchedFit", "algebraic", "get_method", "lgm", "lhm",
+        "method_names", "switched_cost",
+    ),
+    "pwaopt.metrics": ("delta_theta", "fit_percent", "match_models", "max_parameter_error", "rmse",
+                       "sigma_eps2"),
+    "pwaopt.plant": ("Plant",),
+    "pwaopt.pwarx": (
+        "PWARX", "OrderSelection", "RefineResult", "RegressorLayout", "SmoothPWARX", "refine",
+        "regressor_layout", "select_order", "simulation_cost",
+    ),
+    "pwaopt.regressors": ("add_constant", "arx_regressors"),
+    "pwaopt.transition": (
+        "NonlinearTransitionModel", "TransitionModel", "linearize_switched", "local_transition_models",
+        "nonlinear_transition_models", "observability_matrix", "simulate_switched",
+        "simulate_switched_nonlinear", "symbolic_observable_canonical", "transition_models",
+        "verify_transition_models",
+    ),
+}
+#: subpackages and modules reachable as attributes (``po.models``, ``po.signals``, ...)
+_MODULES = ("classifiers", "control", "exceptions", "identification", "models", "pwarx", "signals",
+            "solvers", "studies", "transition")
 
-_LAZY_SUBPACKAGES = ("models", "studies")
+_ORIGIN = {name: module for module, names in _PUBLIC.items() for name in names}
+
+__all__ = sorted([*_ORIGIN, *_MODULES, "__version__"])
 
 
 def __getattr__(name: str) -> Any:
-    if name in _LAZY_SUBPACKAGES:
-        return importlib.import_module(f"pwaopt.{name}")
-    raise AttributeError(f"module 'pwaopt' has no attribute {name!r}")
+    if name in _ORIGIN:
+        value = getattr(importlib.import_module(_ORIGIN[name]), name)
+    elif name in _MODULES:
+        value = importlib.import_module(f"pwaopt.{name}")
+    else:
+        raise AttributeError(f"module 'pwaopt' has no attribute {name!r}")
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,24 +1,25 @@
 """Old module paths of pwaopt 0.1, kept importable for one release with a DeprecationWarning.
 
-``import pwaopt.smooth`` (and the other paths below) imports the module at
-its new place and warns once; remove this module, and its import in
-``pwaopt/__init__.py``, in the next release.  ``pwaopt.refine`` is not
-aliased: that name is the function :func:`pwaopt.refine`, and importing a
-module under it would replace the function on the package.
+``from pwaopt.smooth import SmoothPWARX`` (and the other paths below) gives
+the object at its new place and warns once per old path.  Each old path is a
+small stand-in module put into ``sys.modules`` by :func:`install`, so that
+importing it never rebinds the package attribute of the same name: after
+``import pwaopt.refine``, ``pwaopt.refine`` is still the function.  Remove
+this module, and its call in ``pwaopt/__init__.py``, in the next release.
 """
 
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.machinery
 import sys
 import warnings
 from types import ModuleType
+from typing import Any
 
 #: old module path -> new module path
 MOVED: dict[str, str] = {
     "pwaopt.smooth": "pwaopt.pwarx.smooth",
+    "pwaopt.refine": "pwaopt.pwarx.refine",
     "pwaopt.selection": "pwaopt.pwarx.selection",
     "pwaopt.closed_loop": "pwaopt.control.closed_loop",
     "pwaopt.transition_control": "pwaopt.control.transition_control",
@@ -28,33 +29,34 @@ MOVED: dict[str, str] = {
 }
 
 
-class _AliasLoader(importlib.abc.Loader):
-    def __init__(self, new: str) -> None:
-        self.new = new
+class MovedModule(ModuleType):
+    """Stand-in for a moved module: attribute look-ups go to the new module, with a warning."""
 
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
-        warnings.warn(
-            f"{spec.name} moved to {self.new}; the old path goes in the next release",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        module = importlib.import_module(self.new)
-        sys.modules[spec.name] = module
-        return module
+    def __init__(self, old: str, new: str) -> None:
+        super().__init__(old, f"Moved to {new}; this path goes in the next release.")
+        self.__dict__["_new"] = new
+        self.__dict__["_warned"] = False
 
-    def exec_module(self, module: ModuleType) -> None:
-        """Nothing to run: the module at its new place is already executed."""
+    def _target(self) -> ModuleType:
+        if not self.__dict__["_warned"]:
+            self.__dict__["_warned"] = True
+            warnings.warn(
+                f"{self.__name__} moved to {self._new}; the old path goes in the next release",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+        return importlib.import_module(self._new)
 
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self._target(), name)
 
-class _AliasFinder(importlib.abc.MetaPathFinder):
-    def find_spec(self, fullname: str, path: object, target: object = None) -> importlib.machinery.ModuleSpec | None:
-        new = MOVED.get(fullname)
-        if new is None:
-            return None
-        return importlib.machinery.ModuleSpec(fullname, _AliasLoader(new))
+    def __dir__(self) -> list[str]:
+        return dir(self._target())
 
 
 def install() -> None:
-    """Put the alias finder on ``sys.meta_path`` once."""
-    if not any(isinstance(f, _AliasFinder) for f in sys.meta_path):
-        sys.meta_path.append(_AliasFinder())
+    """Put a stand-in for every old path into ``sys.modules`` (once; nothing is imported)."""
+    for old, new in MOVED.items():
+        sys.modules.setdefault(old, MovedModule(old, new))
