@@ -466,7 +466,7 @@ def test_step_returns_float_and_reset(mlp_model):
     ctrl = OneStepAhead(mlp_model, method="IV", solver="ipopt", search_range=(-2, 2))
     u = ctrl.step([0.1, 0.2], [0.0], 0.5)
     assert isinstance(u, float)
-    assert ctrl.last_step is not None and ctrl._warm
+    assert ctrl.last_step is not None and ctrl.search.warm
     ctrl.reset()
-    assert ctrl.last_step is None and not ctrl._warm
+    assert ctrl.last_step is None and not ctrl.search.warm
     assert "IV" in repr(ctrl)

@@ -144,6 +144,18 @@ class FastScores:
             h = _act(self._act, h @ W + b)
         return h @ self._out[0] + self._out[1]
 
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(W, b)`` of linear scores, ``scores(X) = X @ W + b`` with W of shape (n_features, n_classes).
+
+        Raises
+        ------
+        ValueError
+            If the scores are not affine (``kind != "linear"``).
+        """
+        if self._kind != "linear":
+            raise ValueError(f"the scores of a {self._kind!r} classifier are not affine")
+        return self._W, self._b
+
     def scores1(self, x: np.ndarray) -> np.ndarray:
         """Scores at one point ``x`` (n_features,) -> (n_classes,)."""
         if self._kind in ("linear", "mlp"):  # their formulas take a single point as it is
