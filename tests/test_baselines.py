@@ -22,7 +22,8 @@ from pwaopt.identification.hmm_em import (
     hmm_em,
     hmm_viterbi,
 )
-from pwaopt.identification.klinreg import assignment_cost, klinreg
+from pwaopt.identification.assignment import assignment_cost
+from pwaopt.identification.klinreg import klinreg
 from pwaopt.identification.mip import mip
 from pwaopt.regressors import add_constant, arx_regressors
 

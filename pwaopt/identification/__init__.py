@@ -11,7 +11,8 @@ from pwaopt.identification.base import SwitchedFit, get_method, method_names, re
 from pwaopt.identification.bayesian import bayesian
 from pwaopt.identification.clustering import clustering
 from pwaopt.identification.hmm_em import fit_hmm, hmm_em, hmm_viterbi
-from pwaopt.identification.klinreg import assignment_cost, klinreg
+from pwaopt.identification.assignment import assignment_cost
+from pwaopt.identification.klinreg import klinreg
 from pwaopt.identification.mip import mip
 from pwaopt.identification.multiple_mlp import MultipleMLP
 from pwaopt.identification.online import OnlineSwitchedLS

@@ -49,7 +49,7 @@ import numpy as np
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, RankDeficientError
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.klinreg import _assignment_cost, check_switched_data, one_solution_fit
+from pwaopt.identification.assignment import checked_assignment_cost, check_switched_data, one_solution_fit
 
 __all__ = [
     "MAX_EMBEDDED_ENTRIES",
@@ -350,7 +350,7 @@ def algebraic(
     theta = B[:, 1:] / B[:, :1]
 
     return one_solution_fit(
-        theta, _assignment_cost(Phi, Y, theta), method="algebraic", started=start
+        theta, checked_assignment_cost(Phi, Y, theta), method="algebraic", started=start
     )
 
 

@@ -75,9 +75,9 @@ import numpy as np
 
 from pwaopt._validation import as_generator, check_choice, check_int, check_real
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.klinreg import (
-    _assignment_cost,
-    _data_scale,
+from pwaopt.identification.assignment import (
+    checked_assignment_cost,
+    data_scale,
     alternate_assignments,
     check_switched_data,
     lstsq_per_mode,
@@ -282,13 +282,13 @@ def bayesian(
     else:
         sigma = check_real(noise_std, "noise_std", minimum=0.0, strict=True)
     rng = as_generator(random_state)
-    prior_sd = prior_scale * _data_scale(Phi, Y)
+    prior_sd = prior_scale * data_scale(Phi, Y)
     thetas, costs = [], []
     for _ in range(n_init):
         perm = data_order(Phi, order, rng)
         th, _ = _one_pass(Phi, Y, n_models, perm, n_particles, prior_sd, sigma, kernel_h, estimate, refine, rng)
         thetas.append(th)
-        costs.append(_assignment_cost(Phi, Y, th))
+        costs.append(checked_assignment_cost(Phi, Y, th))
     best = int(np.argmin(costs))
     return one_solution_fit(
         thetas[best], costs[best], method="bayesian", started=start, n_iter=1, start_costs=costs

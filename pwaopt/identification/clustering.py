@@ -64,8 +64,8 @@ from sklearn.neighbors import NearestNeighbors
 from pwaopt._validation import as_generator, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.klinreg import (
-    _lstsq,
+from pwaopt.identification.assignment import (
+    lstsq_with_rank,
     alternate_assignments,
     check_switched_data,
     regressor_positions,
@@ -280,7 +280,7 @@ def clustering(
             ConvergenceWarning,
             stacklevel=2,
         )
-    theta_all, _ = _lstsq(Phi, Y)
+    theta_all, _ = lstsq_with_rank(Phi, Y)
     theta = np.tile(theta_all, (n_models, 1))
     for i in range(n_models):
         idx = np.flatnonzero(labels == i)
@@ -290,9 +290,9 @@ def clustering(
         if weighted:
             lw = feats.log_weight[idx]
             wi = np.exp(lw - lw.max())
-        x, rank = _lstsq(Phi[idx], Y[idx], wi)
+        x, rank = lstsq_with_rank(Phi[idx], Y[idx], wi)
         if rank < d and wi is not None:
-            x, rank = _lstsq(Phi[idx], Y[idx])
+            x, rank = lstsq_with_rank(Phi[idx], Y[idx])
         if rank == d:
             theta[i] = x
     return SwitchedFit(

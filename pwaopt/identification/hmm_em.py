@@ -42,7 +42,7 @@ Numerics and choices:
 * transition probabilities are floored at ``1e-12`` (then renormalised) so
   that no mode becomes unreachable after a start that did not use it;
 * random starts (``init="normal"``): Gaussian parameter vectors scaled to the
-  data as in :func:`pwaopt.identification.klinreg.random_parameters`, the
+  data as in :func:`pwaopt.identification.assignment.random_parameters`, the
   variances the mean of ``min_i e_i(t)^2``, ``A`` and ``pi`` uniform.  One
   such start recovered noiseless PWA system 1 (T = 100) for 20 of 20 seeds
   and the four modes of (2.54) (T = 300) for 16 of 20; starts fitted to d
@@ -63,7 +63,7 @@ from scipy.special import logsumexp
 from pwaopt._validation import as_array, as_generator, check_choice, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.klinreg import _lstsq, check_switched_data, random_parameters
+from pwaopt.identification.assignment import lstsq_with_rank, check_switched_data, random_parameters
 
 __all__ = ["HMMFit", "fit_hmm", "forward_backward", "hmm_em", "hmm_log_emissions", "hmm_viterbi"]
 
@@ -310,7 +310,7 @@ def _em_start(
     for k in range(1, max_iter + 1):
         # M-step
         for i in range(N):
-            x, rank = _lstsq(Phi, Y, gamma[:, i])
+            x, rank = lstsq_with_rank(Phi, Y, gamma[:, i])
             if rank == d:
                 theta[i] = x
         E2 = (Y[:, None] - Phi @ theta.T) ** 2
@@ -362,7 +362,7 @@ def fit_hmm(
     var_floor : float, default 1e-10
         Variances are kept at or above ``var_floor * var(Y)``.
     init : {"normal", "samples"}, default "normal"
-        Random initial parameters (see :func:`pwaopt.identification.klinreg.random_parameters`).
+        Random initial parameters (see :func:`pwaopt.identification.assignment.random_parameters`).
     random_state : None, int or Generator
         Seed of the random starts.
 

@@ -53,8 +53,8 @@ import numpy as np
 from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, SolverError
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.klinreg import (
-    _lstsq,
+from pwaopt.identification.assignment import (
+    lstsq_with_rank,
     assignment_cost,
     check_switched_data,
     one_solution_fit,
@@ -86,7 +86,7 @@ def _quiet_stdout() -> Iterator[None]:
 
 
 def _default_bound(Phi: np.ndarray, Y: np.ndarray) -> float:
-    theta_ls, _ = _lstsq(Phi, Y)
+    theta_ls, _ = lstsq_with_rank(Phi, Y)
     return 10.0 * max(1.0, float(np.max(np.abs(theta_ls))))
 
 
