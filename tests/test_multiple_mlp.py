@@ -457,3 +457,16 @@ def test_bad_early_stopping_parameters(small_data, params, exc):
     X, y = small_data
     with pytest.raises(exc):
         MultipleMLP(epochs=2, early_stopping=True, **params).fit(X, y)
+
+
+def test_jit_leaves_no_temporary_files_and_matches_the_virtual_machine(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (100, 2))
+    y = np.where(X[:, 0] > 0, X[:, 1], -X[:, 1])
+    jit = MultipleMLP(n_networks=2, epochs=3, jit=True, random_state=0).fit(X, y)
+    vm = MultipleMLP(n_networks=2, epochs=3, jit=False, random_state=0).fit(X, y)
+    np.testing.assert_allclose(jit.predict(X), vm.predict(X), rtol=1e-10, atol=1e-12)
+    assert list(tmp_path.iterdir()) == []

@@ -728,20 +728,21 @@ class MultipleMLP(BaseEstimator):
         """The CasADi per-sample update, JIT-compiled if ``jit`` (see :func:`_casadi_step`)."""
         if self.jit:
             # Generated C and shared objects go to a private temporary folder
-            # (CasADi's default is the working directory) and are removed.
-            jit_dir = tempfile.mkdtemp(prefix="pwaopt-jit-")
-            jit_opts = {
-                "jit": True, "compiler": "shell", "jit_name": "mlp_step", "jit_temp_suffix": True,
-                "jit_cleanup": True, "jit_options": {"flags": ["-O2"], "directory": jit_dir + os.sep},
-            }
-            try:
-                return _casadi_step(sizes, n_networks, self.weighting, jit_opts)
-            except RuntimeError as exc:  # no C compiler
-                warnings.warn(
-                    f"CasADi JIT compilation failed ({exc}); using the virtual machine",
-                    UserWarning,
-                    stacklevel=4,
-                )
+            # (CasADi's default is the working directory), removed with it once
+            # the compiled step is loaded (a loaded shared object needs no file).
+            with tempfile.TemporaryDirectory(prefix="pwaopt-jit-") as jit_dir:
+                jit_opts = {
+                    "jit": True, "compiler": "shell", "jit_name": "mlp_step", "jit_temp_suffix": True,
+                    "jit_cleanup": False, "jit_options": {"flags": ["-O2"], "directory": jit_dir + os.sep},
+                }
+                try:
+                    return _casadi_step(sizes, n_networks, self.weighting, jit_opts)
+                except RuntimeError as exc:  # no C compiler
+                    warnings.warn(
+                        f"CasADi JIT compilation failed ({exc}); using the virtual machine",
+                        UserWarning,
+                        stacklevel=4,
+                    )
         return _casadi_step(sizes, n_networks, self.weighting)
 
     def _train_sequential(
