@@ -51,15 +51,12 @@ from sklearn.base import BaseEstimator
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError, NotFittedError
+from pwaopt.identification.weights import ABS_E_FLOOR, log_e2, log_weights, logsumexp, normalized_log_weights
 
 __all__ = ["MultipleMLP"]
 
 logger = logging.getLogger(__name__)
 
-#: ``log e^2`` is floored at this value, i.e. ``e^2`` at 1e-300.
-_LOG_E2_FLOOR = math.log(1e-300)
-#: ``|e|`` is floored at this value (``2 log |e|`` at ``_LOG_E2_FLOOR``).
-_ABS_E_FLOOR = 1e-150
 #: Product weights (2.66) are capped at ``exp(_LOG_W_CAP)`` = 1e300.
 _LOG_W_CAP = math.log(1e300)
 #: Largest argument of ``exp`` that does not overflow.
@@ -87,21 +84,6 @@ def _sigmoid(v: np.ndarray) -> np.ndarray:
     return 0.5 + 0.5 * np.tanh(0.5 * v)
 
 
-def _logsumexp(a: np.ndarray, axis: int | None = None) -> np.ndarray:
-    """``log(sum(exp(a)))`` along ``axis`` (keeping it), shifted by the maximum.
-
-    The arguments are always finite here (``log e^2`` is floored), so the
-    shift never meets ``-inf``.
-    """
-    big = a.max(axis=axis, keepdims=True)
-    return big + np.log(np.exp(a - big).sum(axis=axis, keepdims=True))
-
-
-def _log_e2(E: np.ndarray) -> np.ndarray:
-    """``log e^2`` floored at ``log(1e-300)``; never overflows."""
-    return 2.0 * np.log(np.maximum(np.abs(E), _ABS_E_FLOOR))
-
-
 def _log_weights(E: np.ndarray, weighting: str) -> np.ndarray:
     """Log of the squared weights of (2.66) or (2.67).
 
@@ -118,11 +100,10 @@ def _log_weights(E: np.ndarray, weighting: str) -> np.ndarray:
     -------
     ndarray, same shape as ``E``
     """
-    L = _log_e2(E)
-    logw = L.sum(axis=0, keepdims=True) - L
+    L = log_e2(E)
     if weighting == "normalized":
-        return logw - _logsumexp(logw, axis=0)
-    return np.minimum(logw, _LOG_W_CAP)
+        return normalized_log_weights(L)
+    return np.minimum(log_weights(L), _LOG_W_CAP)
 
 
 def _forward(
@@ -152,8 +133,8 @@ def _weighted_loss(
 ) -> float:
     """Mean over samples of ``1/2 sum_m p_m^2 e_m^2`` (2.64), in the log domain."""
     E = y[None, :] - _forward(weights, biases, X)[0]
-    log_terms = _log_weights(E, weighting) + _log_e2(E)
-    return _safe_exp(math.log(0.5) + _logsumexp(log_terms).item() - math.log(X.shape[0]))
+    log_terms = _log_weights(E, weighting) + log_e2(E)
+    return _safe_exp(math.log(0.5) + logsumexp(log_terms).item() - math.log(X.shape[0]))
 
 
 def _weighted_loss_grad(
@@ -187,8 +168,8 @@ def _weighted_loss_grad(
     E = y[None, :] - out
     if log_p2 is None:
         log_p2 = _log_weights(E, weighting)
-    log_terms = log_p2 + _log_e2(E)
-    loss = _safe_exp(math.log(0.5) + _logsumexp(log_terms).item() - math.log(n))
+    log_terms = log_p2 + log_e2(E)
+    loss = _safe_exp(math.log(0.5) + logsumexp(log_terms).item() - math.log(n))
     delta = np.exp(log_p2) * E  # output local gradient (A.28)
     G = (-delta / n)[:, :, None]  # dLoss / d(output), shape (N, n, 1)
     n_layers = len(weights)
@@ -266,7 +247,7 @@ def _casadi_step(
         out = ca.mtimes(Wt, inputs[-1]) + bias
         nets.append((layers, inputs, y - out))
 
-    L = [2.0 * ca.log(ca.fmax(ca.fabs(e), _ABS_E_FLOOR)) for _, _, e in nets]
+    L = [2.0 * ca.log(ca.fmax(ca.fabs(e), ABS_E_FLOOR)) for _, _, e in nets]
     total = sum(L[1:], L[0])
     logw = [total - l_m for l_m in L]
     if weighting == "normalized":
@@ -859,8 +840,8 @@ class MultipleMLP(BaseEstimator):
         -------
         float
         """
-        L = _log_e2(self._errors(X, y)).sum(axis=1)
-        log_j = math.log(0.5) + _logsumexp(L).item()
+        L = log_e2(self._errors(X, y)).sum(axis=1)
+        log_j = math.log(0.5) + logsumexp(L).item()
         return log_j if log else _safe_exp(log_j)
 
     def to_casadi(self, name: str = "multiple_mlp") -> Any:

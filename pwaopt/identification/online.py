@@ -40,21 +40,15 @@ from sklearn.base import BaseEstimator
 
 from pwaopt._validation import as_array, check_int, check_real, check_same_length
 from pwaopt.exceptions import DataError, NotFittedError
+from pwaopt.identification.weights import log_e2, normalized_weights
 
 __all__ = ["OnlineSwitchedLS", "projection_update"]
-
-_LOG_E2_FLOOR = float(np.log(1e-300))
-
 
 def _weights(e: np.ndarray) -> np.ndarray:
     """Normalised weights ``w_m^2 / sum_j w_j^2`` of (2.60), computed in the log domain."""
     if e.shape[0] == 1:
         return np.ones(1)
-    # log e^2 = 2 log|e|, floored at log(1e-300); no overflow for any finite e
-    log_e2 = np.maximum(2.0 * np.log(np.maximum(np.abs(e), 1e-150)), _LOG_E2_FLOOR)
-    log_w2 = np.sum(log_e2) - log_e2
-    w = np.exp(log_w2 - np.max(log_w2))
-    return w / np.sum(w)
+    return normalized_weights(log_e2(e))
 
 
 def projection_update(
