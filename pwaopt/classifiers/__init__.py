@@ -9,14 +9,23 @@ classifier here follows :class:`Classifier`: ``fit(X, labels, n_classes)``,
 ``linear_scores`` for the polyhedral kinds, and ``to_dict`` / ``from_dict``
 (plain JSON, no pickle).
 
-==============  ===========================================  ==========
-name            estimator                                    regions
-==============  ===========================================  ==========
-``"mlp"``       multilayer perceptron, tanh, logits          nonlinear
-``"svm"``       one-vs-rest RBF support-vector machines      nonlinear
-``"linear-svm"``  one-vs-rest linear SVMs (``LinearSVC``)    polyhedral
-``"logistic"``  multinomial logistic regression              polyhedral
-==============  ===========================================  ==========
+================  =========================================================  ===================
+name              estimator                                                  regions
+================  =========================================================  ===================
+``"mlp"``         multilayer perceptron, tanh, logits                        nonlinear
+``"svm"``         one-vs-rest RBF support-vector machines                    nonlinear
+``"linear-svm"``  one-vs-rest linear SVMs (``LinearSVC``)                    polyhedral, convex
+``"logistic"``    multinomial logistic regression                            polyhedral, convex
+``"rlp"``         multicategory robust LP (Bennett-Mangasarian 1994), HiGHS  polyhedral, convex
+``"pairwise"``    one-vs-one robust LPs, one piece per mode                  polyhedral, convex
+``"polyhedral"``  one-vs-one robust LPs between convex pieces of the modes   unions of polyhedra
+================  =========================================================  ===================
+
+Every kind takes ``fit(X, labels, n_classes, sample_weight=None)``: the
+weight of a sample is what misclassifying it costs
+(:func:`misclassification_costs`); :func:`clean_labels` relabels ambiguous
+samples by their neighbours.  Polyhedral kinds (``is_polyhedral``) give the
+partition as polyhedra through ``regions()``.
 
 Examples
 --------
@@ -32,8 +41,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from pwaopt.classifiers.base import EMPTY_SCORE, FORMAT_VERSION, Classifier
+from pwaopt.classifiers.costs import clean_labels, misclassification_costs
 from pwaopt.classifiers.linear import LinearSVMClassifier, LogisticClassifier
 from pwaopt.classifiers.mlp import MLPClassifier
+from pwaopt.classifiers.polyhedral import PairwiseClassifier, PolyhedralClassifier, RLPClassifier
 from pwaopt.classifiers.svm import SVMClassifier
 from pwaopt.exceptions import ModelFileError
 
@@ -44,10 +55,16 @@ __all__ = [
     "LinearSVMClassifier",
     "LogisticClassifier",
     "MLPClassifier",
+    "PairwiseClassifier",
+    "PolyhedralClassifier",
+    "RLPClassifier",
     "SVMClassifier",
+    "clean_labels",
     "from_dict",
     "get",
+    "misclassification_costs",
     "names",
+    "polyhedral_names",
     "register",
 ]
 
@@ -72,13 +89,26 @@ def register(cls: type[Classifier]) -> type[Classifier]:
     return cls
 
 
-for _cls in (MLPClassifier, SVMClassifier, LinearSVMClassifier, LogisticClassifier):
+for _cls in (
+    MLPClassifier,
+    SVMClassifier,
+    LinearSVMClassifier,
+    LogisticClassifier,
+    RLPClassifier,
+    PairwiseClassifier,
+    PolyhedralClassifier,
+):
     register(_cls)
 
 
 def names() -> tuple[str, ...]:
     """Names of the registered classifiers, sorted."""
     return tuple(sorted(_REGISTRY))
+
+
+def polyhedral_names() -> tuple[str, ...]:
+    """Names of the registered kinds whose regions are polyhedra (``regions()`` works), sorted."""
+    return tuple(k for k in names() if _REGISTRY[k].is_polyhedral)
 
 
 def get(name: str, **params: Any) -> Classifier:

@@ -140,8 +140,14 @@ class Classifier(BaseEstimator, ABC):
     _binary_factor: ClassVar[float] = 1.0
 
     # ------------------------------------------------------------------ fit
-    def fit(self, X: Any, labels: Any, n_classes: int | None = None) -> Classifier:
-        """Fit the classifier to labelled regressors.
+    def fit(
+        self,
+        X: Any,
+        labels: Any,
+        n_classes: int | None = None,
+        sample_weight: Any = None,
+    ) -> Classifier:
+        """Fit the classifier to labelled regressors, optionally cost-weighted.
 
         Parameters
         ----------
@@ -153,6 +159,15 @@ class Classifier(BaseEstimator, ABC):
             Total number of modes.  Required here unless given to the
             constructor (modes without samples cannot be inferred); if both
             are given they must agree.
+        sample_weight : array_like of shape (n_samples,), optional
+            Non-negative cost of misclassifying each sample (cost-sensitive
+            fitting), e.g. :func:`pwaopt.classifiers.misclassification_costs`
+            of the submodels' errors.  Only ratios matter: the weights are
+            scaled to mean 1 over the samples kept, so ``C``/``alpha`` keep
+            their meaning.  Samples of weight 0 are left out of the fit (a
+            mode whose samples all weigh 0 counts as a mode without samples);
+            the standardisation still uses every row of ``X``.  ``None``
+            (default) weighs every sample equally.
 
         Returns
         -------
@@ -163,7 +178,8 @@ class Classifier(BaseEstimator, ABC):
         DataError
             If ``X`` or ``labels`` hold NaN/inf, have the wrong shape or
             different lengths, if ``X`` has no rows, or if a label is not an
-            integer in range.
+            integer in range; if ``sample_weight`` has the wrong shape, NaN,
+            a negative entry, or no positive entry.
         ValueError, TypeError
             If ``n_classes`` is missing, not a positive int or conflicts with
             the constructor's.
@@ -190,6 +206,7 @@ class Classifier(BaseEstimator, ABC):
                 f"got values in {int(y.min())}..{int(y.max())}"
             )
         y = y.astype(np.int64)
+        weight = _check_sample_weight(sample_weight, y.shape[0])
         self._check_hyperparameters()
 
         mean = X.mean(axis=0)
@@ -197,6 +214,10 @@ class Classifier(BaseEstimator, ABC):
         constant = std <= 10.0 * np.finfo(np.float64).eps * np.maximum(np.abs(mean), 1.0)
         scale = np.where(constant, 1.0, std)
         Z = (X - mean) / scale
+        if weight is not None:
+            keep = weight > 0
+            Z, y, weight = Z[keep], y[keep], weight[keep]
+            weight = weight / weight.mean()
         present = np.unique(y)
 
         if present.size == 1:
@@ -205,7 +226,7 @@ class Classifier(BaseEstimator, ABC):
             weights = np.zeros((n_phi, 1))
             bias = np.zeros(1)
         else:
-            estimator, raw_w, raw_b = self._fit_estimator(Z, y, present)
+            estimator, raw_w, raw_b = self._fit_estimator(Z, y, present, weight)
             weights, bias = self._present_scores(raw_w, raw_b, present.size)
 
         full_w = np.zeros((weights.shape[0], n_classes))
@@ -272,10 +293,15 @@ class Classifier(BaseEstimator, ABC):
 
     @abstractmethod
     def _fit_estimator(
-        self, Z: np.ndarray, y: np.ndarray, present: np.ndarray
+        self,
+        Z: np.ndarray,
+        y: np.ndarray,
+        present: np.ndarray,
+        sample_weight: np.ndarray | None = None,
     ) -> tuple[Any, np.ndarray, np.ndarray]:
         """Fit on standardised ``Z`` with >= 2 modes present.
 
+        ``sample_weight`` is ``None`` (equal weights) or positive with mean 1.
         Sets the kind's feature-map attributes and returns the estimator and
         the raw final layer ``(W, b)``: one column per present mode, or a
         single column with two present modes.
@@ -435,8 +461,21 @@ class Classifier(BaseEstimator, ABC):
         b = self.score_bias_ - (self.mean_ / self.scale_) @ weights
         return W, b
 
-    def regions(self) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    def regions(
+        self, *, bounds: Any = None, reduce: bool = True
+    ) -> list[list[tuple[np.ndarray, np.ndarray]]]:
         """The partition as unions of polyhedra, in the original coordinates.
+
+        Parameters
+        ----------
+        bounds : (lo, hi), optional
+            A box ``lo <= x <= hi`` (arrays of shape (n_features_in_,), or
+            scalars) intersected with every piece, e.g. the range of the
+            data for a MILP's big-M constants; ``None`` (default) is the
+            whole space.
+        reduce : bool, default True
+            Remove redundant rows (one small HiGHS LP per row) and pieces
+            without interior.  ``False`` returns the rows as constructed.
 
         Returns
         -------
@@ -470,9 +509,9 @@ class Classifier(BaseEstimator, ABC):
             Before :meth:`fit`.
         """
         if not self.is_polyhedral:
-            from pwaopt.classifiers import names, get
+            from pwaopt.classifiers import polyhedral_names
 
-            poly = [k for k in names() if get(k).is_polyhedral]
+            poly = polyhedral_names()
             raise TypeError(
                 f"regions() needs a polyhedral classifier; the regions of a {self.kind!r} "
                 f"classifier are not polyhedra. Use one of {', '.join(map(repr, poly))}"
@@ -480,15 +519,32 @@ class Classifier(BaseEstimator, ABC):
         self._check_fitted()
         if not self.is_linear:  # pragma: no cover - polyhedral subclasses override
             raise NotImplementedError(f"{type(self).__name__} must implement regions()")
+        box = self._box_rows(bounds)
         W, b = self.linear_scores()
         present = [int(k) for k in self.present_classes_]
         out: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(self.n_classes_)]
         for i in present:
             others = [j for j in present if j != i]
-            H = W[others] - W[i]
-            h = b[i] - b[others]
-            out[i] = [(H.reshape(len(others), W.shape[1]), h.reshape(len(others)))]
+            H = np.vstack([(W[others] - W[i]).reshape(len(others), W.shape[1]), box[0]])
+            h = np.concatenate([(b[i] - b[others]).reshape(len(others)), box[1]])
+            piece = finish_piece(H, h, self.mean_, self.scale_, reduce)
+            out[i] = [] if piece is None else [piece]
         return out
+
+    def _box_rows(self, bounds: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Rows ``H x <= h`` of the box ``bounds = (lo, hi)`` (none for ``None``)."""
+        n = self.n_features_in_
+        if bounds is None:
+            return np.zeros((0, n)), np.zeros(0)
+        if not isinstance(bounds, (tuple, list)) or len(bounds) != 2:
+            raise TypeError(f"bounds must be a pair (lo, hi), got {type(bounds).__name__}")
+        lo = np.broadcast_to(as_array(bounds[0], "bounds[0]", ndim=(0, 1), allow_nonfinite=True), (n,))
+        hi = np.broadcast_to(as_array(bounds[1], "bounds[1]", ndim=(0, 1), allow_nonfinite=True), (n,))
+        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+            raise DataError(f"bounds must satisfy lo <= hi without NaN, got lo={lo}, hi={hi}")
+        eye = np.eye(n)
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        return np.vstack([eye[up], -eye[dn]]), np.concatenate([hi[up], -lo[dn]])
 
     # -------------------------------------------------------- serialisation
     def to_dict(self) -> dict[str, Any]:
@@ -654,3 +710,43 @@ def decode_real(d: Mapping[str, Any], key: str, *, positive: bool = False) -> fl
     if positive and value <= 0:
         raise ModelFileError(f"{key!r} must be positive, got {value!r}")
     return float(value)
+
+
+# ------------------------------------------------------------ weights, pieces
+def _check_sample_weight(sample_weight: Any, n: int) -> np.ndarray | None:
+    """``sample_weight`` as a checked float array of length ``n`` (or ``None``)."""
+    if sample_weight is None:
+        return None
+    w = as_array(sample_weight, "sample_weight", ndim=1)
+    if w.shape[0] != n:
+        raise DataError(
+            f"sample_weight must have one entry per sample ({n},), got shape {w.shape}"
+        )
+    if np.any(w < 0):
+        raise DataError(
+            f"sample_weight must be non-negative (a misclassification cost), got minimum {w.min():g}"
+        )
+    if not np.any(w > 0):
+        raise DataError("sample_weight must have at least one positive entry")
+    return w
+
+
+def finish_piece(
+    H: np.ndarray, h: np.ndarray, mean: np.ndarray, scale: np.ndarray, reduce: bool
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A piece ``H x <= h`` in original coordinates, optionally reduced.
+
+    The LPs run in standardised coordinates ``z = (x - mean) / scale`` (rows
+    ``H diag(scale) z <= h - H mean``), where they are well scaled.  Returns
+    ``None`` if ``reduce`` and the piece has no interior.
+    """
+    if not reduce:
+        return H.copy(), h.copy()
+    from pwaopt.classifiers._lp import INTERIOR_TOL, interior_radius, reduce_rows
+
+    Hz = H * scale
+    hz = h - H @ mean
+    if interior_radius(Hz, hz) <= INTERIOR_TOL:
+        return None
+    Hz, hz = reduce_rows(Hz, hz)
+    return Hz / scale, hz + (Hz / scale) @ mean

@@ -52,14 +52,18 @@ class LinearClassifier(Classifier):
         return n_features
 
     def _fit_estimator(
-        self, Z: np.ndarray, y: np.ndarray, present: np.ndarray
+        self,
+        Z: np.ndarray,
+        y: np.ndarray,
+        present: np.ndarray,
+        sample_weight: np.ndarray | None = None,
     ) -> tuple[Any, np.ndarray, np.ndarray]:
         est = self._estimator(
             C=self.C,
             max_iter=self.max_iter,
             tol=self.tol,
             random_state=sklearn_seed(self.random_state),
-        ).fit(Z, y)
+        ).fit(Z, y, sample_weight=sample_weight)
         return est, np.asarray(est.coef_, dtype=np.float64).T, est.intercept_
 
 

@@ -16,10 +16,17 @@ Defaults (kept here, in one place):
 * ``max_iter=2000``, ``alpha=1e-4`` (L2 penalty, scikit-learn's default).
 
 The scores are the pre-softmax logits (centred, see :mod:`pwaopt.classifiers.base`).
+
+Cost-sensitive fitting (``fit(..., sample_weight=w)``) passes the weights to
+scikit-learn's ``MLPClassifier.fit``, which takes them from scikit-learn 1.7 on
+(the weighted mean of the log-loss); with an older scikit-learn the network is
+trained on a weighted bootstrap resample drawn with ``random_state``
+(:func:`weighted_resample`), whose expected loss is the same.
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -46,6 +53,29 @@ DEFAULT_ACTIVATION: str = "tanh"
 DEFAULT_SOLVER: str = "lbfgs"
 DEFAULT_ALPHA: float = 1e-4
 DEFAULT_MAX_ITER: int = 2000
+
+#: Whether this scikit-learn's ``MLPClassifier.fit`` takes ``sample_weight`` (1.7 and later).
+_SK_MLP_WEIGHTS: bool = "sample_weight" in inspect.signature(_SkMLPClassifier.fit).parameters
+
+
+def weighted_resample(
+    Z: np.ndarray, y: np.ndarray, weight: np.ndarray, random_state: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bootstrap resample of ``(Z, y)``, sample ``t`` drawn with probability ``weight_t / sum``.
+
+    The fallback of cost-sensitive fitting for estimators without
+    ``sample_weight``: the expected weighted loss of the resample equals the
+    weighted loss of the data.  Deterministic for an int ``random_state``.
+    Every mode present in ``y`` keeps at least one sample (its heaviest), so
+    the fitted classifier has the same score columns.
+    """
+    rng = np.random.default_rng(sklearn_seed(random_state))
+    idx = rng.choice(Z.shape[0], size=Z.shape[0], p=weight / weight.sum())
+    missing = np.setdiff1d(np.unique(y), np.unique(y[idx]))
+    extra = [int(np.flatnonzero(y == k)[np.argmax(weight[y == k])]) for k in missing]
+    idx = np.concatenate([idx, np.asarray(extra, dtype=np.int64)])
+    return Z[idx], y[idx]
+
 
 #: Hidden-layer activations implemented in numpy and CasADi.
 ACTIVATIONS: tuple[str, ...] = ("tanh", "relu", "logistic", "identity")
@@ -136,7 +166,11 @@ class MLPClassifier(Classifier):
         check_choice(self.activation, "activation", ACTIVATIONS)
 
     def _fit_estimator(
-        self, Z: np.ndarray, y: np.ndarray, present: np.ndarray
+        self,
+        Z: np.ndarray,
+        y: np.ndarray,
+        present: np.ndarray,
+        sample_weight: np.ndarray | None = None,
     ) -> tuple[Any, np.ndarray, np.ndarray]:
         est = _SkMLPClassifier(
             hidden_layer_sizes=tuple(self.hidden_layer_sizes),
@@ -146,7 +180,13 @@ class MLPClassifier(Classifier):
             max_iter=self.max_iter,
             random_state=sklearn_seed(self.random_state),
         )
-        est.fit(Z, y)
+        if sample_weight is None:
+            est.fit(Z, y)
+        elif _SK_MLP_WEIGHTS:
+            est.fit(Z, y, sample_weight=sample_weight)
+        else:  # scikit-learn < 1.7: weighted bootstrap resample of the same size
+            Zr, yr = weighted_resample(Z, y, sample_weight, self.random_state)
+            est.fit(Zr, yr)
         self.activation_ = self.activation
         self.hidden_weights_ = [np.array(w, dtype=np.float64) for w in est.coefs_[:-1]]
         self.hidden_biases_ = [np.array(b, dtype=np.float64) for b in est.intercepts_[:-1]]

@@ -24,6 +24,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+import sklearn
 from scipy.spatial.distance import cdist
 from sklearn.multiclass import OneVsRestClassifier
 from sklearn.svm import SVC
@@ -101,19 +102,29 @@ class SVMClassifier(Classifier):
         return check_real(self.gamma, "gamma", minimum=0.0, strict=True)
 
     def _fit_estimator(
-        self, Z: np.ndarray, y: np.ndarray, present: np.ndarray
+        self,
+        Z: np.ndarray,
+        y: np.ndarray,
+        present: np.ndarray,
+        sample_weight: np.ndarray | None = None,
     ) -> tuple[Any, np.ndarray, np.ndarray]:
         gamma = self._resolve_gamma(Z)
-        est = OneVsRestClassifier(
-            SVC(
-                kernel="rbf",
-                C=self.C,
-                gamma=gamma,
-                tol=self.tol,
-                random_state=sklearn_seed(self.random_state),
-            )
+        svc = SVC(
+            kernel="rbf",
+            C=self.C,
+            gamma=gamma,
+            tol=self.tol,
+            random_state=sklearn_seed(self.random_state),
         )
-        est.fit(Z, y)
+        if sample_weight is None:
+            est = OneVsRestClassifier(svc).fit(Z, y)
+        else:
+            # OneVsRestClassifier passes sample_weight on only through metadata
+            # routing; config_context enables it for this call alone (thread-local,
+            # restored on exit), so no global scikit-learn setting changes.
+            with sklearn.config_context(enable_metadata_routing=True):
+                est = OneVsRestClassifier(svc.set_fit_request(sample_weight=True))
+                est.fit(Z, y, sample_weight=sample_weight)
         machines = est.estimators_
         idx = np.unique(np.concatenate([m.support_ for m in machines]))
         coef = np.zeros((idx.size, len(machines)))

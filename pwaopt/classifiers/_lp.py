@@ -1,0 +1,266 @@
+"""Linear programs of the polyhedral classifiers, solved by HiGHS (``scipy.optimize.linprog``).
+
+* :func:`multicategory_rlp`: the multicategory robust linear program of
+  Bennett and Mangasarian (1994), with per-sample costs and an L1 penalty.
+* :func:`binary_rlp`: the two-set robust linear program of Bennett and
+  Mangasarian (1992), the building block of pairwise separation.
+* :func:`interior_radius`, :func:`max_linear`, :func:`reduce_rows`: small
+  LPs on polyhedra ``{z : H z <= h}`` used to build and simplify regions.
+
+All constraint matrices are assembled as ``scipy.sparse`` matrices: the
+fitting LPs have one row per (sample, competing class) and a few nonzeros per
+row, so thousands of samples are solved in well under a second.
+
+References
+----------
+K. P. Bennett and O. L. Mangasarian, "Robust linear programming
+discrimination of two linearly inseparable sets", *Optimization Methods and
+Software* 1 (1992) 23-34.
+
+K. P. Bennett and O. L. Mangasarian, "Multicategory discrimination via linear
+programming", *Optimization Methods and Software* 3 (1994) 27-39.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+
+from pwaopt.exceptions import SolverError
+
+__all__ = [
+    "binary_rlp",
+    "chebyshev",
+    "interior_radius",
+    "max_linear",
+    "multicategory_rlp",
+    "reduce_rows",
+]
+
+#: Radius (in the coordinates of the LP) below which a polyhedron counts as
+#: having no interior (a boundary or an empty set).
+INTERIOR_TOL: float = 1e-7
+
+
+def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, **eq: Any) -> Any:
+    return linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs", **eq)
+
+
+def _checked(res: Any, what: str) -> np.ndarray:
+    if res.status != 0 or res.x is None:
+        raise SolverError(f"HiGHS failed on the {what} LP (status {res.status}): {res.message}")
+    return np.asarray(res.x, dtype=np.float64)
+
+
+def _rlp_dual(
+    G: sp.csr_matrix, B: sp.csr_matrix, cost: np.ndarray, alpha: float, what: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Solve a robust LP through its dual; return the primal ``(w, b)``.
+
+    The primal is ``min cost^T e + alpha ||w||_1`` subject to
+    ``G^T w + B^T b >= 1 - e``, ``e >= 0`` (one column of ``G`` and ``B`` per
+    margin constraint).  Its dual,
+
+        max 1^T lam   s.t.   ||G lam||_inf <= alpha,   B lam = 0,   0 <= lam <= cost,
+
+    has one variable per margin constraint but only ``2 dim(w) + dim(b)``
+    rows, and dual simplex solves it an order of magnitude faster than the
+    primal when many samples violate their margins (measured: 0.7 s against
+    10 s for 4000 samples, 8 classes, d = 4, 10 % wrong labels).  The primal
+    solution is read from the constraint marginals (HiGHS returns an optimal
+    primal-dual pair): ``w = mu_lower - mu_upper``, ``b = -nu``.
+    """
+    n_w = G.shape[0]
+    A_ub = sp.vstack([G, -G], format="csr")
+    b_ub = np.full(2 * n_w, float(alpha))
+    bounds = np.column_stack([np.zeros(cost.shape[0]), cost])
+    res = _solve(-np.ones(cost.shape[0]), A_ub, b_ub, bounds, A_eq=B, b_eq=np.zeros(B.shape[0]))
+    _checked(res, what)
+    mu = np.asarray(res.ineqlin.marginals, dtype=np.float64)
+    w = mu[n_w:] - mu[:n_w]
+    b = -np.asarray(res.eqlin.marginals, dtype=np.float64)
+    return w, b
+
+
+def multicategory_rlp(
+    Z: np.ndarray, y: np.ndarray, n_classes: int, cost: np.ndarray, alpha: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Multicategory robust LP: affine scores ``s_k(z) = z @ W[:, k] + b[k]``.
+
+    Solves (Bennett and Mangasarian 1994, with sample costs ``c_t`` and an L1
+    penalty on the weights)::
+
+        min   sum_t c_t sum_{j != y_t} e_tj  +  alpha * sum_k ||w_k||_1
+        s.t.  (w_{y_t} - w_j)^T z_t + b_{y_t} - b_j >= 1 - e_tj,   e_tj >= 0,
+
+    through its dual (see :func:`_rlp_dual`).  On data that argmax-affine
+    scores separate, every solution has zero error terms; the penalty then
+    picks the one of widest L-infinity margin.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (T, d)
+        Standardised samples.
+    y : ndarray of int, shape (T,)
+        Class of each sample, in ``0 .. n_classes - 1``.
+    n_classes : int
+        Number of classes K >= 2.
+    cost : ndarray of shape (T,)
+        Non-negative cost of each sample's error terms.
+    alpha : float
+        L1 penalty (>= 0).
+
+    Returns
+    -------
+    W : ndarray of shape (d, K)
+    b : ndarray of shape (K,)
+
+    Raises
+    ------
+    SolverError
+        If HiGHS does not report an optimal solution.
+    """
+    T, d = Z.shape
+    K = n_classes
+    # one margin constraint per (sample t, class j != y_t)
+    t_idx = np.repeat(np.arange(T), K - 1)
+    rank = np.tile(np.arange(K - 1), T)
+    i_idx = y[t_idx]
+    j_idx = rank + (rank >= i_idx)  # the K-1 classes other than y_t, increasing
+    n = T * (K - 1)
+    r = np.arange(n)
+    zt = Z[t_idx]
+    G = sp.csr_matrix(
+        (
+            np.concatenate([zt.ravel(), -zt.ravel()]),
+            (
+                np.concatenate(
+                    [(i_idx[:, None] * d + np.arange(d)).ravel(), (j_idx[:, None] * d + np.arange(d)).ravel()]
+                ),
+                np.concatenate([np.repeat(r, d), np.repeat(r, d)]),
+            ),
+        ),
+        shape=(K * d, n),
+    )
+    B = sp.csr_matrix(
+        (np.concatenate([np.ones(n), -np.ones(n)]), (np.concatenate([i_idx, j_idx]), np.concatenate([r, r]))),
+        shape=(K, n),
+    )
+    w, b = _rlp_dual(G, B, np.repeat(cost, K - 1), alpha, "multicategory RLP")
+    return w.reshape(K, d).T, b
+
+
+def binary_rlp(
+    Z: np.ndarray, sign: np.ndarray, cost: np.ndarray, alpha: float
+) -> tuple[np.ndarray, float]:
+    """Robust LP separating two sets: ``a^T z + beta`` positive on ``sign = +1``.
+
+    Solves (Bennett and Mangasarian 1992, with sample costs and an L1
+    penalty), through its dual::
+
+        min   sum_t c_t e_t + alpha * ||a||_1
+        s.t.  sign_t (a^T z_t + beta) >= 1 - e_t,   e_t >= 0.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (m, d)
+    sign : ndarray of shape (m,), entries +1 or -1
+    cost : ndarray of shape (m,), non-negative
+    alpha : float, >= 0
+
+    Returns
+    -------
+    a : ndarray of shape (d,)
+    beta : float
+
+    Raises
+    ------
+    SolverError
+        If HiGHS does not report an optimal solution.
+    """
+    m, d = Z.shape
+    G = sp.csr_matrix((sign[:, None] * Z).T)
+    B = sp.csr_matrix(sign.astype(np.float64)[None, :])
+    a, beta = _rlp_dual(G, B, cost, alpha, "pairwise RLP")
+    return a, float(beta[0])
+
+
+# ------------------------------------------------------------ polyhedra
+def chebyshev(H: np.ndarray, h: np.ndarray, cap: float = 1.0) -> tuple[float, np.ndarray | None]:
+    """Largest ball in ``{z : H z <= h}``: radius (capped at ``cap``) and centre.
+
+    Returns ``(0.0, None)`` for an empty polyhedron; rows with a zero normal
+    count as ``0 <= h_k``.  Without rows the centre is the origin.
+    """
+    d = H.shape[1]
+    norms = np.linalg.norm(H, axis=1)
+    zero = norms == 0
+    if np.any(h[zero] < 0):
+        return 0.0, None
+    H, h, norms = H[~zero], h[~zero], norms[~zero]
+    if H.shape[0] == 0:
+        return cap, np.zeros(d)
+    c = np.zeros(d + 1)
+    c[-1] = -1.0
+    bounds = np.array([[-np.inf, np.inf]] * d + [[-np.inf, cap]])
+    res = _solve(c, np.column_stack([H, norms]), h, bounds)
+    if res.status == 2:  # infeasible
+        return 0.0, None
+    x = _checked(res, "Chebyshev-ball")
+    return max(float(x[-1]), 0.0), x[:d]
+
+
+def interior_radius(H: np.ndarray, h: np.ndarray, cap: float = 1.0) -> float:
+    """Radius of the largest ball in ``{z : H z <= h}``, capped at ``cap`` (0 if empty)."""
+    return chebyshev(H, h, cap)[0]
+
+
+def max_linear(g: np.ndarray, H: np.ndarray, h: np.ndarray) -> float:
+    """``max g^T z`` over ``{z : H z <= h}``: ``inf`` if unbounded, ``-inf`` if empty."""
+    d = g.shape[0]
+    bounds = np.array([[-np.inf, np.inf]] * d)
+    if H.shape[0] == 0:
+        return 0.0 if not np.any(g) else np.inf
+    res = _solve(-g, H, h, bounds)
+    if res.status == 2:
+        return -np.inf
+    if res.status == 3:
+        return np.inf
+    x = _checked(res, "support-function")
+    return float(g @ x)
+
+
+def reduce_rows(H: np.ndarray, h: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the redundant rows of ``H z <= h`` (one LP per row), keeping the polyhedron.
+
+    Duplicate rows (equal after scaling to unit normal) are merged first; a
+    row is redundant when the others imply it, i.e. ``max H_k z`` over the
+    other rows (and ``H_k z <= h_k + 1``) does not exceed ``h_k + tol``.
+    """
+    if H.shape[0] <= 1:
+        return H, h
+    norms = np.linalg.norm(H, axis=1)
+    keep = norms > 0
+    H, h, norms = H[keep], h[keep], norms[keep]
+    Hn, hn = H / norms[:, None], h / norms
+    # merge duplicates: keep the tightest of rows with the same unit normal
+    _, inv = np.unique(np.round(Hn, 12), axis=0, return_inverse=True)
+    inv = inv.ravel()
+    best: dict[int, int] = {}
+    for k, g in enumerate(inv):
+        if g not in best or hn[k] < hn[best[g]]:
+            best[g] = k
+    idx = sorted(best.values())
+    H, h, Hn, hn = H[idx], h[idx], Hn[idx], hn[idx]
+    alive = np.ones(len(idx), dtype=bool)
+    for k in range(len(idx)):
+        others = alive.copy()
+        others[k] = False
+        A = np.vstack([Hn[others], Hn[k]])
+        b = np.concatenate([hn[others], [hn[k] + 1.0]])
+        if max_linear(Hn[k], A, b) <= hn[k] + tol:
+            alive[k] = False
+    return H[alive], h[alive]

@@ -1,0 +1,194 @@
+"""Cost-sensitive region fitting: misclassification costs and label cleaning.
+
+The labels of the region step are the submodels with the smallest error
+(thesis section 3.4).  Where two submodels predict almost the same output a
+sample's label says little, and misclassifying it costs little: what matters
+for the hard PWARX model is the prediction error caused by a wrong region.
+:func:`misclassification_costs` turns the per-model errors into that cost,
+to be passed as ``sample_weight`` to any classifier's ``fit``;
+:func:`clean_labels` relabels ambiguous samples by their neighbours.
+
+Examples
+--------
+>>> E = Y[:, None] - Phi @ theta.T               # (T, N) errors of every submodel
+>>> labels = np.argmin(E**2, axis=1)
+>>> cost = misclassification_costs(E)
+>>> labels = clean_labels(X, labels, cost)
+>>> clf = classifiers.get("pairwise").fit(X, labels, N, sample_weight=cost)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from sklearn.neighbors import NearestNeighbors
+
+from pwaopt._validation import as_array, check_int, check_real
+from pwaopt.exceptions import DataError
+
+__all__ = ["clean_labels", "misclassification_costs"]
+
+#: Default ambiguity threshold of :func:`clean_labels`, relative to the median cost.
+DEFAULT_AMBIGUITY: float = 0.05
+#: Default number of neighbours of :func:`clean_labels`.
+DEFAULT_NEIGHBORS: int = 10
+
+
+def misclassification_costs(
+    E: Any, *, squared: bool = False, per_mode: bool = False
+) -> np.ndarray:
+    """Cost of assigning each sample to the wrong region.
+
+    With ``e_j(t)`` the error of submodel ``j`` at sample ``t`` and
+    ``e_(1)^2 <= e_(2)^2`` its two smallest squared errors, the cost of a
+    sample is ``c_t = e_(2)(t)^2 - e_(1)(t)^2``: the least increase of the
+    squared one-step prediction error if the partition sends ``t`` to any
+    other submodel than its best.  Samples where two submodels agree (the
+    intersection of their hyperplanes, e.g. the boundary of a continuous PWA
+    map) cost nothing and do not steer the partition.
+
+    Parameters
+    ----------
+    E : array_like of shape (T, N)
+        Errors ``y(t) - phi(t)^T theta_j`` of every submodel ``j`` (any sign),
+        or their squares with ``squared=True``.  ``N >= 2``.
+    squared : bool, default False
+        Whether ``E`` already holds squared (non-negative) errors.
+    per_mode : bool, default False
+        Return the full matrix ``C[t, j] = e_j(t)^2 - min_k e_k(t)^2`` (the
+        cost of sending ``t`` to submodel ``j``; zero at the best one)
+        instead of the gap to the second best.
+
+    Returns
+    -------
+    ndarray of shape (T,) (or (T, N) with ``per_mode``)
+        Non-negative costs, in the squared units of the output.
+
+    Raises
+    ------
+    DataError
+        If ``E`` is not 2-D with at least two columns, holds NaN/inf, or is
+        negative with ``squared=True``.
+
+    References
+    ----------
+    The cost-sensitive view follows the weighting of samples by their
+    classification confidence in G. Ferrari-Trecate, M. Muselli, D. Liberati
+    and M. Morari, "A clustering technique for the identification of
+    piecewise affine systems", *Automatica* 39 (2003) 205-217 (thesis ref.
+    [20]), and the region step of A. Bemporad, "A piecewise linear regression
+    and classification algorithm with application to learning and model
+    predictive control of hybrid systems", *IEEE TAC* 68 (2023) (PARC),
+    which fits the partition to the prediction error rather than to labels.
+    """
+    E = as_array(E, "E", ndim=2)
+    if E.shape[1] < 2:
+        raise DataError(
+            f"E must hold the errors of at least 2 submodels (T, N >= 2), got shape {E.shape}"
+        )
+    if squared:
+        if np.any(E < 0):
+            raise DataError("E holds negative entries but squared=True (squared errors are >= 0)")
+        S = E
+    else:
+        S = E * E
+    best = S.min(axis=1)
+    if per_mode:
+        return S - best[:, None]
+    second = np.partition(S, 1, axis=1)[:, 1]
+    return second - best
+
+
+def clean_labels(
+    X: Any,
+    labels: Any,
+    costs: Any,
+    *,
+    n_neighbors: int = DEFAULT_NEIGHBORS,
+    threshold: float | None = None,
+    ambiguity: float = DEFAULT_AMBIGUITY,
+) -> np.ndarray:
+    """Relabel ambiguous samples by the cost-weighted vote of their neighbours.
+
+    A sample is *ambiguous* when its misclassification cost is at most the
+    threshold (two submodels explain it about equally well, so its label is
+    decided by noise).  Ferrari-Trecate et al. (2003) attribute such points,
+    which are consistent with several submodels, through their neighbourhood
+    in the regressor space; here each ambiguous sample takes the label with
+    the largest total cost among its ``n_neighbors`` nearest samples
+    (standardised Euclidean distance, the sample itself excluded): confident
+    neighbours outvote other ambiguous ones.  Votes use the original labels
+    (one pass, independent of the sample order).  Unambiguous samples keep
+    their label.
+
+    Parameters
+    ----------
+    X : array_like of shape (T, n)
+        Regressors (the classifier's input).
+    labels : array_like of int, shape (T,)
+        Labels to clean (e.g. the best submodel of each sample).
+    costs : array_like of shape (T,)
+        Non-negative misclassification costs (:func:`misclassification_costs`).
+    n_neighbors : int, default 10
+        Neighbours consulted per ambiguous sample.
+    threshold : float, optional
+        Absolute cost at or below which a sample is ambiguous; by default
+        ``ambiguity * median(costs)``.
+    ambiguity : float, default 0.05
+        Relative threshold used when ``threshold`` is None.
+
+    Returns
+    -------
+    ndarray of int64, shape (T,)
+        The cleaned labels (a new array; the inputs are not modified).
+
+    Raises
+    ------
+    DataError
+        On NaN/inf, wrong shapes or lengths, non-integer labels, negative costs.
+    ValueError, TypeError
+        On a bad ``n_neighbors``, ``threshold`` or ``ambiguity``.
+
+    References
+    ----------
+    G. Ferrari-Trecate, M. Muselli, D. Liberati and M. Morari, "A clustering
+    technique for the identification of piecewise affine systems",
+    *Automatica* 39 (2003) 205-217 (thesis ref. [20]).
+    """
+    X = as_array(X, "X", ndim=2, min_rows=1)
+    y = as_array(labels, "labels", ndim=1)
+    c = as_array(costs, "costs", ndim=1)
+    if y.shape[0] != X.shape[0] or c.shape[0] != X.shape[0]:
+        raise DataError(
+            f"X, labels and costs must have the same number of rows, got {X.shape[0]}, "
+            f"{y.shape[0]} and {c.shape[0]}"
+        )
+    if not np.all(y == np.round(y)) or np.any(y < 0):
+        raise DataError("labels must be non-negative integers (mode indices)")
+    if np.any(c < 0):
+        raise DataError(f"costs must be non-negative, got minimum {c.min():g}")
+    k = check_int(n_neighbors, "n_neighbors", minimum=1)
+    if threshold is None:
+        amb = check_real(ambiguity, "ambiguity", minimum=0.0)
+        thr = amb * float(np.median(c))
+    else:
+        thr = check_real(threshold, "threshold", minimum=0.0)
+    y = y.astype(np.int64)
+    out = y.copy()
+    ambiguous = np.flatnonzero(c <= thr)
+    T = X.shape[0]
+    if ambiguous.size == 0 or T < 2:
+        return out
+    std = X.std(axis=0)
+    Z = (X - X.mean(axis=0)) / np.where(std > 0, std, 1.0)
+    k = min(k, T - 1)
+    nn = NearestNeighbors(n_neighbors=k + 1).fit(Z)
+    _, idx = nn.kneighbors(Z[ambiguous])
+    n_lab = int(y.max()) + 1
+    for row, t in enumerate(ambiguous):
+        nb = idx[row][idx[row] != t][:k]
+        votes = np.bincount(y[nb], weights=c[nb], minlength=n_lab)
+        if votes.max() > 0:
+            out[t] = int(np.argmax(votes))
+    return out

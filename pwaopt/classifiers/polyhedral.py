@@ -1,0 +1,778 @@
+"""Polyhedral region estimators by linear programming (``"rlp"``, ``"pairwise"``, ``"polyhedral"``).
+
+Each estimator gives a partition of the regressor space into polyhedra
+``{x : H x <= h}`` (:meth:`~pwaopt.classifiers.Classifier.regions`), fitted by
+robust linear programs solved by HiGHS (:mod:`pwaopt.classifiers._lp`), with
+per-sample misclassification costs (``sample_weight``).
+
+``"rlp"``
+    Multicategory robust linear programming (Bennett and Mangasarian 1994),
+    the region step of the clustering procedure of Ferrari-Trecate et al.
+    (2003, thesis ref. [20]): affine scores ``s_i(x) = w_i^T x + b_i``, region
+    ``i`` where ``s_i`` is largest.  One convex polyhedron per mode, but only
+    partitions that an argmax of affine functions can draw (a "T-junction",
+    where one boundary ends on another, is not one of them).
+``"pairwise"``
+    One-vs-one separation: for every pair of modes ``(i, j)`` a robust LP
+    (Bennett and Mangasarian 1992) gives a hyperplane ``h_ij(x) = 0`` from the
+    samples of ``i`` and ``j`` alone, so a mode adjacent to several others
+    gets each boundary independently and any partition into convex polyhedra
+    separable pair by pair is represented exactly.
+``"polyhedral"``
+    Pairwise separation of *pieces*: the samples of a mode are split into
+    several convex pieces (2-means splits of the piece that loses most
+    weighted training error, kept while each split reduces the error) and
+    pieces of different modes are separated pair by pair, so a mode may be a
+    non-convex union of polyhedra (the same dynamics on both sides of a dead
+    zone).  ``"pairwise"`` is its special case with one piece per mode.
+
+Scores, gaps and regions
+------------------------
+For pieces ``p`` (of mode ``m(p)``) and ``q`` of different modes, ``h_pq(z) =
+n_pq^T z + o_pq`` is the signed Euclidean distance of the standardised
+regressor ``z = (x - mean) / scale`` to their separating hyperplane, positive on
+``p``'s side (``h_qp = -h_pq``).  The *core* of a piece, ``{h_pq >= 0 for every
+q of another mode}``, is where it wins against every piece of every other
+mode; cores of different modes never overlap.  A point in no core lies in a
+*gap* (the pairwise hyperplanes leave a cell that no mode wins outright).
+Every point, gap or not, is assigned by the decision DAG of Platt et al.
+(2000): list the pieces by mode; while the list holds more than one mode,
+compare its first and last piece (they are of different modes) by their
+hyperplane and drop the loser.  A piece is never dropped inside its core, so
+the core rule is kept exactly, and the gaps get a deterministic, documented
+assignment.  The paths of the DAG cut the space into disjoint convex cells
+(*leaves*, at most ``2^(n_pieces - 1)``, in practice far fewer: only
+non-empty cells are kept, found by HiGHS feasibility LPs at fit time, with
+their redundant rows removed).  :meth:`PairwiseClassifier.regions` returns,
+for every mode, its leaves: a partition of the whole space into polyhedra.
+
+The score of mode ``i`` is ``S_i = max(max_{p in i} sigma_p, max_{l in i}
+tau_l)``, with ``sigma_p = min_q h_pq`` (the depth of ``z`` in the core of
+``p``) and ``tau_l`` the smallest signed distance to the rows of leaf ``l``:
+exactly one leaf has ``tau > 0`` at a point not on a boundary, and no other
+mode has a positive ``sigma`` there, so ``argmax_i S_i`` is the DAG's mode.
+The scores are centred over the trained modes like every classifier's, and
+the CasADi graph is made of ``fmin``/``fmax`` of affine functions, so Method
+IV's constraint ``S_s(x) - S_j(x) >= margin`` is available (non-smooth on the
+kinks; positive margins keep ``x`` inside the region by about that
+standardised distance).
+
+References
+----------
+K. P. Bennett and O. L. Mangasarian, "Robust linear programming
+discrimination of two linearly inseparable sets", *Optimization Methods and
+Software* 1 (1992) 23-34.
+
+K. P. Bennett and O. L. Mangasarian, "Multicategory discrimination via linear
+programming", *Optimization Methods and Software* 3 (1994) 27-39.
+
+G. Ferrari-Trecate, M. Muselli, D. Liberati and M. Morari, "A clustering
+technique for the identification of piecewise affine systems", *Automatica*
+39 (2003) 205-217.
+
+J. C. Platt, N. Cristianini and J. Shawe-Taylor, "Large margin DAGs for
+multiclass classification", *Advances in Neural Information Processing
+Systems* 12 (2000) 547-553.
+
+O. L. Mangasarian, "Multisurface method of pattern separation", *IEEE Trans.
+Information Theory* 14 (1968) 801-807 (several hyperplanes per class, the
+idea behind several pieces per mode).
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from sklearn.cluster import KMeans
+
+from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt.classifiers._lp import (
+    INTERIOR_TOL,
+    binary_rlp,
+    chebyshev,
+    max_linear,
+    multicategory_rlp,
+)
+from pwaopt.classifiers.base import Classifier, decode_array, finish_piece, sklearn_seed
+from pwaopt.classifiers.linear import LinearClassifier
+from pwaopt.exceptions import ModelFileError
+
+__all__ = [
+    "DEFAULT_ALPHA",
+    "DEFAULT_MAX_PIECES",
+    "DEFAULT_SPLIT_GAIN",
+    "PairwiseClassifier",
+    "PolyhedralClassifier",
+    "RLPClassifier",
+]
+
+#: L1 penalty on the hyperplane normals, relative to the cost of one sample's
+#: unit margin violation (costs are scaled to mean 1): small enough that a
+#: separating solution always wins on separable data, large enough to pick
+#: the widest-margin one among them.
+DEFAULT_ALPHA: float = 1e-3
+#: Largest number of convex pieces per mode of ``"polyhedral"``.
+DEFAULT_MAX_PIECES: int = 4
+#: A split of a piece is kept when it lowers the weighted training error by at
+#: least this fraction of the total weight.
+DEFAULT_SPLIT_GAIN: float = 0.005
+#: Accepted ``class_weight`` values.
+CLASS_WEIGHTS: tuple[Any, ...] = ("balanced", None)
+#: Normals shorter than this (relative) count as zero: the LP put every sample
+#: on one side, and the pair's "hyperplane" is the constant sign of its offset.
+_ZERO_NORMAL: float = 1e-10
+#: Slack of the containment test of the region enumeration.
+_IMPLIED_TOL: float = 1e-9
+
+
+def _costs(groups: np.ndarray, n_groups: int, weight: np.ndarray | None, class_weight: Any) -> np.ndarray:
+    """LP costs of the samples: ``weight`` (1 if None), balanced per group if asked, mean 1."""
+    w = np.ones(groups.shape[0]) if weight is None else np.asarray(weight, dtype=np.float64)
+    if class_weight == "balanced":
+        totals = np.bincount(groups, weights=w, minlength=n_groups)
+        used = np.count_nonzero(totals > 0)
+        w = w * (w.sum() / used) / np.where(totals > 0, totals, 1.0)[groups]
+    return w / w.mean()
+
+
+def _check_lp_params(alpha: Any, class_weight: Any) -> None:
+    check_real(alpha, "alpha", minimum=0.0)
+    if not np.isfinite(alpha):
+        raise ValueError(f"alpha must be finite, got {alpha!r}")
+    check_choice(class_weight, "class_weight", CLASS_WEIGHTS)
+
+
+# ===================================================================== RLP
+class RLPClassifier(LinearClassifier):
+    """Mode classifier by multicategory robust linear programming (Bennett and Mangasarian 1994).
+
+    Finds affine scores ``s_i(z) = w_i^T z + b_i`` of the standardised
+    regressor by the LP::
+
+        min  sum_t c_t sum_{j != y_t} e_tj + alpha sum_i ||w_i||_1
+        s.t. s_{y_t}(z_t) - s_j(z_t) >= 1 - e_tj,  e_tj >= 0,
+
+    solved by HiGHS through its dual (4000 samples, 8 modes, 4 features: about
+    0.7 s).  Region ``i`` is the polyhedron where ``s_i`` is largest
+    (:meth:`regions`); on data that such a partition separates, every sample
+    is classified correctly.
+
+    Parameters
+    ----------
+    n_classes : int, optional
+        Total number of modes (may instead be given to :meth:`fit`).
+    alpha : float, default 1e-3
+        L1 penalty on the weights, relative to one sample's unit margin
+        violation (costs have mean 1).
+    class_weight : {None, "balanced"}, default None
+        ``None``: the sample weights as given (the costs of misclassifying
+        each sample, the cost-sensitive fit).  ``"balanced"``: the costs of
+        each mode are rescaled to the same total, the ``1/m_i`` weighting of
+        Bennett and Mangasarian, which rules out the trivial solution
+        ``w = 0`` but lets a mode of a few stray samples weigh as much as a
+        large one (measured: with 10 % wrong labels on 8 modes, a mode made
+        only of wrong labels pulled the accuracy from 94 % to 80 %).
+    random_state : int, numpy Generator or None
+        Kept for a uniform interface (the LP is deterministic).
+
+    Attributes
+    ----------
+    See :class:`pwaopt.classifiers.base.Classifier`; ``estimator_`` is None
+    (there is no scikit-learn object).
+
+    References
+    ----------
+    K. P. Bennett and O. L. Mangasarian, "Multicategory discrimination via
+    linear programming", *Optimization Methods and Software* 3 (1994) 27-39;
+    its use for PWA regions: G. Ferrari-Trecate et al., *Automatica* 39
+    (2003) 205-217, section 5 (thesis ref. [20]).
+    """
+
+    kind = "rlp"
+    _binary_factor = 1.0
+
+    def __init__(
+        self,
+        n_classes: int | None = None,
+        *,
+        alpha: float = DEFAULT_ALPHA,
+        class_weight: str | None = None,
+        random_state: Any = None,
+    ) -> None:
+        self.n_classes = n_classes
+        self.alpha = alpha
+        self.class_weight = class_weight
+        self.random_state = random_state
+
+    def _check_hyperparameters(self) -> None:
+        _check_lp_params(self.alpha, self.class_weight)
+
+    def _fit_estimator(
+        self,
+        Z: np.ndarray,
+        y: np.ndarray,
+        present: np.ndarray,
+        sample_weight: np.ndarray | None = None,
+    ) -> tuple[Any, np.ndarray, np.ndarray]:
+        k = np.searchsorted(present, y)
+        cost = _costs(k, present.size, sample_weight, self.class_weight)
+        W, b = multicategory_rlp(Z, k, present.size, cost, float(self.alpha))
+        return None, W, b
+
+
+# ================================================================ pairwise
+class PairwiseClassifier(Classifier):
+    """Mode classifier by one-vs-one robust LPs between convex pieces of the modes.
+
+    See the module docstring for the scores, the gap rule (decision DAG)
+    and the regions.
+
+    Parameters
+    ----------
+    n_classes : int, optional
+        Total number of modes (may instead be given to :meth:`fit`).
+    pieces : int or "auto", default 1
+        Convex pieces per mode.  An int ``k`` splits the samples of every
+        mode into ``k`` pieces by k-means (fewer if it has fewer samples);
+        ``"auto"`` starts from one piece per mode and splits (2-means) the
+        piece whose samples carry the most weighted training error, keeping a
+        split only if it lowers that error by ``split_gain`` of the total
+        weight, up to ``max_pieces`` pieces per mode.
+    max_pieces : int, default 4
+        Largest number of pieces per mode with ``pieces="auto"``.
+    split_gain : float, default 0.005
+        Least relative decrease of the weighted training error for which
+        ``"auto"`` keeps a split.
+    alpha : float, default 1e-3
+        L1 penalty of every pairwise LP, relative to one sample's unit margin
+        violation (the costs of a pair have mean 1).
+    class_weight : {None, "balanced"}, default None
+        ``None``: the sample weights as given; ``"balanced"``: both pieces of
+        a pair carry the same total cost (the ``1/m`` weighting of Bennett
+        and Mangasarian 1992).
+    random_state : int, numpy Generator or None
+        Seed of the k-means splits; same seed, same classifier.
+
+    Attributes
+    ----------
+    piece_modes_ : ndarray of int, shape (n_pieces,)
+        Mode of each piece, non-decreasing (empty for a one-mode classifier).
+    pairs_ : ndarray of int, shape (n_pairs, 2)
+        The pairs ``(p, q)``, ``p < q``, of pieces of different modes, in the
+        order of ``normals_`` (derived from ``piece_modes_``).
+    normals_ : ndarray of shape (n_pairs, n_features_in_)
+        Unit normals, in standardised coordinates, of the separating
+        hyperplanes (zero for a pair that one side wins everywhere).
+    offsets_ : ndarray of shape (n_pairs,)
+        Their offsets: ``h_pq(z) = normals_[k] @ z + offsets_[k]``.
+    leaf_modes_ : ndarray of int, shape (n_leaves,)
+        Mode of each leaf (cell of the decision DAG).
+    leaf_conditions_ : list of ndarray of int, shape (m_l, 2)
+        Rows ``(k, s)`` of each leaf: the cell is ``s * h_pairs_[k](z) >= 0``
+        for all its rows (redundant rows removed).
+    See :class:`pwaopt.classifiers.base.Classifier` for the others;
+    ``estimator_`` is None.
+    """
+
+    kind = "pairwise"
+    is_linear = False
+    is_polyhedral = True
+    _binary_factor = 1.0
+
+    def __init__(
+        self,
+        n_classes: int | None = None,
+        *,
+        pieces: int | str = 1,
+        max_pieces: int = DEFAULT_MAX_PIECES,
+        split_gain: float = DEFAULT_SPLIT_GAIN,
+        alpha: float = DEFAULT_ALPHA,
+        class_weight: str | None = None,
+        random_state: Any = None,
+    ) -> None:
+        self.n_classes = n_classes
+        self.pieces = pieces
+        self.max_pieces = max_pieces
+        self.split_gain = split_gain
+        self.alpha = alpha
+        self.class_weight = class_weight
+        self.random_state = random_state
+
+    # ----------------------------------------------------------------- checks
+    def _check_hyperparameters(self) -> None:
+        _check_lp_params(self.alpha, self.class_weight)
+        if isinstance(self.pieces, str):
+            if self.pieces != "auto":
+                raise ValueError(f"pieces must be a positive int or 'auto', got {self.pieces!r}")
+        elif isinstance(self.pieces, bool) or not isinstance(self.pieces, numbers.Integral):
+            raise TypeError(f"pieces must be a positive int or 'auto', got {type(self.pieces).__name__}")
+        else:
+            check_int(self.pieces, "pieces", minimum=1)
+        check_int(self.max_pieces, "max_pieces", minimum=1)
+        check_real(self.split_gain, "split_gain", minimum=0.0)
+
+    # -------------------------------------------------------------------- fit
+    def _fit_estimator(
+        self,
+        Z: np.ndarray,
+        y: np.ndarray,
+        present: np.ndarray,
+        sample_weight: np.ndarray | None = None,
+    ) -> tuple[Any, np.ndarray, np.ndarray]:
+        K = present.size
+        cls = np.searchsorted(present, y)  # 0..K-1
+        w = np.ones(y.shape[0]) if sample_weight is None else sample_weight
+        seed = sklearn_seed(self.random_state)
+        if isinstance(seed, np.random.RandomState):
+            seed = int(seed.randint(0, 2**31 - 1))
+        fitter = _PieceFitter(Z, cls, w, float(self.alpha), self.class_weight, seed)
+
+        if self.pieces == "auto":
+            for c in range(K):
+                fitter.add_piece(c, np.flatnonzero(cls == c))
+            fitter.fit_pairs()
+            self._split_auto(fitter, K)
+        else:
+            for c in range(K):
+                for idx in fitter.kmeans(np.flatnonzero(cls == c), int(self.pieces)):
+                    fitter.add_piece(c, idx)
+            fitter.fit_pairs()
+
+        modes, normals, offsets = fitter.export()
+        self._set_pieces(present[modes], normals, offsets, *_dag_leaves(modes, normals, offsets))
+        return None, np.eye(K), np.zeros(K)
+
+    def _set_pieces(
+        self,
+        piece_modes: np.ndarray,
+        normals: np.ndarray,
+        offsets: np.ndarray,
+        leaf_pieces: np.ndarray,
+        leaf_conditions: list[np.ndarray],
+    ) -> None:
+        """Store the pieces, hyperplanes and leaves (``leaf_pieces`` index ``piece_modes``)."""
+        self.piece_modes_ = np.asarray(piece_modes, dtype=np.int64)
+        self.pairs_ = _pairs(self.piece_modes_)
+        self.normals_ = normals
+        self.offsets_ = offsets
+        self.leaf_modes_ = self.piece_modes_[leaf_pieces] if leaf_pieces.size else np.zeros(0, np.int64)
+        self.leaf_conditions_ = leaf_conditions
+
+    def _split_auto(self, fitter: _PieceFitter, K: int) -> None:
+        total = float(fitter.w.sum())
+        err = fitter.error()
+        frozen: set[int] = set()
+        while err > 0:
+            per_piece = fitter.piece_errors()
+            counts = np.bincount([fitter.mode[p] for p in fitter.alive], minlength=K)
+            cands = [
+                p
+                for p in fitter.alive
+                if p not in frozen
+                and per_piece.get(p, 0.0) > 0
+                and fitter.idx[p].size >= 2
+                and counts[fitter.mode[p]] < int(self.max_pieces)
+            ]
+            if not cands:
+                break
+            p = max(cands, key=lambda q: (per_piece[q], -q))
+            parts = fitter.kmeans(fitter.idx[p], 2)
+            if len(parts) < 2:
+                frozen.add(p)
+                continue
+            children = fitter.split(p, parts)
+            new_err = fitter.error()
+            if err - new_err >= float(self.split_gain) * total and new_err < err:
+                err = new_err
+            else:
+                fitter.undo_split(p, children)
+                frozen.add(p)
+
+    def _fit_constant(self, Z: np.ndarray) -> int:
+        d = Z.shape[1]
+        self._set_pieces(np.zeros(0, np.int64), np.zeros((0, d)), np.zeros(0), np.zeros(0, np.int64), [])
+        return 0
+
+    # --------------------------------------------------------------- features
+    def _features(self, Z: np.ndarray) -> np.ndarray:
+        if self.piece_modes_.size == 0:
+            return np.zeros((Z.shape[0], 0))
+        Hall = Z @ self.normals_.T + self.offsets_
+        P = self.piece_modes_.size
+        sig = np.full((Z.shape[0], P), np.inf)
+        for k, (p, q) in enumerate(self.pairs_):
+            np.minimum(sig[:, p], Hall[:, k], out=sig[:, p])
+            np.minimum(sig[:, q], -Hall[:, k], out=sig[:, q])
+        modes = np.unique(self.piece_modes_)
+        S = np.column_stack([sig[:, self.piece_modes_ == m].max(axis=1) for m in modes])
+        col = np.searchsorted(modes, self.leaf_modes_)
+        for c, cond in zip(col, self.leaf_conditions_):
+            tau = (Hall[:, cond[:, 0]] * cond[:, 1]).min(axis=1)
+            np.maximum(S[:, c], tau, out=S[:, c])
+        return S
+
+    def _features_casadi(self, z: Any) -> Any:
+        hz = ca.mtimes(ca.DM(self.normals_), z) + ca.DM(self.offsets_)
+        terms: list[list[Any]] = [[] for _ in range(self.piece_modes_.size)]
+        for k, (p, q) in enumerate(self.pairs_):
+            terms[p].append(hz[k])
+            terms[q].append(-hz[k])
+        modes = np.unique(self.piece_modes_)
+        per_mode: list[list[Any]] = [[] for _ in modes]
+        for p, t in enumerate(terms):
+            per_mode[int(np.searchsorted(modes, self.piece_modes_[p]))].append(_cmin(t))
+        for m, cond in zip(self.leaf_modes_, self.leaf_conditions_):
+            t = [float(sgn) * hz[int(k)] for k, sgn in cond]
+            per_mode[int(np.searchsorted(modes, m))].append(_cmin(t))
+        return ca.vertcat(*[_cmax(v) for v in per_mode])
+
+    # ----------------------------------------------------------------- JSON
+    def _params_to_json(self) -> dict[str, Any]:
+        params = super()._params_to_json()
+        if not isinstance(params["pieces"], str):
+            params["pieces"] = int(params["pieces"])
+        return params
+
+    def _kind_to_dict(self) -> dict[str, Any]:
+        return {
+            "pieces": [int(m) for m in self.piece_modes_],
+            "normals": self.normals_.tolist(),
+            "offsets": self.offsets_.tolist(),
+            "leaves": [
+                {"mode": int(m), "conditions": [[int(k), int(sg)] for k, sg in cond]}
+                for m, cond in zip(self.leaf_modes_, self.leaf_conditions_)
+            ],
+        }
+
+    def _kind_from_dict(self, d: Mapping[str, Any], n_features: int) -> int:
+        if "pieces" not in d:
+            raise ModelFileError(f"{self.kind!r} classifier dict lacks the entry 'pieces'")
+        modes = decode_array(d, "pieces", (None,))
+        present = decode_array(d, "present_classes", (None,))
+        if not np.all(modes == np.round(modes)) or np.any(np.diff(modes) < 0):
+            raise ModelFileError("'pieces' must be non-decreasing mode indices")
+        modes = modes.astype(np.int64)
+        if modes.size == 0:
+            if present.size != 1:
+                raise ModelFileError("'pieces' may be empty only for a one-mode classifier")
+        elif not np.array_equal(np.unique(modes), present) or present.size < 2:
+            raise ModelFileError("the modes of 'pieces' must be exactly 'present_classes' (two or more)")
+        pairs = _pairs(modes)
+        normals = decode_array(d, "normals", (pairs.shape[0], n_features))
+        offsets = decode_array(d, "offsets", (pairs.shape[0],))
+        leaves = d.get("leaves")
+        if not isinstance(leaves, list):
+            raise ModelFileError(f"{self.kind!r} classifier dict needs a list 'leaves'")
+        if modes.size and not leaves:
+            raise ModelFileError("'leaves' must not be empty for a classifier of two or more modes")
+        if not modes.size and leaves:
+            raise ModelFileError("a one-mode classifier has no 'leaves'")
+        leaf_modes, leaf_conds = [], []
+        for i, leaf in enumerate(leaves):
+            if not isinstance(leaf, Mapping) or set(leaf) != {"mode", "conditions"}:
+                raise ModelFileError(f"'leaves'[{i}] must be a mapping with 'mode' and 'conditions'")
+            m = leaf["mode"]
+            if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m not in set(modes.tolist()):
+                raise ModelFileError(f"'leaves'[{i}] has mode {m!r}, not a mode of 'pieces'")
+            cond = decode_array(leaf, "conditions", (None, 2))
+            if (
+                cond.shape[0] == 0
+                or not np.all(cond == np.round(cond))
+                or np.any(cond[:, 0] < 0)
+                or np.any(cond[:, 0] >= pairs.shape[0])
+                or not np.all(np.isin(cond[:, 1], (-1, 1)))
+            ):
+                raise ModelFileError(
+                    f"'leaves'[{i}] conditions must be rows [pair index < {pairs.shape[0]}, +1 or -1]"
+                )
+            leaf_modes.append(int(m))
+            leaf_conds.append(cond.astype(np.int64))
+        self.piece_modes_ = modes
+        self.pairs_ = pairs
+        self.normals_ = normals
+        self.offsets_ = offsets
+        self.leaf_modes_ = np.asarray(leaf_modes, dtype=np.int64)
+        self.leaf_conditions_ = leaf_conds
+        return 0 if modes.size == 0 else int(present.size)
+
+    # -------------------------------------------------------------- regions
+    def regions(
+        self, *, bounds: Any = None, reduce: bool = True
+    ) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """The partition as polyhedra: the leaves (cells of the decision DAG) of every mode.
+
+        Parameters
+        ----------
+        bounds : (lo, hi), optional
+            Box intersected with every leaf (see
+            :meth:`pwaopt.classifiers.Classifier.regions`); leaves outside it
+            are dropped.
+        reduce : bool, default True
+            With ``bounds``, remove the rows the box makes redundant and the
+            leaves without interior (the leaves' own rows are already
+            irredundant).
+
+        Returns
+        -------
+        list of length n_classes_ of lists of (H, h)
+            ``x`` lies in the region of mode ``i`` (where ``predict`` gives
+            ``i``) iff ``H @ x <= h`` for one of ``regions()[i]``.  The pieces
+            of all modes are disjoint up to their boundaries and cover the
+            whole space (or the box).
+        """
+        self._check_fitted()
+        n = self.n_features_in_
+        box_x = self._box_rows(bounds)
+        out: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(self.n_classes_)]
+        if self.piece_modes_.size == 0:
+            out[int(self.present_classes_[0])] = [(box_x[0].copy(), box_x[1].copy())]
+            return out
+        # h(x) = normals_ @ ((x - mean) / scale) + offsets_ in the original coordinates
+        Nx = self.normals_ / self.scale_
+        Ox = self.offsets_ - Nx @ self.mean_
+        for m, cond in zip(self.leaf_modes_, self.leaf_conditions_):
+            k, sg = cond[:, 0], cond[:, 1].astype(np.float64)
+            H = np.vstack([-sg[:, None] * Nx[k], box_x[0]])
+            h = np.concatenate([sg * Ox[k], box_x[1]])
+            if bounds is not None:
+                piece = finish_piece(H, h, self.mean_, self.scale_, reduce)
+                if piece is None:
+                    continue
+                H, h = piece
+            out[int(m)].append((H.reshape(-1, n), h))
+        return out
+
+
+class PolyhedralClassifier(PairwiseClassifier):
+    """Pairwise separation with several convex pieces per mode (non-convex regions).
+
+    :class:`PairwiseClassifier` with ``pieces="auto"``: each mode is the
+    union of up to ``max_pieces`` polyhedra, found by splitting the pieces
+    that the pairwise hyperplanes cannot separate.  Same parameters and
+    attributes as :class:`PairwiseClassifier`.
+    """
+
+    kind = "polyhedral"
+
+    def __init__(
+        self,
+        n_classes: int | None = None,
+        *,
+        pieces: int | str = "auto",
+        max_pieces: int = DEFAULT_MAX_PIECES,
+        split_gain: float = DEFAULT_SPLIT_GAIN,
+        alpha: float = DEFAULT_ALPHA,
+        class_weight: str | None = None,
+        random_state: Any = None,
+    ) -> None:
+        super().__init__(
+            n_classes,
+            pieces=pieces,
+            max_pieces=max_pieces,
+            split_gain=split_gain,
+            alpha=alpha,
+            class_weight=class_weight,
+            random_state=random_state,
+        )
+
+
+# ================================================================ helpers
+def _cmin(terms: list[Any]) -> Any:
+    return terms[0] if len(terms) == 1 else ca.mmin(ca.vertcat(*terms))
+
+
+def _cmax(terms: list[Any]) -> Any:
+    return terms[0] if len(terms) == 1 else ca.mmax(ca.vertcat(*terms))
+
+
+def _dag_leaves(
+    modes: np.ndarray, normals: np.ndarray, offsets: np.ndarray
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Non-empty cells of the decision DAG over the pieces (sorted by mode).
+
+    Depth-first over the DAG: the list of remaining pieces is always a
+    contiguous run ``[a, b]`` of the sorted pieces; while ``modes[a] !=
+    modes[b]`` the pair ``(a, b)`` splits the cell into ``h_ab >= 0`` (``b``
+    dropped) and ``h_ab <= 0`` (``a`` dropped), each kept if it has an
+    interior (Chebyshev LP, in standardised coordinates).  Returns the piece
+    that ends each leaf and its irredundant rows ``(pair index, sign)``.
+    """
+    P = modes.size
+    if P == 0:
+        return np.zeros(0, dtype=np.int64), []
+    d = normals.shape[1]
+    pairs = _pairs(modes)
+    index = {(int(p), int(q)): k for k, (p, q) in enumerate(pairs)}
+    ends: list[int] = []
+    conds: list[np.ndarray] = []
+    stack: list[tuple[int, int, list[tuple[int, int]]]] = [(0, P - 1, [])]
+    while stack:
+        a, b, cond = stack.pop()
+        if modes[a] == modes[b]:
+            ends.append(a)
+            conds.append(_irredundant(cond, normals, offsets, d))
+            continue
+        k = index[(a, b)]
+        for sign, na, nb in ((-1, a + 1, b), (1, a, b - 1)):  # pushed so that "a wins" is explored first
+            new = cond + [(k, sign)]
+            H, h = _cond_rows(new, normals, offsets, d)
+            if chebyshev(H, h)[0] > INTERIOR_TOL:
+                stack.append((na, nb, new))
+    order = np.argsort(np.asarray(ends), kind="stable")
+    return np.asarray(ends, dtype=np.int64)[order], [conds[i] for i in order]
+
+
+def _cond_rows(
+    cond: list[tuple[int, int]], normals: np.ndarray, offsets: np.ndarray, d: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``H z <= h`` of the conditions ``sign * h_k(z) >= 0``."""
+    if not cond:
+        return np.zeros((0, d)), np.zeros(0)
+    k = np.array([c[0] for c in cond])
+    sg = np.array([c[1] for c in cond], dtype=np.float64)
+    return -sg[:, None] * normals[k], sg * offsets[k]
+
+
+def _irredundant(
+    cond: list[tuple[int, int]], normals: np.ndarray, offsets: np.ndarray, d: int
+) -> np.ndarray:
+    """The conditions of a cell without those the others imply (at least one kept)."""
+    alive = list(range(len(cond)))
+    for i in range(len(cond)):
+        others = [cond[j] for j in alive if j != i]
+        if not others:
+            break
+        H, h = _cond_rows(others, normals, offsets, d)
+        k, sg = cond[i]
+        g, o = -sg * normals[k], sg * offsets[k]
+        # row i (g z <= o) is redundant if max g z over the others (and g z <= o + 1) is <= o
+        if np.any(g) and max_linear(g, np.vstack([H, g]), np.concatenate([h, [o + 1.0]])) <= o + _IMPLIED_TOL:
+            alive.remove(i)
+        elif not np.any(g) and o >= 0:
+            alive.remove(i)
+    if not alive:
+        alive = [0]
+    return np.array([cond[j] for j in alive], dtype=np.int64).reshape(-1, 2)
+
+
+def _pairs(modes: np.ndarray) -> np.ndarray:
+    """Pairs (p, q), p < q, of pieces of different modes, in row-major order."""
+    P = modes.size
+    out = [(p, q) for p in range(P) for q in range(p + 1, P) if modes[p] != modes[q]]
+    return np.array(out, dtype=np.int64).reshape(-1, 2)
+
+
+class _PieceFitter:
+    """The pieces of the fit and the pairwise LPs between them (cached per pair)."""
+
+    def __init__(
+        self, Z: np.ndarray, cls: np.ndarray, w: np.ndarray, alpha: float, class_weight: Any, seed: Any
+    ) -> None:
+        self.Z, self.cls, self.w = Z, cls, w
+        self.alpha, self.class_weight, self.seed = alpha, class_weight, seed
+        self.mode: list[int] = []
+        self.idx: list[np.ndarray] = []
+        self.alive: list[int] = []
+        self.lp: dict[tuple[int, int], tuple[np.ndarray, float]] = {}
+
+    def add_piece(self, mode: int, idx: np.ndarray) -> int:
+        self.mode.append(int(mode))
+        self.idx.append(np.asarray(idx, dtype=np.int64))
+        p = len(self.mode) - 1
+        self.alive.append(p)
+        return p
+
+    def kmeans(self, idx: np.ndarray, k: int) -> list[np.ndarray]:
+        """``idx`` split into at most ``k`` non-empty clusters (weighted k-means in z)."""
+        k = min(k, idx.size)
+        if k <= 1:
+            return [idx]
+        km = KMeans(n_clusters=k, n_init=4, random_state=self.seed)
+        lab = km.fit_predict(self.Z[idx], sample_weight=self.w[idx])
+        return [idx[lab == c] for c in range(k) if np.any(lab == c)]
+
+    def _pair(self, p: int, q: int) -> tuple[np.ndarray, float]:
+        key = (p, q)
+        if key not in self.lp:
+            ip, iq = self.idx[p], self.idx[q]
+            Zs = np.vstack([self.Z[ip], self.Z[iq]])
+            sign = np.concatenate([np.ones(ip.size), -np.ones(iq.size)])
+            group = np.concatenate([np.zeros(ip.size, dtype=np.int64), np.ones(iq.size, dtype=np.int64)])
+            cost = _costs(group, 2, np.concatenate([self.w[ip], self.w[iq]]), self.class_weight)
+            a, beta = binary_rlp(Zs, sign, cost, self.alpha)
+            norm = float(np.linalg.norm(a))
+            if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
+                self.lp[key] = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)
+            else:
+                self.lp[key] = (a / norm, beta / norm)
+        return self.lp[key]
+
+    def fit_pairs(self) -> None:
+        for i, p in enumerate(self.alive):
+            for q in self.alive[i + 1 :]:
+                if self.mode[p] != self.mode[q]:
+                    self._pair(min(p, q), max(p, q))
+
+    def predict(self) -> np.ndarray:
+        """Mode (0..K-1) the decision DAG over the alive pieces gives every sample."""
+        order = sorted(self.alive, key=lambda p: (self.mode[p], p))
+        modes = np.array([self.mode[p] for p in order])
+        P, n = len(order), self.Z.shape[0]
+        # Hm[:, a, b] = h_{order[a], order[b]}(z) for pieces of different modes
+        Hm = np.zeros((n, P, P))
+        for a in range(P):
+            for b in range(a + 1, P):
+                if modes[a] != modes[b]:
+                    p, q = order[a], order[b]
+                    nrm, o = self._pair(min(p, q), max(p, q))
+                    h = self.Z @ nrm + o
+                    Hm[:, a, b] = h if p < q else -h
+        lo = np.zeros(n, dtype=np.int64)
+        hi = np.full(n, P - 1)
+        rows = np.arange(n)
+        for _ in range(P - 1):
+            active = modes[lo] != modes[hi]
+            if not np.any(active):
+                break
+            a_wins = Hm[rows, lo, hi] >= 0
+            hi = np.where(active & a_wins, hi - 1, hi)
+            lo = np.where(active & ~a_wins, lo + 1, lo)
+        return modes[lo]
+
+    def error(self) -> float:
+        return float(self.w[self.predict() != self.cls].sum())
+
+    def piece_errors(self) -> dict[int, float]:
+        wrong = self.predict() != self.cls
+        return {p: float(self.w[self.idx[p]][wrong[self.idx[p]]].sum()) for p in self.alive}
+
+    def split(self, p: int, parts: list[np.ndarray]) -> list[int]:
+        self.alive.remove(p)
+        children = [self.add_piece(self.mode[p], idx) for idx in parts]
+        self.fit_pairs()
+        return children
+
+    def undo_split(self, p: int, children: list[int]) -> None:
+        for c in children:
+            self.alive.remove(c)
+        self.alive.append(p)
+        self.alive.sort()
+
+    def export(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Alive pieces sorted by mode; normals and offsets in canonical pair order."""
+        order = sorted(self.alive, key=lambda p: (self.mode[p], p))
+        modes = np.array([self.mode[p] for p in order], dtype=np.int64)
+        pairs = _pairs(modes)
+        d = self.Z.shape[1]
+        normals = np.zeros((pairs.shape[0], d))
+        offsets = np.zeros(pairs.shape[0])
+        for k, (a, b) in enumerate(pairs):
+            p, q = order[a], order[b]
+            n, o = self._pair(min(p, q), max(p, q))
+            s = 1.0 if p < q else -1.0
+            normals[k], offsets[k] = s * n, s * o
+        return modes, normals, offsets
