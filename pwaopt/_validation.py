@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt.exceptions import DataError
+from pwaopt.limits import DIVERGENCE_FACTOR
 
 
 def as_array(
@@ -191,3 +192,115 @@ def check_limits(value: Any, name: str) -> tuple[float, float]:
 
 def _is_inf(value: Any, sign: int) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and value == sign * np.inf
+
+
+# --------------------------------------------------------------------------- size guards
+def check_samples_per_model(n_samples: int, n_models: int, n_params: int, *, what: str = "the data") -> None:
+    """Refuse a fit with more parameters per model than samples per model.
+
+    N models of ``n_params`` parameters each need ``n_samples >= n_models *
+    n_params``: with fewer, at least one model has fewer samples than
+    parameters (on average ``n_samples / n_models`` each), so its least-squares
+    problem has no unique solution and the fit returns arbitrary parameters.
+    Called before any allocation that grows with ``n_models``.
+
+    Parameters
+    ----------
+    n_samples : int
+        Regressor rows (targets) available to the fit.
+    n_models : int
+        Number of local models N.
+    n_params : int
+        Parameters per model (the length of phi).
+    what : str
+        What holds the samples, for the message (e.g. ``"Phi"``).
+
+    Raises
+    ------
+    DataError
+        Naming the numbers: samples, models, parameters, samples per model,
+        and the largest N the data allow.
+    """
+    if n_samples < n_models * n_params:
+        most = n_samples // n_params if n_params else 0
+        raise DataError(
+            f"{what} has {n_samples} samples for n_models={n_models} models of {n_params} parameters each: "
+            f"{n_samples / n_models:.3g} samples per model, fewer than its {n_params} parameters; "
+            f"need at least {n_models * n_params} samples (or at most {most} model(s) on these data)"
+        )
+
+
+def format_bytes(n_bytes: float) -> str:
+    """``n_bytes`` as a short text in B, kB, MB, GB or TB (powers of 1000)."""
+    value = float(n_bytes)
+    for unit in ("B", "kB", "MB", "GB"):
+        if abs(value) < 1000:
+            return f"{value:.3g} {unit}"
+        value /= 1000
+    return f"{value:.3g} TB"
+
+
+def check_limit(value: float, limit: float, what: str, how_to_raise: str, *, unit: str = "") -> None:
+    """Refuse ``value > limit`` with a :class:`~pwaopt.exceptions.SizeLimitError` naming both.
+
+    Parameters
+    ----------
+    value, limit : float
+        The size about to be used and the stated limit.
+    what : str
+        What the size is (e.g. ``"closed_loop: 1000000000 steps"``).
+    how_to_raise : str
+        The option or argument that raises the limit (e.g. ``"max_steps"``).
+    unit : {"", "bytes"}
+        ``"bytes"`` formats both numbers with :func:`format_bytes`.
+    """
+    from pwaopt.exceptions import SizeLimitError
+
+    if value > limit:
+        show = format_bytes if unit == "bytes" else (lambda v: f"{v:,.0f}")
+        raise SizeLimitError(
+            f"{what}: {show(value)} exceeds the limit of {show(limit)}; raise it with {how_to_raise} "
+            "if the machine has the time and memory for it"
+        )
+
+
+# --------------------------------------------------------------------------- divergence
+
+
+def divergence_bound(*signals: Any) -> float:
+    """The bound of the divergence rule: ``DIVERGENCE_FACTOR`` times the largest ``|value|`` of ``signals``.
+
+    The one rule of pwaopt for "this run has diverged": an output whose
+    magnitude exceeds 1e3 times the largest magnitude seen in the data the
+    run is compared with (the measured output of a free run, the reference
+    and the first measured output of a closed loop).  A healthy model or loop
+    stays within a few times that scale; a run that leaves it has left the
+    region the model was identified on and grows without bound in practice.
+    When every value is 0 the scale is taken as 1 (the bound is 1e3).
+    Non-finite values are ignored.
+
+    Returns
+    -------
+    float
+        The bound, a positive finite number.
+    """
+    scale = 0.0
+    for s in signals:
+        a = np.abs(np.asarray(s, dtype=float).reshape(-1))
+        a = a[np.isfinite(a)]
+        if a.size:
+            scale = max(scale, float(a.max()))
+    return DIVERGENCE_FACTOR * (scale if scale > 0 else 1.0)
+
+
+def first_divergence(y: Any, bound: float) -> int | None:
+    """Index of the first entry of ``y`` that is not within ``[-bound, bound]`` (NaN counts), or None."""
+    a = np.asarray(y, dtype=float)
+    if a.size == 0:
+        return None
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(a) <= bound)
+    if a.ndim > 1:
+        bad = bad.reshape(a.shape[0], -1).any(axis=1)
+    idx = np.flatnonzero(bad)
+    return int(idx[0]) if idx.size else None

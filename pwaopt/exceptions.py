@@ -13,6 +13,14 @@ the specific class or the generic one:
   state-space system violates the uniform observability assumption.
 * :class:`ModelFileError` (a :class:`ValueError`) for malformed or tampered
   model files.
+* :class:`OutputPathError` (a :class:`ValueError`) for an output path that
+  names an input or another output, a folder, a device, a place where no
+  file can be created, or an unsupported figure format (see
+  :mod:`pwaopt.output`); a write that fails (a full disk) is an
+  :class:`OSError` naming the file.
+* :class:`SizeLimitError` (a :class:`ValueError`) when a computation would
+  exceed a stated size limit (steps, switching sequences, memory); the
+  message names the limit and the option that raises it.
 * :class:`SolverError` (a :class:`RuntimeError`) when a numerical solver fails,
   and :class:`InfeasibleProblemError` for an empty feasible set.
 
@@ -41,9 +49,11 @@ __all__ = [
     "InfeasibleProblemError",
     "ModelFileError",
     "NotFittedError",
+    "OutputPathError",
     "RankDeficientError",
     "RankWarning",
     "SimulationDivergedWarning",
+    "SizeLimitError",
     "SolverError",
     "UnobservableError",
 ]
@@ -63,6 +73,14 @@ class UnobservableError(ValueError):
 
 class ModelFileError(ValueError):
     """A saved model file is malformed, of an unknown format version, or tampered with."""
+
+
+class OutputPathError(ValueError):
+    """An output path is unusable: an input or another output, a folder or device, unwritable, or a bad figure format."""
+
+
+class SizeLimitError(ValueError):
+    """A computation would exceed a stated size limit; the message names the limit and how to raise it."""
 
 
 class RankWarning(UserWarning):

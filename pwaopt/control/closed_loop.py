@@ -9,18 +9,40 @@ every array of the result shares the reference's length.
 
 Before ``t = 0`` the plant is taken to be at rest: past outputs equal the
 first measured output ``y[0]`` and past inputs equal ``u_init``.
+
+Size guard: a run of more than :data:`pwaopt.limits.MAX_STEPS` samples is
+refused before anything is allocated (``max_steps`` raises the limit); the
+run holds about :data:`pwaopt.limits.BYTES_PER_STEP` bytes per sample and input.
+
+Divergence rule (:func:`pwaopt._validation.divergence_bound`): the loop is
+declared diverged at the first sample ``t`` with ``|y(t)|`` above 1e3 times
+the largest of ``max |reference|`` and ``|y(0)|`` (1e3 when both are 0), or
+``divergence_bound`` when given.  A :class:`~pwaopt.exceptions.DivergenceWarning`
+names that sample; the run goes on (its arrays keep the reference's length)
+and ``ClosedLoopResult.diverged_at`` records it.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_array, as_generator, check_real, mode_sequence
-from pwaopt.exceptions import DataError, SolverError
+from pwaopt._validation import (
+    as_array,
+    as_generator,
+    check_int,
+    check_limit,
+    check_real,
+    format_bytes,
+    mode_sequence,
+)
+from pwaopt._validation import divergence_bound as divergence_rule
+from pwaopt.exceptions import DataError, DivergenceWarning, SolverError
+from pwaopt.limits import BYTES_PER_STEP, MAX_STEPS
 from pwaopt.plant import is_randomly_switched
 
 __all__ = ["ClosedLoopResult", "closed_loop"]
@@ -56,6 +78,9 @@ class ClosedLoopResult:
         Wall-clock time of each ``controller.step`` call.
     reference : ndarray of shape (T,)
         The reference; ``reference[t]`` is the desired ``y[t]``.
+    diverged_at : int or None
+        The first sample past the divergence bound (see the module
+        docstring), ``None`` if the run stayed within it.
     """
 
     y: np.ndarray
@@ -65,6 +90,7 @@ class ClosedLoopResult:
     feasible: np.ndarray
     step_seconds: np.ndarray
     reference: np.ndarray
+    diverged_at: int | None = None
 
     def __post_init__(self) -> None:
         arrays = {
@@ -122,6 +148,8 @@ def closed_loop(
     x0: Any = None,
     u_init: Any = 0.0,
     reset: bool = True,
+    max_steps: int = MAX_STEPS,
+    divergence_bound: float | None = None,
 ) -> ClosedLoopResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -152,13 +180,25 @@ def closed_loop(
         the robotic arm held upright.
     reset : bool, default True
         Call ``controller.reset()`` first.
+    max_steps : int, default MAX_STEPS (10**6)
+        Longest reference accepted (checked before anything is allocated).
+    divergence_bound : float, optional
+        ``|y|`` above which the loop is declared diverged; default 1e3 times
+        ``max(max |reference|, |y(0)|)`` (see the module docstring).
 
     Returns
     -------
     ClosedLoopResult
 
+    Warns
+    -----
+    DivergenceWarning
+        At the first sample past the divergence bound (once per run).
+
     Raises
     ------
+    SizeLimitError
+        If the reference is longer than ``max_steps``.
     TypeError
         If the plant or the controller lacks the needed methods.
     DataError
@@ -176,6 +216,13 @@ def closed_loop(
         raise TypeError(
             f"controller must have a step(y_history, u_history, r_next) method, got {type(controller).__name__}"
         )
+    max_steps = check_int(max_steps, "max_steps", minimum=1)
+    n_ref = int(np.shape(reference)[0]) if np.ndim(reference) else 1
+    n_bytes = n_ref * BYTES_PER_STEP * max(1, int(plant.n_u))
+    check_limit(n_ref, max_steps, f"closed_loop: a reference of {n_ref} steps (about {format_bytes(n_bytes)})",
+                "max_steps (pwaopt control --max-steps)")
+    if divergence_bound is not None:
+        divergence_bound = check_real(divergence_bound, "divergence_bound", minimum=0.0, strict=True)
     ref = as_array(reference, "reference", ndim=(1, 2))
     if ref.ndim == 2:
         if ref.shape[1] != 1:
@@ -220,12 +267,25 @@ def closed_loop(
     plant_mode = np.full(T, -1, dtype=int) if (random_switch or state_switched) else None
     seconds = np.empty(T)
     single = n_u == 1
+    bound = divergence_bound
+    diverged_at = None
     for t in range(T):
         yt = measure(x)
         if t == 0:
             ybuf[: P + 1] = yt
+            if bound is None:
+                bound = divergence_rule(ref, yt)
         else:
             ybuf[P + t] = yt
+        if diverged_at is None and not abs(yt) <= bound:
+            diverged_at = t
+            warnings.warn(
+                f"closed loop diverged at sample t={t}: |y(t)| = {abs(yt):.3g} exceeds the bound {bound:.3g} "
+                f"({'given' if divergence_bound is not None else '1e3 x max(|reference|, |y(0)|)'}); "
+                "the run continues",
+                DivergenceWarning,
+                stacklevel=2,
+            )
         r_next = ref[t + 1] if t + 1 < T else ref[T - 1]
         y_hist = ybuf[t : P + t + 1]
         u_hist = ubuf[t : P + t, 0] if single else ubuf[t : P + t]
@@ -257,4 +317,5 @@ def closed_loop(
         feasible=feasible,
         step_seconds=seconds,
         reference=ref,
+        diverged_at=diverged_at,
     )

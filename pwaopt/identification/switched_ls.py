@@ -37,13 +37,23 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_array, as_generator, check_choice, check_int, check_real, check_same_length
+from pwaopt._validation import (
+    as_array,
+    as_generator,
+    check_choice,
+    check_int,
+    check_limit,
+    check_real,
+    check_same_length,
+    check_samples_per_model,
+)
 from pwaopt.exceptions import ConvergenceWarning, DataError, RankDeficientError, RankWarning
 from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.limits import MAX_MEMORY
 from pwaopt.progress import progress
 from pwaopt.solvers import LinearConstraints, constrained_gram, solve_gram, weighted_lstsq
 
-__all__ = ["lgm", "lhm", "switched_cost"]
+__all__ = ["lgm", "lhm", "memory_estimate", "switched_cost"]
 
 logger = logging.getLogger(__name__)
 
@@ -52,6 +62,14 @@ E2_FLOOR = 1e-300
 _LOG_FLOOR = float(np.log(E2_FLOOR))
 #: Default range of the random initial parameters, as in Table 2.1 ("randomly generated" in [0, 1)).
 INIT_RANGE = (0.0, 1.0)
+
+
+def memory_estimate(n_samples: int, n_models: int, n_params: int, *, n_init: int = 1, max_iter: int = 0,
+                    record_history: bool = False) -> float:
+    """Bytes a fit holds at its peak: about four (N, T) float arrays (the error terms and their
+    temporaries), three (d, T) copies of the regressors, and the parameter history when recorded."""
+    history = n_init * (max_iter + 1) * n_models * n_params if record_history else 0
+    return 8.0 * (4 * n_models * n_samples + 3 * n_params * n_samples + history)
 
 
 def _log_e2(e: np.ndarray) -> np.ndarray:
@@ -363,6 +381,7 @@ def _fit(
     qp_solver: str,
     record_history: bool,
     random_state: Any,
+    max_memory: float,
 ) -> SwitchedFit:
     start = time.perf_counter()
     n_models = check_int(n_models, "n_models", minimum=1)
@@ -377,6 +396,11 @@ def _fit(
         raise DataError("Phi must have at least one column")
     if T < d:
         raise DataError(f"Phi has {T} rows but each model has {d} parameters: need at least {d} samples")
+    check_samples_per_model(T, n_models, d, what="Phi")
+    max_memory = check_real(max_memory, "max_memory", minimum=0.0, strict=True)
+    check_limit(memory_estimate(T, n_models, d, n_init=n_init, max_iter=max_iter, record_history=record_history),
+                max_memory, f"{method}: memory estimate for T={T} samples, N={n_models} models of d={d} parameters",
+                "max_memory (bytes; pwaopt identify --max-memory GB)", unit="bytes")
     sw = log_sw = None
     if sample_weight is not None:
         sw = as_array(sample_weight, "sample_weight", ndim=1)
@@ -474,6 +498,9 @@ _DOC_PARAMS = """
         Keep the parameters after every sweep in ``theta_history``.
     random_state : int, Generator or None
         Seed of the random starts.
+    max_memory : float, default pwaopt.limits.MAX_MEMORY (4e9)
+        Limit in bytes of the fit's memory estimate (about ``8 (4 N T + 3 d
+        T)``), checked before any work; raise it for larger problems.
 
     Returns
     -------
@@ -482,7 +509,10 @@ _DOC_PARAMS = """
     Raises
     ------
     DataError
-        On NaN/inf, mismatched lengths or fewer samples than parameters.
+        On NaN/inf, mismatched lengths, fewer samples than parameters, or
+        fewer than ``N d`` samples (more parameters than samples per model).
+    SizeLimitError
+        When the memory estimate exceeds ``max_memory``.
     ValueError, TypeError
         On bad option values.
 
@@ -514,11 +544,13 @@ def _make_method(method: str, summary: str) -> Any:
         qp_solver: str = "osqp",
         record_history: bool = False,
         random_state: Any = None,
+        max_memory: float = MAX_MEMORY,
     ) -> SwitchedFit:
         return _fit(
             method, Phi, Y, n_models, n_init=n_init, max_iter=max_iter, tol=tol, theta0=theta0,
             init_range=init_range, init=init, sample_weight=sample_weight, constraints=constraints,
             qp_solver=qp_solver, record_history=record_history, random_state=random_state,
+            max_memory=max_memory,
         )
 
     entry.__name__ = entry.__qualname__ = method

@@ -52,8 +52,9 @@ from typing import Any, Union
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import as_array, as_signal, check_int, check_real
+from pwaopt._validation import as_array, as_signal, check_int, check_limit, check_real
 from pwaopt.exceptions import DataError, UnobservableError
+from pwaopt.limits import MAX_SEQUENCES
 
 __all__ = [
     "TransitionModel",
@@ -566,6 +567,7 @@ def transition_models(
     *,
     symbolic: bool = False,
     tol: float = DEFAULT_TOL,
+    max_sequences: int = MAX_SEQUENCES,
 ) -> dict[tuple[int, ...], TransitionModel]:
     """All ``N**p`` input-output models (5.39) of a switched linear system.
 
@@ -590,6 +592,9 @@ def transition_models(
         A sequence whose observability matrix (5.33) has
         ``sigma_min / sigma_max <= tol`` violates Assumption 5.1. Symbolic
         matrices are tested at random values of their symbols (generic rank).
+    max_sequences : int, default MAX_SEQUENCES (10**5)
+        Largest number of models derived; ``N**p`` (``N**(p+1)`` with one C
+        per subsystem) above it is refused before any is derived.
 
     Returns
     -------
@@ -599,6 +604,8 @@ def transition_models(
 
     Raises
     ------
+    SizeLimitError
+        If ``N**p`` exceeds ``max_sequences``.
     DataError
         If the shapes of ``As``, ``Bs`` and ``C`` do not fit together.
     UnobservableError
@@ -622,8 +629,12 @@ def transition_models(
     if not isinstance(symbolic, bool):
         raise TypeError(f"symbolic must be a bool, got {type(symbolic).__name__}")
     tol = check_real(tol, "tol", minimum=0.0)
+    max_sequences = check_int(max_sequences, "max_sequences", minimum=1)
     sys = _parse_system(As, Bs, C, symbolic)
     length = sys.n_states + (1 if sys.per_mode_output else 0)
+    check_limit(sys.n_modes**length, max_sequences,
+                f"{sys.n_modes} modes and switching sequences of length {length} give {sys.n_modes}**{length} "
+                "transition models", "max_sequences (pwaopt transition --max-sequences)")
     return {
         seq: _derive(sys, seq, tol)
         for seq in itertools.product(range(sys.n_modes), repeat=length)
