@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 
 from pwaopt.exceptions import DataError, DataNotFoundError
+from pwaopt.io import parse_number
+from pwaopt.limits import MAX_ABS_VALUE
 
 __all__ = [
     "CASCADED_TANKS_FILE",
@@ -136,17 +138,16 @@ def find_cascaded_tanks(path: str | os.PathLike[str] | None = None) -> Path:
 
 
 def _column(rows: list[list[str]], j: int, name: str, where: Path) -> np.ndarray:
+    """Column ``j`` as floats, parsed strictly as every data cell (:func:`pwaopt.io.parse_number`)."""
     vals = []
     for i, row in enumerate(rows):
         cell = row[j].strip() if j < len(row) else ""
-        try:
-            vals.append(float(cell))
-        except ValueError:
-            raise DataError(f"{where}: row {i + 2}, column {name!r} is not a number: {cell!r}") from None
-    arr = np.array(vals, dtype=np.float64)
-    if not np.all(np.isfinite(arr)):
-        raise DataError(f"{where}: column {name!r} holds NaN or infinite values")
-    return arr
+        if not cell:
+            raise DataError(f"{where}: row {i + 2}, column {name!r} is not a number: {cell!r}")
+        if cell.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+            raise DataError(f"{where}: column {name!r} holds NaN or infinite values (row {i + 2}: {cell})")
+        vals.append(parse_number(cell, f"{where}: row {i + 2}, column {name!r}", max_abs=MAX_ABS_VALUE))
+    return np.array(vals, dtype=np.float64)
 
 
 def load_cascaded_tanks(
@@ -204,10 +205,10 @@ def load_cascaded_tanks(
         cols[name] = _column(body, header.index(name), name, file)
     ts_cell = body[0][header.index("Ts")].strip() if header.index("Ts") < len(body[0]) else ""
     try:
-        ts = float(ts_cell)
-    except ValueError:
+        ts = parse_number(ts_cell, f"{file}: Ts")
+    except DataError:
         raise DataError(f"{file}: the first row must hold the sampling time Ts, got {ts_cell!r}") from None
-    if not (np.isfinite(ts) and ts > 0):
+    if not ts > 0:
         raise DataError(f"{file}: Ts must be positive, got {ts}")
     logger.debug("read %s (%d samples, Ts = %g s)", file, len(body), ts)
     return CascadedTanks(

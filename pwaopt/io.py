@@ -6,9 +6,19 @@ line and the column, so that the command line can print it as a single line:
 
 * a missing file: :class:`FileNotFoundError` (an :class:`OSError`) naming it;
 * a missing column: the message lists the columns the file has;
-* a cell that is not a number, empty or NaN/inf: its line and column;
+* two columns of the same name;
+* a cell that is not a number, empty or NaN/inf, or too large in magnitude
+  (:data:`pwaopt.limits.MAX_ABS_VALUE`): its line and column;
+* the same column chosen for two roles (``--u y --y y``), or two chosen
+  columns holding the same numbers (:meth:`CsvTable.select`);
 * too few rows for the requested use;
 * JSON that does not parse, or lacks the keys a command needs.
+
+Numbers are parsed strictly (:func:`parse_number`), the same way for cells
+and for command-line options: an optional sign, decimal digits with an
+optional point, an optional exponent -- ``1_000`` (Python's digit
+separator), ``0x10`` (hexadecimal) and other spellings that :class:`float`
+happens to accept are refused.
 
 CSV files need a header row. Columns are chosen by name (quotes around
 names, as MATLAB writes them, are removed) or by 0-based position; only the
@@ -19,9 +29,11 @@ chosen columns are checked, so unrelated columns may be empty (e.g. the
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,8 +42,69 @@ from typing import Any
 import numpy as np
 
 from pwaopt.exceptions import DataError
+from pwaopt.limits import MAX_ABS_VALUE
+from pwaopt.output import write_text
 
-__all__ = ["CsvTable", "read_csv", "read_json", "split_columns", "write_csv"]
+__all__ = [
+    "CsvTable",
+    "parse_csv",
+    "parse_number",
+    "read_csv",
+    "read_json",
+    "split_columns",
+    "write_csv",
+]
+
+
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+_NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
+
+
+def parse_number(text: str, where: str, *, max_abs: float | None = None) -> float:
+    """The number written in ``text``, parsed strictly (see the module docstring).
+
+    Parameters
+    ----------
+    text : str
+        The text (surrounding white space is ignored).
+    where : str
+        What the text is, for messages (e.g. ``"data.csv line 3, column 'u'"``
+        or ``"--seed"``).
+    max_abs : float, optional
+        Largest magnitude accepted.
+
+    Returns
+    -------
+    float
+        A finite number.
+
+    Raises
+    ------
+    DataError
+        If ``text`` is empty or not a plain decimal number, names NaN or
+        infinity, overflows a 64-bit float, or exceeds ``max_abs``.
+    """
+    s = str(text).strip()
+    if not s:
+        raise DataError(f"{where}: empty value")
+    if _NUMBER.fullmatch(s):
+        v = float(s)
+        if math.isinf(v):
+            raise DataError(f"{where}: {s} overflows a 64-bit float (largest magnitude 1.8e308)")
+        if max_abs is not None and abs(v) > max_abs:
+            raise DataError(
+                f"{where}: {s} is too large (numeric overflow: magnitudes above {max_abs:g} would overflow "
+                "the squares and products of a fit); rescale the signal"
+            )
+        return v
+    if _NONFINITE.fullmatch(s):
+        raise DataError(f"{where}: {s} is not finite")
+    hint = ""
+    if "_" in s:
+        hint = " (digit separators '_' are not accepted)"
+    elif s.lower().lstrip("+-").startswith(("0x", "0o", "0b")):
+        hint = " (only decimal numbers are accepted)"
+    raise DataError(f"{where}: {s!r} is not a number{hint}")
 
 
 @dataclass(frozen=True)
@@ -46,11 +119,15 @@ class CsvTable:
         Header names (stripped, quotes removed).
     rows : list of list of str
         Data rows (cells as text), padded to the header's width.
+    lines : list of int
+        The 1-based line of the file each data row comes from (blank and
+        ``#`` comment lines are skipped).
     """
 
     path: Path
     columns: list[str]
     rows: list[list[str]]
+    lines: list[int]
 
     def index(self, column: str | int) -> int:
         """Position of ``column`` (a header name, or a 0-based position).
@@ -65,9 +142,9 @@ class CsvTable:
         text = str(column).strip()
         if text in self.columns:
             return self.columns.index(text)
-        if text.lstrip("-").isdigit():
+        if text.isascii() and text.isdigit():
             pos = int(text)
-            if 0 <= pos < len(self.columns):
+            if pos < len(self.columns):
                 return pos
         shown = ", ".join(repr(c) for c in self.columns if c) or "none"
         raise DataError(f"{self.path}: no column {column!r}; its columns are {shown}")
@@ -84,25 +161,65 @@ class CsvTable:
         j = self.index(column)
         name = self.columns[j] or f"#{j}"
         out = np.empty(len(self.rows))
-        for i, row in enumerate(self.rows):
-            line = i + 2  # 1-based, after the header
+        for i, (line, row) in enumerate(zip(self.lines, self.rows)):
             cell = row[j].strip().strip('"').strip() if j < len(row) else ""
+            where = f"{self.path} line {line}, column {name!r}"
             if not cell:
-                raise DataError(f"{self.path} line {line}, column {name!r}: empty cell (fill or drop missing samples)")
+                raise DataError(f"{where}: empty cell (fill or drop missing samples)")
             try:
-                v = float(cell)
-            except ValueError:
-                raise DataError(f"{self.path} line {line}, column {name!r}: {cell!r} is not a number") from None
-            if not math.isfinite(v):
-                raise DataError(
-                    f"{self.path} line {line}, column {name!r}: {cell} is not finite (fill or drop missing samples)"
-                )
-            out[i] = v
+                out[i] = parse_number(cell, where, max_abs=MAX_ABS_VALUE)
+            except DataError as exc:
+                if _NONFINITE.fullmatch(cell):
+                    raise DataError(f"{exc} (fill or drop missing samples)") from None
+                raise
         return out
 
     def columns_array(self, columns: Sequence[str | int]) -> np.ndarray:
         """Several columns side by side, shape ``(len(rows), len(columns))``."""
         return np.column_stack([self.column(c) for c in columns]) if columns else np.empty((len(self.rows), 0))
+
+    def select(self, roles: Mapping[str, Sequence[str | int]]) -> dict[str, np.ndarray]:
+        """The columns of several roles, each column used once.
+
+        Parameters
+        ----------
+        roles : mapping of role -> column names or positions
+            e.g. ``{"--u": ["u1", "u2"], "--y": ["y"]}``; the role names
+            appear in messages.
+
+        Returns
+        -------
+        dict
+            role -> array of shape ``(len(rows), len(columns))``.
+
+        Raises
+        ------
+        DataError
+            If a column is missing, named twice (in one role or two: ``--u y
+            --y y``, also by name and position), two chosen columns hold
+            exactly the same numbers, or a cell is bad.
+        """
+        seen: dict[int, str] = {}
+        for role, cols in roles.items():
+            for c in cols:
+                j = self.index(c)
+                if j in seen:
+                    first = seen[j]
+                    both = f"{role} names it twice" if first == role else f"{first} and {role} both name it"
+                    raise DataError(f"{self.path}: column {self.columns[j] or j!r} is chosen twice ({both}): "
+                                    "each role needs its own column")
+                seen[j] = role
+        out = {role: self.columns_array(list(cols)) for role, cols in roles.items()}
+        chosen = [(role, k, out[role][:, k]) for role in out for k in range(out[role].shape[1])]
+        for a in range(len(chosen)):
+            for b in range(a + 1, len(chosen)):
+                (ra, ka, va), (rb, kb, vb) = chosen[a], chosen[b]
+                if np.array_equal(va, vb):
+                    na = self.columns[self.index(roles[ra][ka])]
+                    nb = self.columns[self.index(roles[rb][kb])]
+                    raise DataError(f"{self.path}: columns {na!r} ({ra}) and {nb!r} ({rb}) hold the same numbers: "
+                                    "choose the right columns")
+        return out
 
 
 def _check_file(path: str | os.PathLike[str]) -> Path:
@@ -141,34 +258,46 @@ def read_csv(path: str | os.PathLike[str], *, min_rows: int = 1) -> CsvTable:
         text = p.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise DataError(f"{p} is not a UTF-8 text (CSV) file") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
+    return parse_csv(text, p, min_rows=min_rows)
+
+
+def parse_csv(text: str, path: str | os.PathLike[str], *, min_rows: int = 1) -> CsvTable:
+    """The :class:`CsvTable` of CSV ``text`` read from ``path`` (named in messages); see :func:`read_csv`.
+
+    Raises
+    ------
+    DataError
+        If the text is empty, has no header, repeats a column name, or has
+        fewer than ``min_rows`` data rows.
+    """
+    p = Path(path)
+    numbered = [(k + 1, ln) for k, ln in enumerate(text.splitlines())
+                if ln.strip() and not ln.lstrip().startswith("#")]
+    if not numbered:
         raise DataError(f"{p} is empty: expected a header row and data rows")
-    header = lines[0]
+    header = numbered[0][1]
     delimiter = max((",", ";", "\t"), key=header.count)
-    reader = csv.reader(lines, delimiter=delimiter)
+    reader = csv.reader([ln for _, ln in numbered], delimiter=delimiter)
     try:
         rows = list(reader)
     except csv.Error as exc:
         raise DataError(f"{p} is not a readable CSV file: {exc}") from None
+    if len(rows) != len(numbered):
+        raise DataError(f"{p} is not a readable CSV file: a quoted cell spans several lines")
     columns = [c.strip().strip('"').strip() for c in rows[0]]
     if not any(columns):
         raise DataError(f"{p} has an empty header row: the first line must name the columns")
-    numeric_header = True
-    for c in columns:
-        if not c:
-            continue
-        try:
-            float(c)
-        except ValueError:
-            numeric_header = False
-            break
-    if numeric_header:
-        raise DataError(f"{p}: the first line must name the columns (it holds numbers: {lines[0][:60]!r})")
+    if all(_NUMBER.fullmatch(c) or _NONFINITE.fullmatch(c) for c in columns if c):
+        raise DataError(f"{p}: the first line must name the columns (it holds numbers: {header[:60]!r})")
+    first: dict[str, int] = {}
+    for j, c in enumerate(columns):
+        if c and c in first:
+            raise DataError(f"{p}: columns {first[c]} and {j} (0-based) are both named {c!r}: rename one")
+        first.setdefault(c, j)
     data = [r + [""] * (len(columns) - len(r)) for r in rows[1:]]
     if len(data) < min_rows:
         raise DataError(f"{p} has {len(data)} data row(s); at least {min_rows} are needed")
-    return CsvTable(path=p, columns=columns, rows=data)
+    return CsvTable(path=p, columns=columns, rows=data, lines=[k for k, _ in numbered[1:]])
 
 
 def split_columns(spec: str | Sequence[str] | None) -> list[str]:
@@ -182,24 +311,28 @@ def split_columns(spec: str | Sequence[str] | None) -> list[str]:
 def write_csv(path: str | os.PathLike[str], columns: Mapping[str, Any]) -> Path:
     """Write equal-length 1-D columns to a CSV file with a header; returns the path.
 
+    Non-finite values are written as empty cells.  The file is written
+    through :func:`pwaopt.output.write_text` (atomically; a failure leaves an
+    existing file unchanged).
+
     Raises
     ------
     DataError
         If the columns differ in length.
+    OSError
+        If the file cannot be written (the message names it).
     """
     arrays = {k: np.asarray(v, dtype=float).reshape(-1) for k, v in columns.items()}
     lengths = {a.size for a in arrays.values()}
     if len(lengths) > 1:
         raise DataError(f"columns to write differ in length: { {k: a.size for k, a in arrays.items()} }")
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     n = lengths.pop() if lengths else 0
-    with p.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(list(arrays))
-        for i in range(n):
-            w.writerow(["" if not math.isfinite(a[i]) else repr(float(a[i])) for a in arrays.values()])
-    return p
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(list(arrays))
+    for i in range(n):
+        w.writerow(["" if not math.isfinite(a[i]) else repr(float(a[i])) for a in arrays.values()])
+    return write_text(path, buf.getvalue())
 
 
 def _reject_constant(name: str) -> None:
