@@ -18,8 +18,11 @@ Divergence rule (:func:`pwaopt._validation.divergence_bound`): the loop is
 declared diverged at the first sample ``t`` with ``|y(t)|`` above 1e3 times
 the largest of ``max |reference|`` and ``|y(0)|`` (1e3 when both are 0), or
 ``divergence_bound`` when given.  A :class:`~pwaopt.exceptions.DivergenceWarning`
-names that sample; the run goes on (its arrays keep the reference's length)
-and ``ClosedLoopResult.diverged_at`` records it.
+names that sample and the run stops there, as a diverging free run does: the
+arrays keep the reference's length, ``y`` holds the measured value at that
+sample and NaN after it, ``u`` and ``step_seconds`` are NaN from it on, and
+``ClosedLoopResult.diverged_at`` records it (going on would only feed
+overflowing values to the controller and the plant).
 """
 
 from __future__ import annotations
@@ -64,9 +67,11 @@ class ClosedLoopResult:
     Attributes
     ----------
     y : ndarray of shape (T,)
-        Measured outputs y(0..T-1) (measurement noise included).
+        Measured outputs y(0..T-1) (measurement noise included); NaN after
+        ``diverged_at``.
     u : ndarray of shape (T,) or (T, n_u)
-        Inputs u(0..T-1); u[t] was chosen at time t for reference[t+1].
+        Inputs u(0..T-1); u[t] was chosen at time t for reference[t+1]; NaN
+        from ``diverged_at`` on.
     mode : ndarray of int, shape (T,)
         Model mode the controller used at each step (-1 for controllers
         without modes, e.g. PID).
@@ -75,12 +80,12 @@ class ClosedLoopResult:
     feasible : ndarray of bool, shape (T,)
         False where the controller used its fallback rule (Methods III/IV).
     step_seconds : ndarray of shape (T,)
-        Wall-clock time of each ``controller.step`` call.
+        Wall-clock time of each ``controller.step`` call (NaN for steps not run).
     reference : ndarray of shape (T,)
         The reference; ``reference[t]`` is the desired ``y[t]``.
     diverged_at : int or None
-        The first sample past the divergence bound (see the module
-        docstring), ``None`` if the run stayed within it.
+        The first sample past the divergence bound, where the run stopped
+        (see the module docstring); ``None`` if it stayed within the bound.
     """
 
     y: np.ndarray
@@ -123,13 +128,13 @@ class ClosedLoopResult:
 
     @property
     def total_seconds(self) -> float:
-        """Total controller time."""
-        return float(np.sum(self.step_seconds))
+        """Total controller time (of the steps run)."""
+        return float(np.nansum(self.step_seconds))
 
     @property
     def mean_step_seconds(self) -> float:
-        """Mean controller time per step."""
-        return float(np.mean(self.step_seconds))
+        """Mean controller time per step (of the steps run)."""
+        return float(np.nanmean(self.step_seconds)) if np.any(np.isfinite(self.step_seconds)) else float("nan")
 
     @property
     def n_infeasible(self) -> int:
@@ -193,7 +198,7 @@ def closed_loop(
     Warns
     -----
     DivergenceWarning
-        At the first sample past the divergence bound (once per run).
+        At the first sample past the divergence bound, where the run stops.
 
     Raises
     ------
@@ -259,13 +264,13 @@ def closed_loop(
         yv = float(np.asarray(plant.output(state), dtype=float).reshape(-1)[0])
         return yv + noise * float(rng.standard_normal()) if noise > 0 else yv
 
-    ybuf = np.empty(P + T)
-    ubuf = np.empty((P + T, n_u))
+    ybuf = np.full(P + T, np.nan)
+    ubuf = np.full((P + T, n_u), np.nan)
     ubuf[:P] = u0
     mode = np.full(T, -1, dtype=int)
     feasible = np.ones(T, dtype=bool)
     plant_mode = np.full(T, -1, dtype=int) if (random_switch or state_switched) else None
-    seconds = np.empty(T)
+    seconds = np.full(T, np.nan)
     single = n_u == 1
     bound = divergence_bound
     diverged_at = None
@@ -277,15 +282,16 @@ def closed_loop(
                 bound = divergence_rule(ref, yt)
         else:
             ybuf[P + t] = yt
-        if diverged_at is None and not abs(yt) <= bound:
+        if not abs(yt) <= bound:
             diverged_at = t
             warnings.warn(
                 f"closed loop diverged at sample t={t}: |y(t)| = {abs(yt):.3g} exceeds the bound {bound:.3g} "
                 f"({'given' if divergence_bound is not None else '1e3 x max(|reference|, |y(0)|)'}); "
-                "the run continues",
+                f"the run stops (y after t={t} and u from t={t} on are NaN)",
                 DivergenceWarning,
                 stacklevel=2,
             )
+            break
         r_next = ref[t + 1] if t + 1 < T else ref[T - 1]
         y_hist = ybuf[t : P + t + 1]
         u_hist = ubuf[t : P + t, 0] if single else ubuf[t : P + t]
