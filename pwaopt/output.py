@@ -41,6 +41,7 @@ import secrets
 import stat
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from types import TracebackType
 from typing import Any
 
 from pwaopt.exceptions import OutputPathError
@@ -167,13 +168,17 @@ def _new_mode(target: Path) -> int:
         return -1  # a new file: the umask applies at creation
 
 
+class _WriteError(OSError):
+    """An OSError whose text is its message alone (no ``[Errno N]`` prefix); ``errno`` is kept."""
+
+    def __str__(self) -> str:
+        return str(self.strerror)
+
+
 def _write_error(target: Path, exc: OSError) -> OSError:
     reason = exc.strerror or str(exc)
-    err = OSError(f"could not write {target}: {reason}; nothing was written"
-                  + (f" and the existing {target.name} is unchanged" if target.exists() else ""))
-    err.errno = exc.errno
-    err.filename = str(target)
-    return err
+    return _WriteError(exc.errno, f"could not write {target}: {reason}; nothing was written"
+                       + (f" and the existing {target.name} is unchanged" if target.exists() else ""))
 
 
 def _real(target: Path) -> Path:
@@ -470,8 +475,10 @@ class OutputSet:
     def __enter__(self) -> OutputSet:
         return self
 
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         if exc_type is None:
-            self.commit()
+            if self._staged:
+                self.commit()
         else:
             self.discard()

@@ -47,11 +47,21 @@ from pwaopt._validation import (
     check_same_length,
     check_samples_per_model,
 )
-from pwaopt.exceptions import ConvergenceWarning, DataError, RankDeficientError, RankWarning
+from pwaopt.exceptions import (
+    ConvergenceWarning,
+    DataError,
+    RankDeficientError,
+    RankWarning,
+)
 from pwaopt.identification.base import SwitchedFit, register_method
 from pwaopt.limits import MAX_MEMORY
 from pwaopt.progress import progress
-from pwaopt.solvers import LinearConstraints, constrained_gram, solve_gram, weighted_lstsq
+from pwaopt.solvers import (
+    LinearConstraints,
+    constrained_gram,
+    solve_gram,
+    weighted_lstsq,
+)
 
 __all__ = ["lgm", "lhm", "memory_estimate", "switched_cost"]
 
