@@ -44,7 +44,11 @@ from pwaopt.classifiers.base import EMPTY_SCORE, FORMAT_VERSION, Classifier
 from pwaopt.classifiers.costs import clean_labels, misclassification_costs
 from pwaopt.classifiers.linear import LinearSVMClassifier, LogisticClassifier
 from pwaopt.classifiers.mlp import MLPClassifier
-from pwaopt.classifiers.polyhedral import PairwiseClassifier, PolyhedralClassifier, RLPClassifier
+from pwaopt.classifiers.polyhedral import (
+    PairwiseClassifier,
+    PolyhedralClassifier,
+    RLPClassifier,
+)
 from pwaopt.classifiers.svm import SVMClassifier
 from pwaopt.exceptions import ModelFileError
 

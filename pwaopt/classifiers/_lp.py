@@ -181,7 +181,6 @@ def binary_rlp(
     SolverError
         If HiGHS does not report an optimal solution.
     """
-    m, d = Z.shape
     G = sp.csr_matrix((sign[:, None] * Z).T)
     B = sp.csr_matrix(sign.astype(np.float64)[None, :])
     a, beta = _rlp_dual(G, B, cost, alpha, "pairwise RLP")

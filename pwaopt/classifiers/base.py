@@ -167,7 +167,8 @@ class Classifier(BaseEstimator, ABC):
             their meaning.  Samples of weight 0 are left out of the fit (a
             mode whose samples all weigh 0 counts as a mode without samples);
             the standardisation still uses every row of ``X``.  ``None``
-            (default) weighs every sample equally.
+            (default) weighs every sample equally, and so do equal weights
+            (the fit is then exactly the unweighted one).
 
         Returns
         -------
@@ -218,6 +219,8 @@ class Classifier(BaseEstimator, ABC):
             keep = weight > 0
             Z, y, weight = Z[keep], y[keep], weight[keep]
             weight = weight / weight.mean()
+            if np.all(weight == weight[0]):
+                weight = None  # equal weights: exactly the unweighted fit
         present = np.unique(y)
 
         if present.size == 1:

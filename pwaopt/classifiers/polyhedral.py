@@ -10,8 +10,10 @@ per-sample misclassification costs (``sample_weight``).
     the region step of the clustering procedure of Ferrari-Trecate et al.
     (2003, thesis ref. [20]): affine scores ``s_i(x) = w_i^T x + b_i``, region
     ``i`` where ``s_i`` is largest.  One convex polyhedron per mode, but only
-    partitions that an argmax of affine functions can draw (a "T-junction",
-    where one boundary ends on another, is not one of them).
+    partitions that an argmax of affine functions can draw: every boundary
+    is a difference ``s_i - s_j``, so the boundaries are coupled (a junction
+    where one boundary ends on a straight other, a "T", is only a limit of
+    ever steeper scores).
 ``"pairwise"``
     One-vs-one separation: for every pair of modes ``(i, j)`` a robust LP
     (Bennett and Mangasarian 1992) gives a hyperplane ``h_ij(x) = 0`` from the
@@ -21,7 +23,8 @@ per-sample misclassification costs (``sample_weight``).
 ``"polyhedral"``
     Pairwise separation of *pieces*: the samples of a mode are split into
     several convex pieces (2-means splits of the piece that loses most
-    weighted training error, kept while each split reduces the error) and
+    weighted training error, kept while each split reduces the error by a
+    set fraction) and
     pieces of different modes are separated pair by pair, so a mode may be a
     non-convex union of polyhedra (the same dynamics on both sides of a dead
     zone).  ``"pairwise"`` is its special case with one piece per mode.
@@ -87,7 +90,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from sklearn.cluster import KMeans
 
 from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.classifiers._lp import (
@@ -125,7 +127,11 @@ CLASS_WEIGHTS: tuple[Any, ...] = ("balanced", None)
 #: Normals shorter than this (relative) count as zero: the LP put every sample
 #: on one side, and the pair's "hyperplane" is the constant sign of its offset.
 _ZERO_NORMAL: float = 1e-10
-#: Slack of the containment test of the region enumeration.
+#: Pieces whose 2-means split is tried per round of ``pieces="auto"`` (those most
+#: involved in training errors): bounds the fit time on data whose errors are label
+#: noise, where no split helps (8 modes, 4000 samples, 10 % wrong labels: 4 s).
+_MAX_TRIALS: int = 4
+#: Slack of the redundancy test of the leaves' rows.
 _IMPLIED_TOL: float = 1e-9
 
 
@@ -363,34 +369,45 @@ class PairwiseClassifier(Classifier):
         self.leaf_conditions_ = leaf_conditions
 
     def _split_auto(self, fitter: _PieceFitter, K: int) -> None:
+        """Greedy splits: each round tries a 2-means split of the ``_MAX_TRIALS`` pieces most
+        involved in errors (their own samples misclassified, or other modes' samples they
+        take) and keeps the best one if it lowers the weighted training error by
+        ``split_gain``; a piece whose split did not help is not tried again."""
         total = float(fitter.w.sum())
         err = fitter.error()
         frozen: set[int] = set()
         while err > 0:
-            per_piece = fitter.piece_errors()
+            blame = fitter.piece_errors()
             counts = np.bincount([fitter.mode[p] for p in fitter.alive], minlength=K)
-            cands = [
-                p
-                for p in fitter.alive
-                if p not in frozen
-                and per_piece.get(p, 0.0) > 0
-                and fitter.idx[p].size >= 2
-                and counts[fitter.mode[p]] < int(self.max_pieces)
-            ]
-            if not cands:
-                break
-            p = max(cands, key=lambda q: (per_piece[q], -q))
-            parts = fitter.kmeans(fitter.idx[p], 2)
-            if len(parts) < 2:
-                frozen.add(p)
-                continue
-            children = fitter.split(p, parts)
-            new_err = fitter.error()
-            if err - new_err >= float(self.split_gain) * total and new_err < err:
-                err = new_err
-            else:
+            cands = sorted(
+                (
+                    p
+                    for p in fitter.alive
+                    if p not in frozen
+                    and blame.get(p, 0.0) > 0
+                    and fitter.idx[p].size >= 2
+                    and counts[fitter.mode[p]] < int(self.max_pieces)
+                ),
+                key=lambda q: (-blame[q], q),
+            )
+            best: tuple[float, int, list[int]] | None = None
+            for p in cands[:_MAX_TRIALS]:
+                parts = fitter.kmeans(fitter.idx[p], 2)
+                if len(parts) < 2:
+                    frozen.add(p)
+                    continue
+                children = fitter.split(p, parts)
+                trial = fitter.error()
                 fitter.undo_split(p, children)
-                frozen.add(p)
+                if err - trial >= float(self.split_gain) * total and trial < err:
+                    if best is None or trial < best[0]:
+                        best = (trial, p, children)
+                else:
+                    frozen.add(p)
+            if best is None:
+                break
+            err, p, children = best
+            fitter.redo_split(p, children)
 
     def _fit_constant(self, Z: np.ndarray) -> int:
         d = Z.shape[1]
@@ -650,13 +667,54 @@ def _irredundant(
         k, sg = cond[i]
         g, o = -sg * normals[k], sg * offsets[k]
         # row i (g z <= o) is redundant if max g z over the others (and g z <= o + 1) is <= o
-        if np.any(g) and max_linear(g, np.vstack([H, g]), np.concatenate([h, [o + 1.0]])) <= o + _IMPLIED_TOL:
-            alive.remove(i)
-        elif not np.any(g) and o >= 0:
+        if not np.any(g):
+            redundant = o >= 0  # a constant row: always true (an empty cell never gets here)
+        else:
+            top = max_linear(g, np.vstack([H, g]), np.concatenate([h, [o + 1.0]]))
+            redundant = top <= o + _IMPLIED_TOL
+        if redundant:
             alive.remove(i)
     if not alive:
         alive = [0]
     return np.array([cond[j] for j in alive], dtype=np.int64).reshape(-1, 2)
+
+
+def _weighted_kmeans(
+    Z: np.ndarray, w: np.ndarray, k: int, seed: Any, n_init: int = 4, max_iter: int = 100
+) -> np.ndarray:
+    """Labels of a weighted k-means (k-means++ starts, Lloyd iterations, best of ``n_init``).
+
+    A small numpy implementation: scikit-learn's ``KMeans`` starts OpenMP
+    threads whose start-up dominates on the few hundred to few thousand
+    points of a piece (measured: 0.3 s per run on 1000 points on a shared
+    2-core machine, against milliseconds here).  Deterministic for an int seed.
+    """
+    rng = np.random.default_rng(seed)
+    best_lab, best_sse = np.zeros(Z.shape[0], dtype=np.int64), np.inf
+    p_w = w / w.sum()
+    for _ in range(n_init):
+        centres = [Z[rng.choice(Z.shape[0], p=p_w)]]
+        for _ in range(1, k):
+            d2 = np.min([np.sum((Z - c) ** 2, axis=1) for c in centres], axis=0) * w
+            if d2.sum() <= 0:
+                break
+            centres.append(Z[rng.choice(Z.shape[0], p=d2 / d2.sum())])
+        C = np.array(centres)
+        lab = np.zeros(Z.shape[0], dtype=np.int64)
+        for it in range(max_iter):
+            D = ((Z[:, None, :] - C[None, :, :]) ** 2).sum(axis=2)
+            new = np.argmin(D, axis=1)
+            if it > 0 and np.array_equal(new, lab):
+                break
+            lab = new
+            for c in range(C.shape[0]):
+                m = lab == c
+                if np.any(m):
+                    C[c] = np.average(Z[m], axis=0, weights=w[m])
+        sse = float((w * ((Z - C[lab]) ** 2).sum(axis=1)).sum())
+        if sse < best_sse:
+            best_lab, best_sse = lab, sse
+    return best_lab
 
 
 def _pairs(modes: np.ndarray) -> np.ndarray:
@@ -691,8 +749,7 @@ class _PieceFitter:
         k = min(k, idx.size)
         if k <= 1:
             return [idx]
-        km = KMeans(n_clusters=k, n_init=4, random_state=self.seed)
-        lab = km.fit_predict(self.Z[idx], sample_weight=self.w[idx])
+        lab = _weighted_kmeans(self.Z[idx], self.w[idx], k, self.seed)
         return [idx[lab == c] for c in range(k) if np.any(lab == c)]
 
     def _pair(self, p: int, q: int) -> tuple[np.ndarray, float]:
@@ -717,8 +774,8 @@ class _PieceFitter:
                 if self.mode[p] != self.mode[q]:
                     self._pair(min(p, q), max(p, q))
 
-    def predict(self) -> np.ndarray:
-        """Mode (0..K-1) the decision DAG over the alive pieces gives every sample."""
+    def assign(self) -> np.ndarray:
+        """Piece that the decision DAG over the alive pieces gives every sample."""
         order = sorted(self.alive, key=lambda p: (self.mode[p], p))
         modes = np.array([self.mode[p] for p in order])
         P, n = len(order), self.Z.shape[0]
@@ -741,14 +798,22 @@ class _PieceFitter:
             a_wins = Hm[rows, lo, hi] >= 0
             hi = np.where(active & a_wins, hi - 1, hi)
             lo = np.where(active & ~a_wins, lo + 1, lo)
-        return modes[lo]
+        return np.asarray(order, dtype=np.int64)[lo]
 
     def error(self) -> float:
-        return float(self.w[self.predict() != self.cls].sum())
+        """Weighted training error of the decision DAG."""
+        mode = np.asarray(self.mode, dtype=np.int64)
+        return float(self.w[mode[self.assign()] != self.cls].sum())
 
     def piece_errors(self) -> dict[int, float]:
-        wrong = self.predict() != self.cls
-        return {p: float(self.w[self.idx[p]][wrong[self.idx[p]]].sum()) for p in self.alive}
+        """Weighted error each piece is involved in: its samples lost, others' samples taken."""
+        mode = np.asarray(self.mode, dtype=np.int64)
+        got = self.assign()
+        wrong = mode[got] != self.cls
+        taken = np.bincount(got[wrong], weights=self.w[wrong], minlength=len(self.mode))
+        return {
+            p: float(self.w[self.idx[p]][wrong[self.idx[p]]].sum() + taken[p]) for p in self.alive
+        }
 
     def split(self, p: int, parts: list[np.ndarray]) -> list[int]:
         self.alive.remove(p)
@@ -760,6 +825,12 @@ class _PieceFitter:
         for c in children:
             self.alive.remove(c)
         self.alive.append(p)
+        self.alive.sort()
+
+    def redo_split(self, p: int, children: list[int]) -> None:
+        """Apply a split tried before (its pairwise LPs are cached)."""
+        self.alive.remove(p)
+        self.alive.extend(children)
         self.alive.sort()
 
     def export(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
