@@ -1,0 +1,180 @@
+"""Shared pieces of the predictive controllers: the hard PWARX model over a horizon.
+
+The model (thesis (4.1)-(4.8), in pwaopt's order convention)::
+
+    x(t)  = [y(t), ..., y(t-na+1), u(t), ..., u(t-nb+1)]          (4.2)
+    y(t+1) = theta_s^T [x(t); 1]   where s = sigma(t) = h(c(t))     (4.7), (4.8)
+
+with ``c(t) = x(t)`` (Classifier I) or ``x~(t)`` (Classifier II, (4.4)).
+Over a horizon of H steps the regressor at step k (time t + k) mixes
+measured values (outputs up to y(t), inputs up to u(t-1)) with predicted
+outputs y(t+1..t+k) and decided inputs u(t..t+k).  :class:`HardModel` reads a
+fitted :class:`pwaopt.PWARX` once and simulates, scores and bounds plans;
+:class:`StepData` is what one controller step knows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pwaopt.control._scores import FastScores
+from pwaopt.control.controller import _check_model
+
+__all__ = ["HardModel", "Solution", "StepData", "interval_affine"]
+
+
+@dataclass(frozen=True)
+class StepData:
+    """What the controller knows at time t.
+
+    Attributes
+    ----------
+    y_lags : ndarray of shape (na,)
+        ``y(t), ..., y(t-na+1)``.
+    u_lags : ndarray of shape (max(nb-1, 0), n_u)
+        ``u(t-1), ..., u(t-nb+1)``.
+    u_prev : ndarray of shape (n_u,) or None
+        ``u(t-1)`` when known (rate limit and increment weight need it).
+    ref : ndarray of shape (H,)
+        ``r(t+1), ..., r(t+H)``.
+    d : float, default 0.0
+        Disturbance added to every predicted output, ``y(t+k+1) = theta^T phi(t+k) + d``
+        (0 unless the controller estimates one).
+    """
+
+    y_lags: np.ndarray
+    u_lags: np.ndarray
+    u_prev: np.ndarray | None
+    ref: np.ndarray
+    d: float = 0.0
+
+
+@dataclass
+class Solution:
+    """A backend's answer for one step (internal)."""
+
+    u_plan: np.ndarray  # (H, n_u)
+    cost: float
+    success: bool
+    optimal: bool
+    gap: float
+    status: str
+    n_solves: int = 0
+    modes: np.ndarray | None = None  # (H,) when the backend fixes them
+    pieces: np.ndarray | None = None  # (H,) region pieces (enumeration's warm start)
+
+
+def interval_affine(w: np.ndarray, c: float, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
+    """Range ``[min, max]`` of ``w @ z + c`` over the box ``lo <= z <= hi`` (interval arithmetic)."""
+    mid = 0.5 * (lo + hi)
+    rad = 0.5 * (hi - lo)
+    centre = float(w @ mid) + c
+    spread = float(np.abs(w) @ rad)
+    return centre - spread, centre + spread
+
+
+class HardModel:
+    """A fitted hard PWARX model read once for horizon computations.
+
+    Parameters
+    ----------
+    model : pwaopt.PWARX
+        Fitted model (``theta_``, ``classifier_``, ``na``, ``nb``, ``regressor``).
+
+    Attributes
+    ----------
+    theta : ndarray (N, na + nb n_u + 1)
+    na, nb, n_u, n_modes : int
+    regressor : str
+    classifier_index : ndarray of int
+        Positions of the classifier input c(t) in x(t).
+    """
+
+    def __init__(self, model: Any) -> None:
+        theta, classifier, na, nb, regressor, n_u = _check_model(model)
+        self.model = model
+        self.theta = theta
+        self.classifier = classifier
+        self.na, self.nb, self.n_u = na, nb, n_u
+        self.regressor = regressor
+        self.n_modes = int(theta.shape[0])
+        self.n_x = na + nb * n_u
+        if regressor == "standard":
+            self.classifier_index = np.arange(self.n_x)
+        else:  # x~(t): x(t) without u(t)
+            self.classifier_index = np.concatenate((np.arange(na), np.arange(na + n_u, self.n_x)))
+        self.fast = FastScores(classifier)
+
+    # ------------------------------------------------------------ regressors
+    def regressor_at(self, k: int, y_lags: np.ndarray, u_lags: np.ndarray, y_pred: np.ndarray,
+                     u_plan: np.ndarray) -> np.ndarray:
+        """x(t+k) from measurements, predictions ``y_pred[j] = y(t+1+j)`` and ``u_plan[j] = u(t+j)``."""
+        x = np.empty(self.n_x)
+        for i in range(self.na):
+            j = k - i  # y(t + j)
+            x[i] = y_pred[j - 1] if j >= 1 else y_lags[-j]
+        for i in range(self.nb):
+            j = k - i  # u(t + j)
+            x[self.na + i * self.n_u: self.na + (i + 1) * self.n_u] = u_plan[j] if j >= 0 else u_lags[-j - 1]
+        return x
+
+    def simulate(self, data: StepData, u_plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted outputs y(t+1..t+H) and modes sigma(t..t+H-1) of a plan, by (4.7)-(4.8)."""
+        H = u_plan.shape[0]
+        y = np.empty(H)
+        modes = np.empty(H, dtype=int)
+        for k in range(H):
+            x = self.regressor_at(k, data.y_lags, data.u_lags, y, u_plan)
+            s = self.fast.predict1(x[self.classifier_index])
+            modes[k] = s
+            y[k] = float(self.theta[s, :-1] @ x + self.theta[s, -1]) + data.d
+        return y, modes
+
+    def margins(self, data: StepData, u_plan: np.ndarray, margin: float) -> np.ndarray:
+        """``score_sigma - max_{j != sigma} score_j - margin`` along a plan (>= 0 where the mode is clear)."""
+        H = u_plan.shape[0]
+        y = np.empty(H)
+        out = np.empty(H)
+        for k in range(H):
+            x = self.regressor_at(k, data.y_lags, data.u_lags, y, u_plan)
+            sc = self.fast.scores1(x[self.classifier_index])
+            s = int(np.argmax(sc))
+            other = np.delete(sc, s)
+            out[k] = np.inf if other.size == 0 else float(sc[s] - other.max() - margin)
+            y[k] = float(self.theta[s, :-1] @ x + self.theta[s, -1]) + data.d
+        return out
+
+    # ------------------------------------------------------------ bounds
+    def reachable_inputs(self, data: StepData, lo: np.ndarray, hi: np.ndarray, rate: np.ndarray | None,
+                         H: int) -> tuple[np.ndarray, np.ndarray]:
+        """Boxes of u(t+k), k < H: the bounds, intersected with what the rate limit lets u(t-1) reach."""
+        ulo = np.tile(lo, (H, 1))
+        uhi = np.tile(hi, (H, 1))
+        if rate is not None and data.u_prev is not None:
+            steps = np.arange(1, H + 1)[:, None]
+            ulo = np.maximum(ulo, data.u_prev - steps * rate)
+            uhi = np.minimum(uhi, data.u_prev + steps * rate)
+        return ulo, uhi
+
+    def regressor_box(self, k: int, data: StepData, ylo: np.ndarray, yhi: np.ndarray, ulo: np.ndarray,
+                      uhi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Box of x(t+k) given the output intervals of earlier steps and the input boxes."""
+        xl = np.empty(self.n_x)
+        xh = np.empty(self.n_x)
+        for i in range(self.na):
+            j = k - i
+            if j >= 1:
+                xl[i], xh[i] = ylo[j - 1], yhi[j - 1]
+            else:
+                xl[i] = xh[i] = data.y_lags[-j]
+        for i in range(self.nb):
+            j = k - i
+            sl = slice(self.na + i * self.n_u, self.na + (i + 1) * self.n_u)
+            if j >= 0:
+                xl[sl], xh[sl] = ulo[j], uhi[j]
+            else:
+                xl[sl] = xh[sl] = data.u_lags[-j - 1]
+        return xl, xh
