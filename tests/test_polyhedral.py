@@ -481,27 +481,37 @@ def test_misclassification_costs() -> None:
 def test_clean_labels_relabels_only_ambiguous_points() -> None:
     rng = np.random.default_rng(18)
     X = rng.uniform(-1, 1, size=(400, 2))
-    truth = (X[:, 0] > 0).astype(int)
-    costs = np.abs(X[:, 0]) + 0.1  # confident away from the boundary
-    labels = truth.copy()
+    truth = (X[:, 0] > 0).astype(np.int64)
+    # squared errors of three submodels: the true one fits, model 2 is far off everywhere
+    gap = np.abs(X[:, 0]) + 0.1  # confident away from the boundary
+    E2 = np.column_stack([np.where(truth == 0, 0.0, gap), np.where(truth == 1, 0.0, gap), np.full(400, 5.0)])
     noisy = rng.choice(np.flatnonzero(np.abs(X[:, 0]) > 0.3), 20, replace=False)
-    labels[noisy] = 1 - labels[noisy]
-    costs[noisy] = 1e-4  # the wrong labels are the ambiguous ones
-    X0, l0, c0 = X.copy(), labels.copy(), costs.copy()
-    out = clean_labels(X, labels, costs, n_neighbors=8)
+    E2[noisy, 1 - truth[noisy]] = 0.0  # both submodels fit these: their labels are a toss-up
+    E2[noisy, truth[noisy]] = 1e-4
+    C = misclassification_costs(E2, squared=True, per_mode=True)
+    labels = np.argmin(C, axis=1)
+    assert np.sum(labels != truth) == 20
+    C0 = C.copy()
+    out = clean_labels(X, C, n_neighbors=8)
     assert np.array_equal(out, truth)
-    assert np.array_equal(X, X0) and np.array_equal(labels, l0) and np.array_equal(costs, c0)
-    # nothing ambiguous: unchanged; an explicit threshold relabels more
-    assert np.array_equal(clean_labels(X, labels, costs, threshold=0.0), labels)
-    assert np.array_equal(clean_labels(X, labels, costs, threshold=0.05), truth)
+    assert np.array_equal(C, C0)  # input not modified
+    assert np.array_equal(clean_labels(X, E2, n_neighbors=8), truth)  # squared errors work too
+    # nothing ambiguous at threshold 0: unchanged
+    assert np.array_equal(clean_labels(X, C, threshold=0.0), labels)
+    # a submodel inconsistent with a sample is never chosen, however its neighbours vote
+    C_bad = C.copy()
+    C_bad[noisy, truth[noisy]] = 1.0  # the true submodel no longer explains them
+    assert np.array_equal(clean_labels(X, C_bad, threshold=1e-3)[noisy], labels[noisy])
     with pytest.raises(DataError, match="same number of rows"):
-        clean_labels(X, labels[:-1], costs)
+        clean_labels(X[:-1], C)
     with pytest.raises(DataError, match="non-negative"):
-        clean_labels(X, labels, -costs)
-    with pytest.raises(DataError, match="integers"):
-        clean_labels(X, labels + 0.5, costs)
+        clean_labels(X, -C - 1.0)
+    with pytest.raises(DataError, match="N >= 2"):
+        clean_labels(X, C[:, :1])
     with pytest.raises(ValueError, match="n_neighbors"):
-        clean_labels(X, labels, costs, n_neighbors=0)
+        clean_labels(X, C, n_neighbors=0)
+    with pytest.raises(ValueError, match="threshold"):
+        clean_labels(X, C, threshold=-1.0)
 
 
 # ----------------------------------------------------------- determinism

@@ -11,9 +11,8 @@ to be passed as ``sample_weight`` to any classifier's ``fit``;
 Examples
 --------
 >>> E = Y[:, None] - Phi @ theta.T               # (T, N) errors of every submodel
->>> labels = np.argmin(E**2, axis=1)
 >>> cost = misclassification_costs(E)
->>> labels = clean_labels(X, labels, cost)
+>>> labels = clean_labels(X, misclassification_costs(E, per_mode=True))
 >>> clf = classifiers.get("pairwise").fit(X, labels, N, sample_weight=cost)
 """
 
@@ -102,39 +101,41 @@ def misclassification_costs(
 
 def clean_labels(
     X: Any,
-    labels: Any,
-    costs: Any,
+    mode_costs: Any,
     *,
     n_neighbors: int = DEFAULT_NEIGHBORS,
     threshold: float | None = None,
     ambiguity: float = DEFAULT_AMBIGUITY,
 ) -> np.ndarray:
-    """Relabel ambiguous samples by the cost-weighted vote of their neighbours.
+    """Labels of the samples, ambiguous ones decided by the vote of their neighbours.
 
-    A sample is *ambiguous* when its misclassification cost is at most the
-    threshold (two submodels explain it about equally well, so its label is
-    decided by noise).  Ferrari-Trecate et al. (2003) attribute such points,
-    which are consistent with several submodels, through their neighbourhood
-    in the regressor space; here each ambiguous sample takes the label with
-    the largest total cost among its ``n_neighbors`` nearest samples
-    (standardised Euclidean distance, the sample itself excluded): confident
-    neighbours outvote other ambiguous ones.  Votes use the original labels
-    (one pass, independent of the sample order).  Unambiguous samples keep
-    their label.
+    The label of sample ``t`` is its best submodel, ``argmin_j C[t, j]``.  A
+    sample is *ambiguous* when another submodel explains it almost as well:
+    its second-smallest cost is at most the threshold.  Ferrari-Trecate et
+    al. (2003) attribute such points, consistent with several submodels,
+    through their neighbourhood in the regressor space; here an ambiguous
+    sample takes, among the submodels *consistent* with it (``C[t, j] <=
+    threshold``), the one with the largest vote of its ``n_neighbors``
+    nearest samples (standardised Euclidean distance, itself excluded), each
+    neighbour voting for its own best submodel with its confidence (its
+    misclassification cost), so confident neighbours outvote ambiguous ones.
+    A sample is never given a submodel that explains it badly, and votes use
+    the uncleaned labels (one pass, independent of the sample order).
 
     Parameters
     ----------
     X : array_like of shape (T, n)
         Regressors (the classifier's input).
-    labels : array_like of int, shape (T,)
-        Labels to clean (e.g. the best submodel of each sample).
-    costs : array_like of shape (T,)
-        Non-negative misclassification costs (:func:`misclassification_costs`).
+    mode_costs : array_like of shape (T, N)
+        ``C[t, j]``, the cost of sending sample ``t`` to submodel ``j``:
+        ``misclassification_costs(E, per_mode=True)`` (zero at the best).
+        Only differences along a row matter, so the squared errors ``E**2``
+        themselves give the same labels.
     n_neighbors : int, default 10
         Neighbours consulted per ambiguous sample.
     threshold : float, optional
-        Absolute cost at or below which a sample is ambiguous; by default
-        ``ambiguity * median(costs)``.
+        Absolute cost up to which a submodel is consistent with a sample; by
+        default ``ambiguity`` times the median misclassification cost.
     ambiguity : float, default 0.05
         Relative threshold used when ``threshold`` is None.
 
@@ -146,7 +147,7 @@ def clean_labels(
     Raises
     ------
     DataError
-        On NaN/inf, wrong shapes or lengths, non-integer labels, negative costs.
+        On NaN/inf, wrong shapes or lengths, negative costs.
     ValueError, TypeError
         On a bad ``n_neighbors``, ``threshold`` or ``ambiguity``.
 
@@ -157,38 +158,38 @@ def clean_labels(
     *Automatica* 39 (2003) 205-217 (thesis ref. [20]).
     """
     X = as_array(X, "X", ndim=2, min_rows=1)
-    y = as_array(labels, "labels", ndim=1)
-    c = as_array(costs, "costs", ndim=1)
-    if y.shape[0] != X.shape[0] or c.shape[0] != X.shape[0]:
+    C = as_array(mode_costs, "mode_costs", ndim=2)
+    if C.shape[0] != X.shape[0]:
         raise DataError(
-            f"X, labels and costs must have the same number of rows, got {X.shape[0]}, "
-            f"{y.shape[0]} and {c.shape[0]}"
+            f"X and mode_costs must have the same number of rows, got {X.shape[0]} and {C.shape[0]}"
         )
-    if not np.all(y == np.round(y)) or np.any(y < 0):
-        raise DataError("labels must be non-negative integers (mode indices)")
-    if np.any(c < 0):
-        raise DataError(f"costs must be non-negative, got minimum {c.min():g}")
+    if C.shape[1] < 2:
+        raise DataError(f"mode_costs must have a column per submodel (T, N >= 2), got shape {C.shape}")
+    if np.any(C < 0):
+        raise DataError(f"mode_costs must be non-negative, got minimum {C.min():g}")
     k = check_int(n_neighbors, "n_neighbors", minimum=1)
+    labels = np.argmin(C, axis=1).astype(np.int64)
+    S = np.sort(C, axis=1)
+    confidence = S[:, 1] - S[:, 0]
     if threshold is None:
         amb = check_real(ambiguity, "ambiguity", minimum=0.0)
-        thr = amb * float(np.median(c))
+        thr = amb * float(np.median(confidence))
     else:
         thr = check_real(threshold, "threshold", minimum=0.0)
-    y = y.astype(np.int64)
-    out = y.copy()
-    ambiguous = np.flatnonzero(c <= thr)
+    out = labels.copy()
+    ambiguous = np.flatnonzero(confidence <= thr)
     T = X.shape[0]
     if ambiguous.size == 0 or T < 2:
         return out
     std = X.std(axis=0)
     Z = (X - X.mean(axis=0)) / np.where(std > 0, std, 1.0)
     k = min(k, T - 1)
-    nn = NearestNeighbors(n_neighbors=k + 1).fit(Z)
-    _, idx = nn.kneighbors(Z[ambiguous])
-    n_lab = int(y.max()) + 1
+    _, idx = NearestNeighbors(n_neighbors=k + 1).fit(Z).kneighbors(Z[ambiguous])
+    consistent = C[ambiguous] - S[ambiguous, :1] <= thr  # (n_amb, N)
     for row, t in enumerate(ambiguous):
         nb = idx[row][idx[row] != t][:k]
-        votes = np.bincount(y[nb], weights=c[nb], minlength=n_lab)
+        votes = np.bincount(labels[nb], weights=confidence[nb], minlength=C.shape[1])
+        votes = np.where(consistent[row], votes, -1.0)
         if votes.max() > 0:
             out[t] = int(np.argmax(votes))
     return out
