@@ -54,6 +54,7 @@ from pwaopt.exceptions import (
     RankWarning,
 )
 from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.identification.weights import inv_e2, log_e2, logsumexp
 from pwaopt.limits import MAX_MEMORY
 from pwaopt.progress import progress
 from pwaopt.solvers import (
@@ -67,9 +68,6 @@ __all__ = ["lgm", "lhm", "memory_estimate", "switched_cost"]
 
 logger = logging.getLogger(__name__)
 
-#: Squared errors are floored here before logs and inverses (see module docstring).
-E2_FLOOR = 1e-300
-_LOG_FLOOR = float(np.log(E2_FLOOR))
 #: Default range of the random initial parameters, as in Table 2.1 ("randomly generated" in [0, 1)).
 INIT_RANGE = (0.0, 1.0)
 
@@ -80,21 +78,6 @@ def memory_estimate(n_samples: int, n_models: int, n_params: int, *, n_init: int
     temporaries), three (d, T) copies of the regressors, and the parameter history when recorded."""
     history = n_init * (max_iter + 1) * n_models * n_params if record_history else 0
     return 8.0 * (4 * n_models * n_samples + 3 * n_params * n_samples + history)
-
-
-def _log_e2(e: np.ndarray) -> np.ndarray:
-    return np.log(np.maximum(e * e, E2_FLOOR))
-
-
-def _inv_e2(e: np.ndarray) -> np.ndarray:
-    return 1.0 / np.maximum(e * e, E2_FLOOR)
-
-
-def _log_sum_exp(a: np.ndarray) -> float:
-    amax = float(np.max(a)) if a.size else -np.inf
-    if not np.isfinite(amax):
-        return amax
-    return amax + float(np.log(np.sum(np.exp(a - amax))))
 
 
 def _exp_cost(log_cost: float) -> float:
@@ -110,7 +93,7 @@ def _log_cost_from_sums(method: str, total: np.ndarray, log_sw: np.ndarray | Non
     per_sample = total if method == "lgm" else -np.log(total)
     if log_sw is not None:
         per_sample = per_sample + log_sw
-    return float(np.log(0.5) + _log_sum_exp(per_sample))
+    return float(np.log(0.5) + logsumexp(per_sample).item())
 
 
 def switched_cost(method: str, Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray) -> float:
@@ -127,11 +110,11 @@ def switched_cost(method: str, Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray
     -------
     float
         The cost (``inf`` if it overflows a float), with squared errors
-        floored at :data:`E2_FLOOR`.
+        floored at :data:`pwaopt.identification.weights.E2_FLOOR`.
     """
     check_choice(method, "method", ("lgm", "lhm"))
     E = np.asarray(Y, float)[:, None] - np.asarray(Phi, float) @ np.asarray(theta, float).T
-    total = _log_e2(E).sum(axis=1) if method == "lgm" else _inv_e2(E).sum(axis=1)
+    total = log_e2(E).sum(axis=1) if method == "lgm" else inv_e2(E).sum(axis=1)
     return _exp_cost(_log_cost_from_sums(method, total, None))
 
 
@@ -176,7 +159,7 @@ class _Sweeper:
         self.lgm = prob.method == "lgm"
         self.theta = theta0.copy()
         E = prob.Y[None, :] - self.theta @ prob.PhiT
-        self.S = _log_e2(E) if self.lgm else _inv_e2(E)
+        self.S = log_e2(E) if self.lgm else inv_e2(E)
         del E
         self.total = self.S.sum(axis=0)
         self.rank_skips = 0
@@ -188,11 +171,11 @@ class _Sweeper:
         e = p.Y[sl] - self.theta[k] @ p.PhiT[:, sl]
         old = self.S[k, sl]
         if self.lgm:
-            new = _log_e2(e)
+            new = log_e2(e)
             self.total[sl] += new - old
             old[...] = new
             return
-        new = _inv_e2(e)
+        new = inv_e2(e)
         # Where the replaced term dominated the sum, subtracting it would cancel: recompute.
         dominant = np.flatnonzero(old > 0.5 * self.total[sl])
         self.total[sl] += new - old
@@ -344,7 +327,7 @@ def _best_start(
     up to ``TIE_RTOL`` times the cost of ``theta = 0`` keeps the selection
     from favouring long runs.
     """
-    log_e2_zero = np.log(np.maximum(Y * Y, E2_FLOOR))
+    log_e2_zero = log_e2(Y)
     if method == "lgm":
         zero_total = n_models * log_e2_zero
     else:

@@ -28,6 +28,7 @@ __all__ = [
     "ABS_E_FLOOR",
     "E2_FLOOR",
     "LOG_E2_FLOOR",
+    "inv_e2",
     "log_e2",
     "log_weights",
     "logsumexp",
@@ -48,14 +49,22 @@ def log_e2(E: np.ndarray) -> np.ndarray:
     return 2.0 * np.log(np.maximum(np.abs(E), ABS_E_FLOOR))
 
 
+def inv_e2(E: np.ndarray) -> np.ndarray:
+    """``1 / e^2`` of every entry, ``e^2`` floored at :data:`E2_FLOOR` (LHM's terms (2.9))."""
+    return 1.0 / np.maximum(E * E, E2_FLOOR)
+
+
 def logsumexp(a: np.ndarray, axis: int | None = None) -> np.ndarray:
     """``log(sum(exp(a)))`` along ``axis`` (kept, length 1), shifted by the maximum.
 
-    The arguments are finite here (logs of floored squares), so the shift never
-    meets ``-inf``.
+    An empty or all ``-inf`` slice gives ``-inf``, and one holding ``+inf``
+    gives ``+inf``, without floating-point warnings.
     """
-    big = a.max(axis=axis, keepdims=True)
-    return big + np.log(np.exp(a - big).sum(axis=axis, keepdims=True))
+    big = a.max(axis=axis, keepdims=True, initial=-np.inf)
+    shift = np.where(np.isfinite(big), big, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = shift + np.log(np.exp(a - shift).sum(axis=axis, keepdims=True))
+    return np.where(np.isfinite(big), out, big)
 
 
 def log_weights(L: np.ndarray, axis: int = 0) -> np.ndarray:
