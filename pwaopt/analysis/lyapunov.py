@@ -1,0 +1,385 @@
+"""Quadratic and piecewise-quadratic Lyapunov functions of PWA systems, by semidefinite programming.
+
+For a :class:`~pwaopt.analysis.systems.PWASystem` ``z+ = A_i z + a_i`` on the cells
+``X_i = {z : G_i z <= g_i}`` (equilibrium at 0) the search is for
+
+.. math::
+
+    V(z) = \\bar z^T \\bar P_i \\bar z, \\quad \\bar z = [z; 1], \\quad z \\in X_i,
+
+with, following Johansson and Rantzer (IEEE TAC 43(4), 1998) in the
+discrete-time form of Ferrari-Trecate, Cuzzola, Mignone and Morari
+(Automatica 38(12), 2002), and the S-procedure on the cells:
+
+* positivity: ``P_i - eps diag(I, 0) - E_i^T U_i E_i >= 0`` (PSD), where
+  ``E_i zbar >= 0`` describes X_i (``E_i = [[-G_i, g_i], [0, 1]]``) and
+  ``U_i >= 0`` elementwise, so that ``V(z) >= eps |z|^2`` on X_i;
+* decrease, for every pair (i, j) such that a point of X_i can step into
+  X_j (an LP decides): ``Abar_i^T P_j Abar_i - P_i + eps diag(I, 0) +
+  E_ij^T W_ij E_ij <= 0`` with ``Abar_i = [[A_i, a_i], [0, 1]]`` and ``E_ij``
+  describing ``{z in X_i : A_i z + a_i in X_j}``, so that
+  ``V(z+) - V(z) <= -eps |z|^2``;
+* cells that contain the equilibrium (I_0) have ``P_i = diag(P_i, 0)`` and
+  only the homogeneous rows (``g = 0``) of their description in the
+  S-procedure, so that ``V(0) = 0``.
+
+``kind="common"``: one ``V(z) = z^T P z`` for all cells (``P >= eps I``,
+decrease with the S-procedure); ``kind="piecewise"``: one ``P_i`` per cell.
+V may be discontinuous across boundaries: the decrease conditions use the
+P of the cell the successor lies in, as in the discrete-time theory.
+``eps = 1`` fixes the scale (the conditions are homogeneous in the P's);
+the objective is the smallest ``mu`` with every ``P_i <= mu I``.
+
+Solved with cvxpy (Clarabel, else SCS), an optional dependency: install
+``pwaopt[analysis]``.  A candidate from the solver is then checked without
+trusting it: the multipliers are clipped to be non-negative and every
+LMI block is recomputed with half the margin, ``eps / 2``, and its extreme
+eigenvalue checked (numpy ``eigvalsh``); and trajectories from sampled
+initial states are simulated and V must decrease by at least
+``eps / 2 |z|^2`` at every step.  Only a candidate that passes both is a
+certificate (``result.certified``); otherwise the result says why it was
+not found or not verified.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pwaopt._validation import as_generator, check_choice, check_int, check_real
+from pwaopt.analysis.systems import PWASystem, model_system
+
+__all__ = ["KINDS", "LyapunovResult", "lyapunov", "transitions"]
+
+logger = logging.getLogger(__name__)
+
+KINDS: tuple[str, ...] = ("common", "piecewise")
+#: Tolerance of the eigenvalue checks, relative to the largest |entry| of the block.
+EIG_TOL: float = 1e-9
+#: |g| below which a row of a cell description is homogeneous (passes through 0).
+ZERO_TOL: float = 1e-9
+
+
+@dataclass(frozen=True)
+class LyapunovResult:
+    """Outcome of :func:`lyapunov`.
+
+    Attributes
+    ----------
+    kind : {"common", "piecewise"}
+    found : bool
+        The SDP solver returned a candidate.
+    verified : bool
+        The candidate passed the eigenvalue and trajectory checks.
+    status : str
+        ``"verified"``, or why no certificate was found / verified.
+    P : tuple of ndarray
+        ``(n+1, n+1)`` matrix per cell (all equal for ``"common"``); empty if not found.
+    min_positivity_eig, max_decrease_eig : float
+        Extremes over the recomputed LMI blocks (>= 0 and <= 0 for a certificate).
+    sampled_steps, sampled_violations : int
+        Steps of the sampled trajectories checked and those where V did not decrease enough.
+    transitions : tuple of (int, int)
+        The cell pairs (i, j) found possible.
+    solver, solve_seconds
+        cvxpy solver used and its time.
+    system : PWASystem
+    """
+
+    kind: str
+    found: bool
+    verified: bool
+    status: str
+    P: tuple = field(default_factory=tuple)
+    min_positivity_eig: float = float("nan")
+    max_decrease_eig: float = float("nan")
+    sampled_steps: int = 0
+    sampled_violations: int = 0
+    transitions: tuple = field(default_factory=tuple)
+    solver: str = ""
+    solve_seconds: float = 0.0
+    system: Any = None
+    eps: float = 1.0
+
+    @property
+    def certified(self) -> bool:
+        """A verified Lyapunov certificate exists."""
+        return self.found and self.verified
+
+    def value(self, z: Any, cell: int | None = None) -> float:
+        """V(z) for a point in shifted coordinates (its cell found if not given)."""
+        if not self.P:
+            raise ValueError(f"no Lyapunov function: {self.status}")
+        z = np.asarray(z, dtype=float).reshape(-1)
+        i = self.system.cell_of(z) if cell is None else cell
+        zb = np.append(z, 1.0)
+        return float(zb @ self.P[max(i, 0)] @ zb)
+
+
+def _cell_rows(system: PWASystem, i: int, domain: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    G, g = system.G[i], system.g[i]
+    if domain is not None:
+        n = system.n_states
+        G = np.vstack((G, np.eye(n), -np.eye(n)))
+        g = np.concatenate((g, domain[1], -domain[0]))
+    return G, g
+
+
+def _contains_origin(g: np.ndarray) -> bool:
+    return bool(np.all(g >= -ZERO_TOL))
+
+
+def transitions(system: PWASystem, domain: tuple[np.ndarray, np.ndarray] | None = None) -> list[tuple[int, int]]:
+    """Pairs (i, j) such that some z in cell i has A_i z + a_i in cell j (one LP each, HiGHS)."""
+    from scipy.optimize import linprog
+
+    n = system.n_states
+    out = []
+    for i in range(system.n_cells):
+        Gi, gi = _cell_rows(system, i, domain)
+        for j in range(system.n_cells):
+            Gj, gj = _cell_rows(system, j, domain)
+            A_ub = np.vstack((Gi, Gj @ system.A[i]))
+            b_ub = np.concatenate((gi, gj - Gj @ system.a[i])) + 1e-9 * (1.0 + np.abs(np.concatenate((gi, gj))))
+            res = linprog(np.zeros(n), A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * n, method="highs")
+            if res.status == 0:
+                out.append((i, j))
+    return out
+
+
+def _description(G: np.ndarray, g: np.ndarray, homogeneous_only: bool) -> np.ndarray:
+    """Rows E with E zbar >= 0 on the set G z <= g (plus 1 >= 0 unless homogeneous)."""
+    n = G.shape[1]
+    if homogeneous_only:
+        keep = np.abs(g) <= ZERO_TOL
+        return np.hstack((-G[keep], np.zeros((int(keep.sum()), 1))))
+    E = np.hstack((-G, g[:, None]))
+    return np.vstack((E, np.append(np.zeros(n), 1.0)))
+
+
+def lyapunov(
+    system: Any,
+    kind: str = "common",
+    *,
+    eps: float = 1.0,
+    domain: Any = None,
+    solver: str | None = None,
+    n_trajectories: int = 40,
+    n_steps: int = 60,
+    sample_radius: float | None = None,
+    random_state: Any = 0,
+    max_iter: int = 200,
+) -> LyapunovResult:
+    """Search a common quadratic or piecewise-quadratic Lyapunov function (module docstring).
+
+    Parameters
+    ----------
+    system : PWASystem or pwaopt.PWARX
+        A PWA system (a PWARX model means :func:`model_system` with zero input).
+    kind : {"common", "piecewise"}, default "common"
+    eps : float, default 1.0
+        Margin of the LMIs (scale).
+    domain : (lower, upper), optional
+        Box of shifted states to which the cells are restricted (a local
+        result: decrease is certified inside the box only).
+    solver : str, optional
+        A cvxpy solver name; default Clarabel, else SCS.
+    n_trajectories, n_steps : int, default 40, 60
+        Sampled trajectories of the check.
+    sample_radius : float, optional
+        Initial states uniform in ``[-R, R]^n`` around the equilibrium
+        (default: the domain, else ``R = max(1, |z*|_inf)``).
+    random_state : None, int or Generator, default 0
+    max_iter : int, default 200
+        Iteration limit of the SDP solver (Clarabel; 50 times that for SCS).
+
+    Returns
+    -------
+    LyapunovResult
+
+    Raises
+    ------
+    ImportError
+        If cvxpy is missing (install ``pwaopt[analysis]``).
+    TypeError
+        If ``system`` is neither a PWASystem nor a PWARX model.
+    """
+    try:
+        import cvxpy as cp
+    except ImportError:
+        raise ImportError(
+            "pwaopt.analysis.lyapunov needs cvxpy (and an SDP solver such as Clarabel): "
+            "pip install 'pwaopt[analysis]'"
+        ) from None
+    kind = check_choice(kind, "kind", KINDS)
+    eps = check_real(eps, "eps", minimum=0.0, strict=True)
+    n_trajectories = check_int(n_trajectories, "n_trajectories", minimum=1)
+    n_steps = check_int(n_steps, "n_steps", minimum=1)
+    max_iter = check_int(max_iter, "max_iter", minimum=1)
+    if not isinstance(system, PWASystem):
+        if hasattr(system, "theta_") and hasattr(system, "classifier_"):
+            system = model_system(system)
+        else:
+            raise TypeError(f"system must be a PWASystem or a fitted PWARX model, got {type(system).__name__}")
+    n, nc = system.n_states, system.n_cells
+    dom = None
+    if domain is not None:
+        lo, hi = domain
+        dom = (np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy(),
+               np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy())
+        if np.any(dom[0] >= dom[1]):
+            raise ValueError(f"domain: lower must be < upper, got {domain!r}")
+    pairs = transitions(system, dom)
+    cells = [_cell_rows(system, i, dom) for i in range(nc)]
+    origin = [_contains_origin(system.g[i]) and float(np.max(np.abs(system.a[i]), initial=0.0)) <= 1e-9 * (
+        1.0 + float(np.max(np.abs(system.A[i]), initial=0.0))) for i in range(nc)]
+    Abar = [np.block([[system.A[i], system.a[i][:, None]], [np.zeros((1, n)), np.ones((1, 1))]]) for i in range(nc)]
+    D = np.zeros((n + 1, n + 1))
+    D[:n, :n] = np.eye(n)
+    # variables
+    if kind == "common":
+        Pc = cp.Variable((n, n), symmetric=True)
+        Pbar = [cp.bmat([[Pc, np.zeros((n, 1))], [np.zeros((1, n)), np.zeros((1, 1))]])] * nc
+    else:
+        Pbar = []
+        for i in range(nc):
+            if origin[i]:
+                Pi = cp.Variable((n, n), symmetric=True)
+                Pbar.append(cp.bmat([[Pi, np.zeros((n, 1))], [np.zeros((1, n)), np.zeros((1, 1))]]))
+            else:
+                Pbar.append(cp.Variable((n + 1, n + 1), symmetric=True))
+    cons = []
+    pos_blocks: list[tuple[Any, np.ndarray | None, Any]] = []
+    dec_blocks: list[tuple[int, int, np.ndarray | None, Any]] = []
+
+    def sym(M: Any) -> Any:
+        return 0.5 * (M + M.T)
+
+    def extreme(M: np.ndarray, lowest: bool) -> float:
+        # the padding row/column of a cell through the origin (all zero) carries no information
+        M = 0.5 * (M + M.T)
+        if not np.any(M[n]):
+            M = M[:n, :n]
+        ev = np.linalg.eigvalsh(M)
+        return float(ev[0] if lowest else ev[-1])
+
+    if kind == "common":
+        cons.append(Pc - eps * np.eye(n) >> 0)
+    else:
+        for i in range(nc):
+            E = _description(*cells[i], homogeneous_only=origin[i])
+            U = cp.Variable((E.shape[0], E.shape[0]), symmetric=True) if E.shape[0] else None
+            M = Pbar[i] - eps * D
+            if U is not None:
+                cons.append(U >= 0)
+                M = M - E.T @ U @ E
+            cons.append(sym(M) >> 0)
+            pos_blocks.append((i, E, U))
+    for i, j in pairs:
+        Ei = _description(*cells[i], homogeneous_only=origin[i])
+        Gj, gj = cells[j]
+        succ = np.hstack((-Gj @ system.A[i], (gj - Gj @ system.a[i])[:, None]))
+        if origin[i]:
+            succ = succ[np.abs(succ[:, -1]) <= ZERO_TOL]
+        E = np.vstack((Ei, succ))
+        W = cp.Variable((E.shape[0], E.shape[0]), symmetric=True) if E.shape[0] else None
+        M = Abar[i].T @ Pbar[j] @ Abar[i] - Pbar[i] + eps * D
+        if W is not None:
+            cons.append(W >= 0)
+            M = M + E.T @ W @ E
+        cons.append(sym(M) << 0)
+        dec_blocks.append((i, j, E, W))
+    mu = cp.Variable()
+    for Pb in (Pbar[:1] if kind == "common" else Pbar):
+        cons.append(sym(Pb) << mu * np.eye(n + 1))
+    prob = cp.Problem(cp.Minimize(mu), cons)
+    names = [solver] if solver else [s for s in ("CLARABEL", "SCS") if s in cp.installed_solvers()]
+    if not names:
+        raise ImportError("no SDP solver for cvxpy is installed: pip install clarabel (or 'pwaopt[analysis]')")
+    start = time.perf_counter()
+    status, used = "", ""
+    for name in names:
+        used = name
+        opts = {"max_iter": max_iter} if name == "CLARABEL" else ({"max_iters": 50 * max_iter} if name == "SCS" else {})
+        try:
+            prob.solve(solver=name, **opts)
+            status = str(prob.status)
+        except cp.error.SolverError as exc:
+            status = f"solver error: {exc}"
+            continue
+        if status in ("optimal", "optimal_inaccurate"):
+            break
+    seconds = time.perf_counter() - start
+    base: dict[str, Any] = {"kind": kind, "transitions": tuple(pairs), "solver": used, "solve_seconds": seconds,
+                            "system": system, "eps": eps}
+    if status not in ("optimal", "optimal_inaccurate"):
+        return LyapunovResult(found=False, verified=False, status=f"not found: the LMIs are {status}", **base)
+    P = tuple(np.asarray(Pb.value if hasattr(Pb, "value") else Pb, dtype=float) for Pb in Pbar)
+    P = tuple(0.5 * (M + M.T) for M in P)
+    # --- independent check 1: eigenvalues of the blocks with eps/2 and clipped multipliers
+    half = 0.5 * eps
+    pos_eigs = []
+    if kind == "common":
+        pos_eigs.append(float(np.linalg.eigvalsh(P[0][:n, :n] - half * np.eye(n))[0]))
+    else:
+        for i, E, U in pos_blocks:
+            M = P[i] - half * D
+            if U is not None:
+                Uv = np.maximum(np.asarray(U.value, dtype=float), 0.0)
+                M = M - E.T @ (0.5 * (Uv + Uv.T)) @ E
+            pos_eigs.append(extreme(M, True))
+    dec_eigs = []
+    for i, j, E, W in dec_blocks:
+        M = Abar[i].T @ P[j] @ Abar[i] - P[i] + half * D
+        if W is not None:
+            Wv = np.maximum(np.asarray(W.value, dtype=float), 0.0)
+            M = M + E.T @ (0.5 * (Wv + Wv.T)) @ E
+        scale = 1.0 + float(np.max(np.abs(M), initial=0.0))
+        dec_eigs.append(extreme(M, False) / scale)
+    min_pos = min(pos_eigs) if pos_eigs else float("inf")
+    max_dec = max(dec_eigs) if dec_eigs else float("-inf")
+    eig_ok = min_pos >= -EIG_TOL and max_dec <= EIG_TOL
+    # --- independent check 2: sampled trajectories
+    rng = as_generator(random_state)
+    if dom is not None:
+        lo, hi = dom
+    else:
+        R = float(sample_radius) if sample_radius is not None else max(1.0, float(np.max(np.abs(system.equilibrium))))
+        lo, hi = -np.full(n, R), np.full(n, R)
+    steps = viol = 0
+    for _ in range(n_trajectories):
+        z = rng.uniform(lo, hi)
+        for _ in range(n_steps):
+            i = system.cell_of(z)
+            if i < 0:
+                break
+            z1, _ = system.step(z)
+            if dom is not None and (np.any(z1 < lo) or np.any(z1 > hi)):
+                break
+            j = system.cell_of(z1)
+            if j < 0:
+                break
+            zb, zb1 = np.append(z, 1.0), np.append(z1, 1.0)
+            v, v1 = float(zb @ P[i] @ zb), float(zb1 @ P[j] @ zb1)
+            nz = float(z @ z)
+            tol = 1e-9 * (1.0 + abs(v))
+            steps += 1
+            if v1 - v > -half * nz + tol or v < half * nz - tol:
+                viol += 1
+            z = z1
+            if nz < 1e-16:
+                break
+    verified = eig_ok and viol == 0
+    if verified:
+        msg = "verified"
+    elif not eig_ok:
+        msg = (f"found by {used} but not verified: LMI eigenvalue check failed (min positivity {min_pos:.3g}, "
+               f"max decrease {max_dec:.3g})")
+    else:
+        msg = f"found by {used} but not verified: V did not decrease on {viol} of {steps} sampled steps"
+    return LyapunovResult(found=True, verified=verified, status=msg, P=P, min_positivity_eig=min_pos,
+                          max_decrease_eig=max_dec, sampled_steps=steps, sampled_violations=viol, **base)
