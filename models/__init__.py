@@ -49,7 +49,7 @@ __all__ = [
 
 def names() -> list[str]:
     """Return the catalogue names of all registered plants, sorted."""
-    return sorted(REGISTRY)
+    return REGISTRY.names()
 
 
 def get(name: str, **params: Any) -> CasadiPlant:
@@ -69,10 +69,4 @@ def get(name: str, **params: Any) -> CasadiPlant:
     TypeError
         If a parameter is not accepted by the plant.
     """
-    try:
-        cls = REGISTRY[name]
-    except (KeyError, TypeError):
-        raise ValueError(
-            f"unknown plant {name!r}; known plants: {', '.join(names())}"
-        ) from None
-    return cls(**params)
+    return REGISTRY.get(name)(**params)

@@ -28,6 +28,7 @@ from typing import Any, ClassVar, TypeVar
 import casadi as ca
 import numpy as np
 
+from pwaopt._registry import Registry
 from pwaopt._validation import as_array, as_signal, check_real, mode_sequence
 from pwaopt.exceptions import DataError
 
@@ -44,7 +45,7 @@ __all__ = [
 CHUNK = 4096
 
 #: Plant classes by catalogue name, filled by :func:`register`.
-REGISTRY: dict[str, type[CasadiPlant]] = {}
+REGISTRY: Registry[type[CasadiPlant]] = Registry("plant")
 
 _SWITCHING = ("none", "state", "random")
 
@@ -55,10 +56,8 @@ def register(name: str) -> Callable[[P], P]:
     """Class decorator adding a plant class to the catalogue under ``name``."""
 
     def decorate(cls: P) -> P:
-        if name in REGISTRY:
-            raise ValueError(f"plant name {name!r} is already registered")
+        REGISTRY.add(name, cls)
         cls.name = name
-        REGISTRY[name] = cls
         return cls
 
     return decorate

@@ -13,6 +13,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from pwaopt._registry import Registry
 from pwaopt._validation import as_array, check_same_length
 from pwaopt.exceptions import DataError
 
@@ -101,31 +102,19 @@ class SwitchedMethod(Protocol):
     ) -> SwitchedFit: ...
 
 
-_METHODS: dict[str, SwitchedMethod] = {}
+_METHODS: Registry[SwitchedMethod] = Registry("identification method")
 
 
 def register_method(name: str) -> Callable[[SwitchedMethod], SwitchedMethod]:
     """Register a first-step method under ``name`` (decorator)."""
-
-    def decorate(func: SwitchedMethod) -> SwitchedMethod:
-        if name in _METHODS:
-            raise ValueError(f"method {name!r} is registered already")
-        _METHODS[name] = func
-        return func
-
-    return decorate
+    return _METHODS.decorator(name)
 
 
 def get_method(name: str) -> SwitchedMethod:
-    """Return the registered method called ``name``."""
-    try:
-        return _METHODS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown identification method {name!r}; known: {', '.join(sorted(_METHODS))}"
-        ) from None
+    """Return the registered method called ``name`` (a ValueError lists the known ones)."""
+    return _METHODS.get(name)
 
 
 def method_names() -> list[str]:
     """Names of the registered first-step methods."""
-    return sorted(_METHODS)
+    return _METHODS.names()
