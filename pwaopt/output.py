@@ -169,16 +169,20 @@ def _new_mode(target: Path) -> int:
 
 
 class _WriteError(OSError):
-    """An OSError whose text is its message alone (no ``[Errno N]`` prefix); ``errno`` is kept."""
+    """An OSError whose text is its message alone (no ``[Errno N]`` prefix); ``errno`` and the reason are kept."""
+
+    def __init__(self, errno: int | None, message: str, reason: str) -> None:
+        super().__init__(errno, message)
+        self.reason = reason
 
     def __str__(self) -> str:
         return str(self.strerror)
 
 
 def _write_error(target: Path, exc: OSError) -> OSError:
-    reason = exc.strerror or str(exc)
+    reason = getattr(exc, "reason", None) or exc.strerror or str(exc)
     return _WriteError(exc.errno, f"could not write {target}: {reason}; nothing was written"
-                       + (f" and the existing {target.name} is unchanged" if target.exists() else ""))
+                       + (f" and the existing {target.name} is unchanged" if target.exists() else ""), reason)
 
 
 def _real(target: Path) -> Path:

@@ -43,7 +43,7 @@ def test_study_runs_and_writes_outputs(tmp_path):
     [
         (("study", "no-such-study"), "unknown study"),
         (("study",), "give a study name"),
-        (("study", "table-2-1", "--jobs", "0"), "--jobs must be at least 1"),
+        (("study", "table-2-1", "--jobs", "0"), "argument --jobs: must be at least 1, got 0"),
     ],
 )
 def test_user_errors_are_one_line(args, message):
