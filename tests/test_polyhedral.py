@@ -15,7 +15,12 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from pwaopt import classifiers
-from pwaopt.classifiers import EMPTY_SCORE, clean_labels, misclassification_costs
+from pwaopt.classifiers import (
+    EMPTY_SCORE,
+    clean_labels,
+    misclassification_costs,
+    misclassification_weights,
+)
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
 
 LP_KINDS = ("rlp", "pairwise", "polyhedral")
@@ -476,6 +481,23 @@ def test_misclassification_costs() -> None:
         misclassification_costs(E, squared=True)
     with pytest.raises(DataError, match="2-D"):
         misclassification_costs(E[0])
+
+
+def test_misclassification_weights_saturate() -> None:
+    rng = np.random.default_rng(19)
+    E = rng.normal(size=(1000, 3)) * np.array([1.0, 2.0, 5.0])
+    c = misclassification_costs(E)
+    w = misclassification_weights(E)
+    q = np.quantile(c, 0.25)
+    np.testing.assert_allclose(w, np.minimum(c / q, 1.0))
+    assert 0.24 < np.mean(w < 1.0) < 0.26 and w.max() == 1.0
+    np.testing.assert_allclose(misclassification_weights(E**2, squared=True, quantile=0.5),
+                               np.minimum(c / np.quantile(c, 0.5), 1.0))
+    same = np.zeros((10, 2))
+    assert np.all(misclassification_weights(same) == 0.0)  # submodels agree everywhere
+    for bad in (0.0, 1.5, -0.1):
+        with pytest.raises(ValueError, match="quantile"):
+            misclassification_weights(E, quantile=bad)
 
 
 def test_clean_labels_relabels_only_ambiguous_points() -> None:

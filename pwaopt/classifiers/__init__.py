@@ -23,7 +23,8 @@ name              estimator                                                  reg
 
 Every kind takes ``fit(X, labels, n_classes, sample_weight=None)``: the
 weight of a sample is what misclassifying it costs
-(:func:`misclassification_costs`); :func:`clean_labels` relabels ambiguous
+(:func:`misclassification_costs`; :func:`misclassification_weights` gives the
+saturated form to use as weights); :func:`clean_labels` relabels ambiguous
 samples by their neighbours.  Polyhedral kinds (``is_polyhedral``) give the
 partition as polyhedra through ``regions()``.
 
@@ -41,7 +42,11 @@ from collections.abc import Mapping
 from typing import Any
 
 from pwaopt.classifiers.base import EMPTY_SCORE, FORMAT_VERSION, Classifier
-from pwaopt.classifiers.costs import clean_labels, misclassification_costs
+from pwaopt.classifiers.costs import (
+    clean_labels,
+    misclassification_costs,
+    misclassification_weights,
+)
 from pwaopt.classifiers.linear import LinearSVMClassifier, LogisticClassifier
 from pwaopt.classifiers.mlp import MLPClassifier
 from pwaopt.classifiers.polyhedral import (
@@ -67,6 +72,7 @@ __all__ = [
     "from_dict",
     "get",
     "misclassification_costs",
+    "misclassification_weights",
     "names",
     "polyhedral_names",
     "register",
