@@ -45,7 +45,7 @@ Two exact solution methods:
   QPs are solved by DAQP (dual active set, exact) through one CasADi
   ``conic`` per depth, evaluated through preallocated buffers; every answer
   is checked (primal feasibility and the KKT conditions) and re-solved with
-  qpOASES when the check fails.
+  HiGHS's active-set QP solver when the check fails.
 """
 
 from __future__ import annotations
@@ -332,9 +332,9 @@ class MixedIntegerBackend:
             opts.update(options)
             self._solver = ca.nlpsol("mpc_miqp", "bonmin",
                                      {"x": v, "p": ca.vertcat(pa, ph, pd), "f": f, "g": ca.mtimes(Am, v)}, opts)
-            # polish: the convex QP with Bonmin's binaries fixed, by an active-set solver (exact)
-            self._polish = ca.conic("mpc_miqp_polish", "qpoases", {"h": self.sp_h, "a": self.sp_a},
-                                    {"printLevel": "none", "error_on_fail": False})
+            # polish: the convex QP with Bonmin's binaries fixed, by HiGHS's active-set QP solver
+            self._polish = ca.conic("mpc_miqp_polish", "highs", {"h": self.sp_h, "a": self.sp_a},
+                                    {"highs": {"output_flag": False}, "error_on_fail": False})
         else:  # pragma: no cover - checked by the caller
             raise ValueError(f"unknown mixed-integer solver {self.mi_solver!r}")
 
@@ -503,12 +503,12 @@ class EnumerateBackend:
         self._backup: dict[int, Any] = {}
 
     def _backup_solve(self, k: int, lv: _QPLevel) -> tuple[np.ndarray | None, float]:
-        """Re-solve a level's QP with qpOASES, with its status (for answers that fail the check)."""
+        """Re-solve a level's QP with HiGHS, with its status (for answers that fail the check)."""
         S = self._backup.get(k)
         if S is None:
-            S = ca.conic(f"enum_backup_{k}", "qpoases", {"h": ca.Sparsity.dense(lv.n, lv.n),
-                                                         "a": ca.Sparsity.dense(lv.m, lv.n)},
-                         {"printLevel": "none", "error_on_fail": False})
+            S = ca.conic(f"enum_backup_{k}", "highs", {"h": ca.Sparsity.dense(lv.n, lv.n),
+                                                       "a": ca.Sparsity.dense(lv.m, lv.n)},
+                         {"highs": {"output_flag": False}, "error_on_fail": False})
             self._backup[k] = S
         sol = S(h=lv.H, g=lv.g, a=lv.A, lba=lv.lba, uba=lv.uba, lbx=lv.lbx, ubx=lv.ubx)
         if not S.stats().get("success", False):

@@ -243,8 +243,9 @@ class PWARXShooting:
         n_s = self.na_s + (nb - 1) * n_u
         s = ca.SX.sym("s", n_s)
         u = ca.SX.sym("u", n_u)
-        ys, us = s[: self.na_s], s[self.na_s:]
-        x = ca.vertcat(ys[:na], u, us) if na else ca.vertcat(u, us)
+        ys = [s[i] for i in range(self.na_s)]
+        us = [s[i] for i in range(self.na_s, n_s)]  # (CasADi slices past the end are not empty)
+        x = ca.vertcat(*ys[:na], u, *us)
         path = None
         if gating == "smooth":
             pk = ca.SX.sym("pk", 1)  # the disturbance d
@@ -259,9 +260,9 @@ class PWARXShooting:
             g = ca.dot(pk[:N], sc) - sc  # score_sigma - score_j for every j
             path = ca.Function("classifier", [s, u, pk], [g])
             self._n_pk = N + 1
-        parts = [y_next] + [ys[i] for i in range(self.na_s - 1)]
+        parts = [y_next] + ys[: self.na_s - 1]
         if nb > 1:
-            parts += [u] + [us[i] for i in range((nb - 2) * n_u)]
+            parts += [u] + us[: (nb - 2) * n_u]
         s_next = ca.vertcat(*parts)
         F = ca.Function("F", [s, u, pk], [s_next])
         Y = ca.Function("Y", [s], [s[0]])
