@@ -230,20 +230,24 @@ def tracking_study(
     return rows, summary, runs
 
 
-def verdict_notes(summary: dict[str, Any], H: int, exact: str = "enumerate") -> list[str]:
-    """Computed verdicts: the variance reduction of horizon H over Method IV, and its distance to the oracle."""
+def tracking_verdicts(summary: dict[str, Any], H: int, exact: str = "enumerate") -> tuple[list[Any], list[str]]:
+    """Verdicts of issue 13 from the run's variances: H beats Method IV 2x, and comes within 20 % of the oracle."""
+    from pwaopt.studies._framework import check
+
     var = summary["var"]
-    notes = []
-    if (exact, H) in var and ("oracle", H) in var:
-        v_iv, v_h, v_o = var["IV"], var[(exact, H)], var[("oracle", H)]
-        ratio_iv = v_iv / v_h if v_h > 0 else float("inf")
-        ratio_o = v_h / v_o if v_o > 0 else float("inf")
-        notes.append(
-            f"H = {H} ({exact}) tracking error variance {v_h:.4g} against Method IV's {v_iv:.4g}: "
-            f"{ratio_iv:.2f}x lower ({'at least' if ratio_iv >= 2 else 'less than'} 2x)."
-        )
-        notes.append(
-            f"Against the oracle NMPC on the true plant at H = {H} ({v_o:.4g}): {ratio_o:.2f} times its variance "
-            f"({'within' if ratio_o <= 1.2 else 'not within'} 20 %)."
-        )
-    return notes
+    if (exact, H) not in var or ("oracle", H) not in var:
+        return [], []
+    v_iv, v_h, v_o = var["IV"], var[(exact, H)], var[("oracle", H)]
+    ratio_iv = v_iv / v_h if v_h > 0 else float("inf")
+    ratio_o = v_h / v_o if v_o > 0 else float("inf")
+    verdicts = [
+        check("H = 5 halves Method IV's variance", f"H = {H} ({exact}) reduces the tracking error variance at "
+              "least 2x below Method IV's", ratio_iv, bound=2.0, sense=">=", tolerance=0.0, source="study",
+              how="variance of Method IV / variance at H = 5, one closed loop"),
+        check("H = 5 within 20 % of the oracle", f"H = {H} ({exact}) comes within 20 % of the oracle NMPC's "
+              "tracking error variance", ratio_o, bound=1.2, sense="<=", tolerance=0.0, source="study",
+              how="variance at H = 5 / variance of the oracle NMPC at H = 5, one closed loop each"),
+    ]
+    notes = [(f"Tracking error variance: Method IV {v_iv:.4g}, H = {H} ({exact}) {v_h:.4g}, oracle NMPC {v_o:.4g}: "
+             f"Method IV / H = {H} = {ratio_iv:.3g}, H = {H} / oracle = {ratio_o:.3g}.")]
+    return verdicts, notes

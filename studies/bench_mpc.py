@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 from pwaopt.studies._mpc import PLANTS, Shadow, identify, load_note
 
 import pwaopt as po
@@ -82,6 +82,7 @@ def run(ctx: StudyContext) -> StudyResult:
             rows += _bench(ctx, n, H, T)
     at = {r["solver"]: r for r in rows if r["N"] == 4 and r["H"] == 5}
     notes = []
+    verdicts = []
     exact = {s: at[s] for s in ("enumerate", "milp", "miqp") if s in at}
     if exact:
         fastest = min(exact, key=lambda s: exact[s]["ms per step"])
@@ -91,9 +92,20 @@ def run(ctx: StudyContext) -> StudyResult:
                 f"{s} {r['ms per step']:.3g} ms/step (proven optimal on {100 * r['proven optimal share']:.0f} % "
                 f"of steps, largest gap {r['max gap']:.2g})" for s, r in exact.items())
             + f"; fastest: {fastest}, {ms:.3g} ms/step ({'under' if ms < 20 else 'not under'} 20 ms).")
+        gap = max(r["max gap"] for r in exact.values())
+        verdicts.append(check("exact solvers gap 0", "the mixed-integer solvers and the enumeration are proven "
+                              "optimal (gap 0) at H = 5, N = 4", gap, bound=1e-6, sense="<=", tolerance=0.0,
+                              source="study", how="largest optimality gap reported on the solved steps"))
+        verdicts.append(check("fastest exact under 20 ms", "the fastest exact solver takes under 20 ms per step at "
+                              "H = 5, N = 4", ms, bound=20.0, sense="<=", tolerance=0.0, source="study",
+                              how=f"ms per step of {fastest}, wall clock", timing=True))
         if "miqp" in exact:
+            diff = exact["miqp"]["max quadratic cost excess"]
             notes.append(f"miqp's plans against the enumeration's (both exact, quadratic cost): largest cost "
-                         f"difference {exact['miqp']['max quadratic cost excess']:.2g}.")
+                         f"difference {diff:.2g}.")
+            verdicts.append(check("miqp equals enumerate", "Bonmin's MIQP and the enumeration reach the same cost",
+                                  abs(diff), bound=1e-6, sense="<=", tolerance=0.0, source="study",
+                                  how="largest |cost of miqp's plan - cost of the enumeration's| on the hard model"))
     nlp = {s: at[s] for s in ("fatrop", "sqp", "ipopt") if s in at}
     if nlp:
         fast = min((s for s in nlp if s != "ipopt"), key=lambda s: nlp[s]["ms per step"], default=None)
@@ -101,6 +113,9 @@ def run(ctx: StudyContext) -> StudyResult:
         if fast is not None:
             ms = nlp[fast]["ms per step"]
             txt += f"; fastest of FATROP/sqpmethod: {fast}, {ms:.3g} ms/step ({'under' if ms < 5 else 'not under'} 5 ms)"
+            verdicts.append(check("FATROP or sqpmethod under 5 ms", "the smooth NLP with FATROP or sqpmethod takes "
+                                  "under 5 ms per step at H = 5, N = 4", ms, bound=5.0, sense="<=", tolerance=0.0,
+                                  source="study", how=f"ms per step of {fast}, wall clock", timing=True))
             if "ipopt" in nlp:
                 txt += f", {nlp['ipopt']['ms per step'] / ms:.1f}x faster than IPOPT on the same problems"
         notes.append("H = 5, N = 4, smooth-model NLP (same run, same problems): " + txt + ".")
@@ -115,4 +130,5 @@ def run(ctx: StudyContext) -> StudyResult:
     ax.set_ylabel("ms per step")
     ax.set_title("NL2, N = 4: solve time per step")
     ax.legend(fontsize=7)
-    return StudyResult(table=rows, figures={"bench_mpc.png": fig}, notes=notes, keys=["N", "H", "solver"])
+    return StudyResult(table=rows, figures={"bench_mpc.png": fig}, notes=notes, verdicts=verdicts,
+                       keys=["N", "H", "solver"])

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 from pwaopt.studies._chapter4 import tracking_figure
 from pwaopt.studies._framework import StudyContext, StudyResult, study
-from pwaopt.studies._mpc import load_note, tracking_study, verdict_notes
+from pwaopt.studies._mpc import load_note, tracking_study, tracking_verdicts
 
 import pwaopt as po
 
@@ -51,11 +51,12 @@ def run(ctx: StudyContext) -> StudyResult:
     rows, summary, runs = tracking_study(ctx, "dc-motor", reference=ref, horizons=(2, 5, 10), quick_horizons=(5,),
                                          quick_solvers=("enumerate", "milp", "sqp"), oracle_output=smooth_velocity())
     theta = summary["model"].theta_
-    notes = verdict_notes(summary, 5)
+    verdicts, notes = tracking_verdicts(summary, 5)
     notes.append("Identified submodels v(t+1) = a v(t) + b u(t) + c: "
                  + "; ".join(f"mode {s}: a = {r[0]:.3f}, b = {r[1]:.3f}, c = {r[2]:.3f}" for s, r in enumerate(theta))
                  + " (thesis (3.43): 0.948, 0.283, 0.022 and 0.999, 0.001, 0.000).")
     notes.append("Solvers: enumerate, miqp (Bonmin), the NLPs: quadratic cost; milp (HiGHS): 1-norm cost. "
                  f"miqp only up to H = 5. {load_note()}")
     fig = tracking_figure(runs, "Geared motor, velocity reference, 0 <= u <= 5 V, |du| <= 0.25 V", ylabel="v (rad/s)")
-    return StudyResult(table=rows, figures={"mpc_motor.png": fig}, notes=notes, keys=["controller", "solver", "H"])
+    return StudyResult(table=rows, figures={"mpc_motor.png": fig}, notes=notes, verdicts=verdicts,
+                       keys=["controller", "solver", "H"])

@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 from pwaopt.studies._chapter4 import tracking_figure
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 from pwaopt.studies._mpc import (
     PLANTS,
     Shadow,
     identify,
     load_note,
     tracking_study,
-    verdict_notes,
+    tracking_verdicts,
 )
 
 from pwaopt import signals
@@ -72,10 +72,12 @@ def run(ctx: StudyContext) -> StudyResult:
                                          quick_solvers=("enumerate", "milp", "fatrop", "sqp"))
     eq_rows, worst = equivalence_rows(ctx, T)
     rows += eq_rows
-    notes = verdict_notes(summary, 5)
-    notes.append(f"H = 1 against Method IV over a {T}-step closed loop: largest |cost difference| {worst:.3g} "
-                 f"({'at' if worst <= 1e-6 else 'above'} solver tolerance 1e-6).")
+    verdicts, notes = tracking_verdicts(summary, 5)
+    verdicts.append(check("H = 1 is Method IV", "H = 1 equals Method IV (exact solver) to solver tolerance over a "
+                          f"{T}-step closed loop", worst, bound=1e-6, sense="<=", tolerance=0.0, source="study",
+                          how="largest |cost (4.11) of H = 1 - cost of Method IV| over the steps and solvers"))
     notes.append("Solvers: enumerate, miqp (Bonmin), the NLPs: quadratic cost; milp (HiGHS): 1-norm cost. "
                  f"miqp only up to H = 5. {load_note()}")
     fig = tracking_figure(runs, "NL2, reference (4.21), |u| <= 1.5, |du| <= 0.5")
-    return StudyResult(table=rows, figures={"mpc_nl2.png": fig}, notes=notes, keys=["controller", "solver", "H"])
+    return StudyResult(table=rows, figures={"mpc_nl2.png": fig}, notes=notes, verdicts=verdicts,
+                       keys=["controller", "solver", "H"])

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pwaopt.studies._chapter4 import tracking_figure
 from pwaopt.studies._framework import StudyContext, StudyResult, study
-from pwaopt.studies._mpc import load_note, tracking_study, verdict_notes
+from pwaopt.studies._mpc import load_note, tracking_study, tracking_verdicts
 
 from pwaopt import signals
 
@@ -25,8 +25,9 @@ def run(ctx: StudyContext) -> StudyResult:
     ref = signals.reference_4_27(T)
     rows, summary, runs = tracking_study(ctx, "nl3", reference=ref, horizons=(2, 5, 10), quick_horizons=(5,),
                                          quick_solvers=("enumerate", "fatrop", "sqp"))
-    notes = verdict_notes(summary, 5)
+    verdicts, notes = tracking_verdicts(summary, 5)
     notes.append("Solvers: enumerate, miqp (Bonmin), the NLPs: quadratic cost; milp (HiGHS): 1-norm cost. "
                  f"miqp only up to H = 5. {load_note()}")
     fig = tracking_figure(runs, "NL3, reference (4.27), |u| <= 2, |du| <= 0.4")
-    return StudyResult(table=rows, figures={"mpc_nl3.png": fig}, notes=notes, keys=["controller", "solver", "H"])
+    return StudyResult(table=rows, figures={"mpc_nl3.png": fig}, notes=notes, verdicts=verdicts,
+                       keys=["controller", "solver", "H"])

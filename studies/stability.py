@@ -31,7 +31,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 from pwaopt.studies._mpc import identify
 
 import pwaopt as po
@@ -75,6 +75,11 @@ def _certify(label: str, build: Any, kinds: tuple[str, ...], domain: float | Non
     from pwaopt.analysis import lyapunov
 
     rows = []
+    try:
+        import cvxpy  # noqa: F401
+    except ImportError:
+        return [{"case": label, "kind": k, "certificate": "not searched",
+                 "status": "cvxpy is not installed: pip install 'pwaopt[analysis]'"} for k in kinds]
     try:
         system = build()
     except ValueError as exc:
@@ -183,7 +188,10 @@ def run(ctx: StudyContext) -> StudyResult:
                      + " of the steps: the plant settles near, not at, the model's equilibrium (final |y - y*| "
                      + ", ".join(f"{r['plant final |y - y*| (mean)']:.2g}" for r in checked) + "), so the model's "
                      "certificate holds for the plant only away from it.")
-    return StudyResult(table=rows, notes=notes, keys=["case", "kind", "domain"])
+    verdicts = [check("a certificate found and verified", "at least one thesis closed loop has a Lyapunov "
+                      "certificate, found and verified independently", len(found), bound=1.0, sense=">=",
+                      tolerance=0.0, source="study", how="number of verified certificates in the table")]
+    return StudyResult(table=rows, notes=notes, verdicts=verdicts, keys=["case", "kind", "domain"])
 
 
 def _nl1_model(ctx: StudyContext) -> Any:
