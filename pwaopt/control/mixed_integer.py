@@ -293,7 +293,8 @@ class MixedIntegerBackend:
             D = np.eye(self.nU) - np.eye(self.nU, k=-n_u)
             Hq[: self.nU, : self.nU] = 2.0 * self.lam * np.eye(self.nU) + 2.0 * self.rho * D.T @ D
         self.Hq = Hq
-        hc, hr = np.nonzero(np.triu(Hq != 0).T | np.tril(Hq != 0))
+        hmask = (Hq != 0) | (Hq != 0).T
+        hc, hr = np.nonzero(hmask.T)  # column-major order
         self.sp_h = ca.Sparsity.triplet(self.nv, self.nv, hr.tolist(), hc.tolist())
         self.h_rows, self.h_cols = hr, hc
         self.discrete = [False] * self.idelta + [True] * (H * P) + [False] * (self.nv - self.idelta - H * P)

@@ -336,16 +336,17 @@ class OracleNMPC:
     u_init : float or array_like, default 0.0
         Input before t = 0 (as :func:`~pwaopt.control.closed_loop`).
     fallback : {"shifted", "hold"}, default "shifted"
-    n_starts : int, default 2
-        Starts per step: the shifted previous plan, then (when that solve
-        fails or ends worse) the hold of u(t-1).
+    n_starts : int, default 3
+        Starts per step, the best successful solve is kept: the shifted
+        previous plan (from the second step), the hold of u(t-1), then
+        u(t-1) held plus and minus a quarter of the input range.
     """
 
     def __init__(self, plant: Any, horizon: int = 5, solver: str = "ipopt", *, q: float = 1.0, lam: float = 0.0,
                  rho: float = 0.0, u_bounds: Any = None, rate_limit: Any = None, y_bounds: Any = None,
                  preview: Any = None, time_limit: float | None = None, max_iter: int | None = None,
                  solver_options: dict[str, Any] | None = None, output: ca.Function | None = None,
-                 x0: Any = None, u_init: Any = 0.0, fallback: str = "shifted", n_starts: int = 2) -> None:
+                 x0: Any = None, u_init: Any = 0.0, fallback: str = "shifted", n_starts: int = 3) -> None:
         from pwaopt.control.predictive import (
             _check_preview,
             _check_rate,
@@ -439,18 +440,20 @@ class OracleNMPC:
         if self._plan is not None:
             starts.append(np.clip(np.vstack((self._plan[1:], self._plan[-1:])), self._u_lo, self._u_hi))
         starts.append(np.tile(hold, (H, 1)))
+        span = np.where(np.isfinite(self._u_hi - self._u_lo), 0.25 * (self._u_hi - self._u_lo), 1.0)
+        for sign in (1.0, -1.0):  # off the hold: a stationary point there (e.g. u^3 at u = 0) is not a minimum
+            starts.append(np.tile(np.clip(hold + sign * span, self._u_lo, self._u_hi), (H, 1)))
         best = None
         t0 = time.perf_counter()
         iters = 0
         status = ""
         for warm in starts[: self.n_starts]:
-            plan, states, f, ok, status, it = self.nlp.solve(x, u_prev, ref, warm)
+            plan, states, f, ok, st, it = self.nlp.solve(x, u_prev, ref, warm)
             iters += max(it, 0)
+            status = status or st
             ok = ok and bool(np.all(plan[0] >= lo - 1e-6) and np.all(plan[0] <= hi + 1e-6))
             if ok and (best is None or f < best[2] - 1e-12):
-                best = (plan, states, f, status)
-            if ok:
-                break
+                best = (plan, states, f, st)
         seconds = time.perf_counter() - t0
         if best is not None:
             plan, states, f, status = best
@@ -460,10 +463,17 @@ class OracleNMPC:
             info = PredictiveStep(plan[0].copy(), -1, True, f, plan, y_plan, np.full(H, -1), True, False,
                                   np.inf, status, seconds, iters, None)
         else:
-            u0 = np.clip(self._plan[1], lo, hi) if (self.fallback == "shifted" and self._plan is not None) else np.clip(hold, lo, hi)
+            shifted = self.fallback == "shifted" and self._plan is not None
+            u0 = np.clip(self._plan[1], lo, hi) if shifted else np.clip(hold, lo, hi)
             self._plan = None
-            info = PredictiveStep(u0, -1, False, np.inf, np.tile(u0, (H, 1)), np.full(H, np.nan), np.full(H, -1),
-                                  False, False, np.inf, status, seconds, iters, self.fallback)
+            plan = np.tile(u0, (H, 1))
+            states = self.nlp.simulate(x, plan, np.zeros((H, 1)))
+            y_plan = np.array([float(self._Y(s)) for s in states])
+            e = y_plan - ref
+            du = np.diff(np.vstack((plan[:1] if u_prev is None else u_prev[None, :], plan)), axis=0)
+            cost = float(self.q * e @ e + self.lam * np.sum(plan * plan) + self.rho * np.sum(du * du))
+            info = PredictiveStep(u0, -1, False, cost, plan, y_plan, np.full(H, -1), False, False, np.inf, status,
+                                  seconds, iters, self.fallback)
         self.last_step = info
         self._t += 1
         return float(info.u[0]) if self.n_u == 1 else info.u.copy()

@@ -1,0 +1,242 @@
+"""PredictiveControl and OracleNMPC: H = 1 is Method IV, exact solvers agree, NLPs, fallbacks and bad input."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import pwaopt as po
+from pwaopt.control import OneStepAhead, closed_loop
+from pwaopt.control.predictive import PredictiveControl
+from pwaopt.control.shooting import OracleNMPC
+from pwaopt.exceptions import DataError
+
+UB = (-1.5, 1.5)
+DU = 0.5
+
+
+def _fit(classifier: str, regressor: str = "standard", n_models: int = 3) -> po.PWARX:
+    plant = po.models.get("nl2")
+    u = po.signals.uniform(801, -1.5, 1.5, random_state=1)
+    opts = {"C": 100.0} if classifier == "logistic" else {"hidden_layer_sizes": (6,), "max_iter": 60}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
+        return po.PWARX(n_models=n_models, na=2, nb=2, classifier=classifier, regressor=regressor,
+                        classifier_options=opts, method_options={"n_init": 2}, random_state=0).fit(u, plant.simulate(u))
+
+
+@pytest.fixture(scope="module")
+def model() -> po.PWARX:
+    return _fit("logistic")
+
+
+@pytest.fixture(scope="module")
+def mlp_model() -> po.PWARX:
+    return _fit("mlp")
+
+
+class _Shadow:
+    """Applies the lead's input; the others solve the same problems."""
+
+    def __init__(self, lead, others):
+        self.lead, self.others = lead, others
+        self.history_length = max(c.history_length for c in [lead, *others])
+        self.rows: list[list] = []
+        self.inputs: list[tuple] = []
+
+    def reset(self):
+        self.lead.reset()
+        for c in self.others:
+            c.reset()
+
+    @property
+    def last_step(self):
+        return self.lead.last_step
+
+    def step(self, y, u, r):
+        out = self.lead.step(y, u, r)
+        row = [self.lead.last_step]
+        for c in self.others:
+            c.step(y, u, r)
+            row.append(c.last_step)
+        self.rows.append(row)
+        self.inputs.append((np.array(y), np.array(u), r))
+        return out
+
+
+def test_horizon_one_is_method_iv(model):
+    """H = 1 with the quadratic cost is Method IV's (4.11)-(4.12): same cost at every step of a closed loop."""
+    ref = po.signals.reference_4_21(60)
+    lead = OneStepAhead(model, method="IV", solver="exact", u_bounds=UB, rate_limit=DU)
+    qp = OneStepAhead(model, method="IV", solver="qp", u_bounds=UB, rate_limit=DU)
+    enum = PredictiveControl(model, horizon=1, solver="enumerate", u_bounds=UB, rate_limit=DU)
+    miqp = PredictiveControl(model, horizon=1, solver="miqp", u_bounds=UB, rate_limit=DU)
+    milp = PredictiveControl(model, horizon=1, solver="milp", u_bounds=UB, rate_limit=DU)
+    sh = _Shadow(lead, [qp, enum, miqp, milp])
+    closed_loop(po.models.get("nl2"), sh, ref)
+    iv = np.array([r[0].cost for r in sh.rows])
+    for k, name in ((1, "qp"), (2, "enumerate"), (3, "miqp")):
+        other = np.array([r[k].cost for r in sh.rows])
+        assert np.max(np.abs(other - iv)) < 1e-6, name
+        assert all(r[k].feasible for r in sh.rows)
+    # lambda = 0: the 1-norm minimiser is the quadratic one, so the MILP's cost is sqrt of Method IV's
+    l1 = np.array([r[4].cost for r in sh.rows])
+    assert np.max(np.abs(l1 ** 2 - iv)) < 1e-6
+    assert all(r[2].optimal and r[2].gap == 0.0 for r in sh.rows)
+
+
+def test_exact_solvers_agree_over_a_horizon(model):
+    ref = po.signals.reference_4_21(25)
+    kw = {"u_bounds": UB, "rate_limit": DU, "preview": ref, "rho": 0.1}
+    lead = PredictiveControl(model, horizon=3, solver="enumerate", **kw)
+    miqp = PredictiveControl(model, horizon=3, solver="miqp", **kw)
+    milp = PredictiveControl(model, horizon=3, solver="milp", **kw)
+    sh = _Shadow(lead, [miqp, milp])
+    res = closed_loop(po.models.get("nl2"), sh, ref)
+    assert res.n_infeasible == 0
+    for t, ((a, b, c), (y, u, _)) in enumerate(zip(sh.rows, sh.inputs)):
+        preview = ref[np.minimum(t + 1 + np.arange(3), ref.size - 1)]
+        assert a.optimal and c.optimal and c.gap <= 1e-6
+        assert a.cost == pytest.approx(lead.plan_cost(y, u, a.plan_u, preview), abs=1e-8)
+        if b.feasible:  # Bonmin may fail on a step (then its fallback is flagged)
+            assert abs(lead.plan_cost(y, u, b.plan_u, preview) - a.cost) < 1e-6
+        assert np.all(np.abs(np.diff(np.vstack((u[-1:].reshape(1, 1), a.plan_u)), axis=0)) <= DU + 1e-9)
+        assert np.all(a.plan_u >= UB[0] - 1e-9) and np.all(a.plan_u <= UB[1] + 1e-9)
+
+
+def test_enumerate_cost_is_the_plan_cost(model):
+    ctrl = PredictiveControl(model, horizon=4, solver="enumerate", u_bounds=UB, rate_limit=DU, lam=0.01, rho=0.2)
+    y, u, r = np.array([0.2, -0.1]), np.array([0.3]), np.array([0.5, 0.8, 1.0, 0.7])
+    ctrl.step(y, u, r)
+    info = ctrl.last_step
+    assert info.feasible and info.optimal and info.plan_u.shape == (4, 1)
+    assert info.cost == pytest.approx(ctrl.plan_cost(y, u, info.plan_u, r), abs=1e-8)
+    # predictions follow the hard model with the modes the classifier picks
+    assert np.all(info.plan_modes >= 0)
+
+
+@pytest.mark.parametrize("solver", ["fatrop", "sqp", "ipopt"])
+def test_nlp_solvers_track_and_agree(model, solver):
+    ref = po.signals.reference_4_21(30)
+    ctrl = PredictiveControl(model, horizon=5, solver=solver, u_bounds=UB, rate_limit=DU, preview=ref)
+    res = closed_loop(po.models.get("nl2"), ctrl, ref)
+    assert np.all(np.isfinite(res.u)) and res.n_infeasible <= 3
+    assert np.all(np.abs(np.diff(res.u)) <= DU + 1e-6)
+    iv = closed_loop(po.models.get("nl2"), OneStepAhead(model, method="IV", u_bounds=UB, rate_limit=DU), ref)
+    assert res.tracking_error_variance() < iv.tracking_error_variance()
+
+
+def test_nlp_same_problem_same_answer(model):
+    """FATROP, sqpmethod and IPOPT solve the same smooth-model NLP: same plan from the same start."""
+    y, u, r = np.array([0.2, -0.1]), np.array([0.3]), np.array([0.5, 0.8, 1.0, 0.7, 0.2])
+    costs = []
+    for solver in ("fatrop", "sqp", "ipopt"):
+        c = PredictiveControl(model, horizon=5, solver=solver, u_bounds=UB, rate_limit=DU)
+        c.step(y, u, r)
+        assert c.last_step.success
+        costs.append(c.last_step.cost)
+    assert max(costs) - min(costs) < 1e-5
+
+
+def test_hard_gating_with_an_mlp_classifier(mlp_model):
+    ctrl = PredictiveControl(mlp_model, horizon=3, solver="ipopt", gating="hard", u_bounds=UB, rate_limit=DU)
+    out = ctrl.step(np.array([0.1, 0.0]), np.array([0.0]), 0.4)
+    assert np.isfinite(out)
+    info = ctrl.last_step
+    if info.feasible:  # the classifier constraint holds along the plan
+        from pwaopt.control._horizon import StepData
+        data = StepData(np.array([0.0, 0.1]), np.array([[0.0]]), np.array([0.0]), np.full(3, 0.4))
+        assert np.all(ctrl.hm.margins(data, info.plan_u, ctrl.margin) >= -1e-6)
+
+
+def test_oracle_beats_model_based_control_on_nl2(model):
+    ref = po.signals.reference_4_21(40)
+    oracle = OracleNMPC(po.models.get("nl2"), horizon=5, u_bounds=UB, rate_limit=DU, preview=ref)
+    res = closed_loop(po.models.get("nl2"), oracle, ref)
+    iv = closed_loop(po.models.get("nl2"), OneStepAhead(model, method="IV", u_bounds=UB, rate_limit=DU), ref)
+    assert res.n_infeasible == 0 and res.tracking_error_variance() < iv.tracking_error_variance()
+
+
+def test_oracle_replays_a_state_space_plant():
+    plant = po.models.get("nl3")
+    ref = 0.5 * np.ones(15)
+    oracle = OracleNMPC(plant, horizon=4, solver="sqp", u_bounds=(-2, 2), preview=ref)
+    res = closed_loop(plant, oracle, ref)
+    assert np.all(np.isfinite(res.u)) and abs(res.y[-1] - 0.5) < 0.1
+
+
+# ------------------------------------------------------------------ bad input, failures, fallbacks
+def test_milp_with_a_non_polyhedral_classifier_names_what_to_use(mlp_model):
+    with pytest.raises(TypeError, match="polyhedral") as exc:
+        PredictiveControl(mlp_model, horizon=3, solver="milp", u_bounds=UB)
+    assert "ipopt" in str(exc.value) and "logistic" in str(exc.value)
+    with pytest.raises(TypeError, match="polyhedral"):
+        PredictiveControl(mlp_model, horizon=3, solver="enumerate", u_bounds=UB)
+
+
+def test_bad_settings(model):
+    with pytest.raises(ValueError, match="lower must be <= upper"):
+        PredictiveControl(model, u_bounds=(1.0, -1.0))
+    with pytest.raises(ValueError, match="rate_limit must be positive"):
+        PredictiveControl(model, u_bounds=UB, rate_limit=0.0)
+    with pytest.raises(ValueError, match="y_bounds"):
+        PredictiveControl(model, u_bounds=UB, y_bounds=(2.0, 1.0))
+    with pytest.raises(ValueError, match="finite u_bounds"):
+        PredictiveControl(model, solver="milp")
+    with pytest.raises(ValueError, match="1-norm"):
+        PredictiveControl(model, solver="milp", cost="quadratic", u_bounds=UB)
+    with pytest.raises(ValueError, match="solver must be one of"):
+        PredictiveControl(model, solver="gurobi", u_bounds=UB)
+    with pytest.raises(ValueError, match="horizon"):
+        PredictiveControl(model, horizon=0, u_bounds=UB)
+    with pytest.raises(TypeError, match="fitted pwaopt.PWARX"):
+        PredictiveControl(np.zeros((3, 5)), u_bounds=UB)
+
+
+@pytest.mark.parametrize("solver", ["enumerate", "milp", "sqp"])
+def test_infeasible_output_bounds_fall_back(model, solver):
+    ctrl = PredictiveControl(model, horizon=3, solver=solver, u_bounds=UB, rate_limit=DU, y_bounds=(20.0, 21.0))
+    out = ctrl.step(np.array([0.0, 0.0]), np.array([0.0]), 0.5)
+    info = ctrl.last_step
+    assert np.isfinite(out) and not info.feasible and info.fallback == "method-iv"
+    assert np.all(np.isfinite(info.plan_u)) and np.isfinite(info.cost)
+
+
+@pytest.mark.parametrize("solver", ["enumerate", "milp"])
+def test_time_out_is_flagged(model, solver):
+    ctrl = PredictiveControl(model, horizon=6, solver=solver, u_bounds=UB, rate_limit=DU, time_limit=1e-7,
+                             fallback="hold")
+    out = ctrl.step(np.array([0.3, 0.1]), np.array([0.2]), 1.0)
+    info = ctrl.last_step
+    assert np.isfinite(out)
+    assert not info.optimal
+    if not info.feasible:
+        assert info.fallback == "hold" and out == pytest.approx(0.2 + 0.0, abs=DU)
+
+
+def test_iteration_limit_of_an_nlp_falls_back(model):
+    ctrl = PredictiveControl(model, horizon=5, solver="ipopt", u_bounds=UB, rate_limit=DU, max_iter=1)
+    out = ctrl.step(np.array([0.3, 0.1]), np.array([0.2]), 1.0)
+    assert np.isfinite(out) and not ctrl.last_step.feasible and ctrl.last_step.fallback == "method-iv"
+
+
+def test_step_input_checks(model):
+    ref = np.zeros(10)
+    ctrl = PredictiveControl(model, horizon=2, u_bounds=UB, preview=ref)
+    with pytest.raises(DataError, match="does not match"):
+        ctrl.step(np.zeros(2), np.zeros(1), 0.7)
+    with pytest.raises(DataError, match="finite"):
+        ctrl.step(np.array([np.nan, 0.0]), np.zeros(1), 0.0)
+    with pytest.raises(DataError, match="u_history"):
+        ctrl.step(np.zeros(2), np.zeros((1, 2)), 0.0)
+
+
+def test_disturbance_estimate_is_the_last_one_step_error(model):
+    ctrl = PredictiveControl(model, horizon=2, u_bounds=UB, disturbance="constant")
+    y, u = np.array([0.1, 0.4, 0.3]), np.array([0.2, -0.1])
+    ctrl.step(y, u, 0.5)
+    x = np.array([0.4, 0.1, -0.1, 0.2])  # x(t-1) = [y(t-1), y(t-2), u(t-1), u(t-2)]
+    pred = float(model.predict_from_regressors(x[None, :])[0])
+    assert ctrl._d == pytest.approx(0.3 - pred)
