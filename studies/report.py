@@ -1,26 +1,34 @@
-"""One report of many study results: ``index.md`` and a self-contained ``index.html``.
+"""The study report: ``index.md`` and a self-contained ``index.html``.
 
 :func:`write_report` reads the documents ``NAME.json`` that ``pwaopt study``
-writes (keys ``study, title, table, reference, figures, seconds, notes``)
-from a folder and writes
+writes (keys ``study, title, table, reference, figures, seconds, notes``,
+``verdicts``) from a folder and writes
 
 * ``index.md``: a summary table of thesis vs pwaopt, then per study our
-  table, the thesis's table, the matched values side by side, the notes and
-  the figures (linked);
+  table, the thesis's table, the matched values side by side, the verdicts,
+  the notes and the figures (linked);
 * ``index.html``: the same page with every figure embedded as a base64 PNG,
   so the one file can be mailed or archived.
 
-Matching rows (:func:`compare`): the thesis's rows are matched to ours by
-the document's ``keys`` (columns a study declares with
-``StudyResult(keys=[...])``), else by every label column (text or integer
-values in both tables, e.g. ``method``, ``N``, ``iteration``), all of
-which must agree; a thesis row with no such row of ours (e.g. a case the
-``--quick`` version skips) is shown unmatched.  With no label column, rows
-are matched by position when both tables have the same length. Every numeric column
-both tables have (except columns of ours named "thesis ...", which repeat
-the thesis's numbers) is then shown as ``pwaopt`` beside ``thesis``, and the
-summary gives the median and largest symmetric relative difference
-``|a - b| / max(|a|, |b|)`` (0 for two zeros) of the matched values.
+What is compared (:func:`differences`): only the result columns a study
+declares (``StudyResult(compare=[...])``, the document's ``"compare"``),
+each with the thesis's column of the same name -- numbers the run computed
+against the thesis's, never a constant (true parameters, settings) or a key
+with itself.  A document without the declaration has nothing compared.
+``"compare_rows"`` (``{column: [values]}``) restricts the comparison to the
+thesis's rows with those values (e.g. the converged estimates, not the
+iterations of the thesis's own random start).
+
+Matching rows: the thesis's rows are matched to ours by the document's
+``keys`` (``StudyResult(keys=[...])``), else by every label column (text
+or integer values in both tables, e.g. ``method``, ``N``, ``iteration``),
+all of which must agree; a thesis row with no such row of ours (e.g. a case
+the ``--quick`` version skips) is shown unmatched.  With no label column,
+rows are matched by position when both tables have the same length.  The
+summary gives, per study, the number of values compared, the median and
+largest symmetric relative difference ``|a - b| / max(|a|, |b|)`` (0 for two
+zeros), the largest differences by name, and the count of verdicts by
+outcome.
 
 This module reads JSON only; it does not import the studies.
 """
@@ -42,6 +50,7 @@ from pwaopt.exceptions import DataError
 
 __all__ = [
     "compare",
+    "differences",
     "format_cell",
     "format_float",
     "load_documents",
@@ -105,30 +114,11 @@ def _rel(a: float, b: float) -> float:
     return 0.0 if m == 0 else abs(a - b) / m
 
 
-def compare(doc: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float]]:
-    """Match the thesis's rows of ``doc`` with ours.
-
-    Parameters
-    ----------
-    doc : dict
-        A study document (``table``, ``reference``).
-
-    Returns
-    -------
-    rows : list of dict
-        One row per thesis row: its label columns, then for every shared
-        numeric column ``col`` the entries ``"col"`` (ours, ``None`` when no
-        row matched) and ``"col (thesis)"``.
-    differences : list of float
-        Symmetric relative differences of every matched pair of numbers.
-    """
+def _match(doc: dict[str, Any]) -> tuple[list[str], list[str], list[tuple[dict[str, Any], dict[str, Any] | None]]]:
+    """Label columns, compared columns, and each thesis row with its matched row of ours (or None)."""
     table = list(doc.get("table") or [])
     reference = list(doc.get("reference") or [])
-    if not reference:
-        return [], []
-    ref_cols: list[str] = []
-    for r in reference:
-        ref_cols.extend(k for k in r if k not in ref_cols)
+    ref_cols = table_columns(reference)
     tab_cols = set().union(*table) if table else set()
     declared = [c for c in (doc.get("keys") or []) if c in ref_cols and c in tab_cols]
     if declared:
@@ -140,10 +130,10 @@ def compare(doc: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float]]:
             and all(_is_label(r[c]) for r in reference if c in r)
             and all(_is_label(t[c]) for t in table if t.get(c) is not None)
         ]
-    # columns of ours that merely repeat the thesis's numbers (e.g. "thesis Fit (%)") are not compared
-    values = [c for c in ref_cols if c not in labels and c in tab_cols and "thesis" not in c.lower()]
-    rows: list[dict[str, Any]] = []
-    diffs: list[float] = []
+    values = [c for c in (doc.get("compare") or []) if c in ref_cols and c in tab_cols and c not in labels]
+    only = doc.get("compare_rows") or {}
+    reference = [r for r in reference if all(any(_same(r.get(c), v) for v in vs) for c, vs in only.items())]
+    pairs: list[tuple[dict[str, Any], dict[str, Any] | None]] = []
     used: set[int] = set()
     for i, ref in enumerate(reference):
         match = None
@@ -156,28 +146,94 @@ def compare(doc: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float]]:
             match = i
         if match is not None:
             used.add(match)
-        ours = table[match] if match is not None else {}
+        pairs.append((ref, table[match] if match is not None else None))
+    return labels, values, pairs
+
+
+def differences(doc: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every compared pair of numbers of ``doc``: its column, row, both values and relative difference.
+
+    Returns
+    -------
+    list of dict
+        ``{"column", "row", "pwaopt", "thesis", "rel. diff"}`` per pair,
+        ``row`` naming the thesis row by its label columns (or its index);
+        only the declared ``compare`` columns, only matched rows, only finite
+        numbers on both sides.
+    """
+    labels, values, pairs = _match(doc)
+    out: list[dict[str, Any]] = []
+    for i, (ref, ours) in enumerate(pairs):
+        if ours is None:
+            continue
+        row = ", ".join(f"{c}={format_cell(ref.get(c))}" for c in labels if c in ref) or f"row {i}"
+        for c in values:
+            a, b = ours.get(c), ref.get(c)
+            if _is_number(a) and _is_number(b):
+                out.append({"column": c, "row": row, "pwaopt": float(a), "thesis": float(b),
+                            "rel. diff": _rel(float(a), float(b))})
+    return out
+
+
+def compare(doc: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float]]:
+    """Match the thesis's rows of ``doc`` with ours.
+
+    Parameters
+    ----------
+    doc : dict
+        A study document (``table``, ``reference``, and the declared
+        ``keys`` and ``compare`` columns).
+
+    Returns
+    -------
+    rows : list of dict
+        One row per thesis row: its label columns, then for every declared
+        result column ``col`` the thesis has, the entries ``"col"`` (ours,
+        ``None`` when no row matched) and ``"col (thesis)"``.
+    differences : list of float
+        Symmetric relative differences of every matched pair of numbers
+        (those of :func:`differences`, in the same order).
+    """
+    if not doc.get("reference"):
+        return [], []
+    labels, values, pairs = _match(doc)
+    rows: list[dict[str, Any]] = []
+    for ref, ours in pairs:
         row: dict[str, Any] = {c: ref.get(c) for c in labels}
         for c in values:
-            if c not in ref:
-                continue
-            a, b = ours.get(c), ref[c]
-            row[c] = a
-            row[f"{c} (thesis)"] = b
-            if _is_number(a) and _is_number(b):
-                diffs.append(_rel(float(a), float(b)))
+            if c in ref:
+                row[c] = (ours or {}).get(c)
+                row[f"{c} (thesis)"] = ref[c]
         rows.append(row)
-    return rows, diffs
+    return rows, [d["rel. diff"] for d in differences(doc)]
+
+
+#: Largest differences listed per study in the summary.
+N_LARGEST = 3
+
+
+def _verdict_counts(doc: dict[str, Any]) -> str:
+    counts: dict[str, int] = {}
+    for v in doc.get("verdicts") or []:
+        counts[v.get("outcome", "?")] = counts.get(v.get("outcome", "?"), 0) + 1
+    order = ["reproduced", "not reproduced", "holds", "fails", "tie"]
+    return ", ".join(f"{counts[k]} {k}" for k in sorted(counts, key=lambda k: (order.index(k) if k in order else 9, k)))
 
 
 def summary_row(doc: dict[str, Any]) -> dict[str, Any]:
     """The line of ``doc`` in the report's thesis-vs-pwaopt summary table."""
-    _, diffs = compare(doc)
-    diffs = sorted(diffs)
+    found = differences(doc) if doc.get("reference") else []
+    diffs = sorted(d["rel. diff"] for d in found)
     median = None
     if diffs:
         n = len(diffs)
         median = diffs[n // 2] if n % 2 else 0.5 * (diffs[n // 2 - 1] + diffs[n // 2])
+    largest = sorted(found, key=lambda d: -d["rel. diff"])[:N_LARGEST]
+    if doc.get("reference") and not doc.get("compare"):
+        compared = "no result columns declared"
+    else:
+        compared = "; ".join(f"{d['column']} [{d['row']}]: {format_float(d['pwaopt'])} vs "
+                             f"{format_float(d['thesis'])} ({d['rel. diff']:.2f})" for d in largest)
     return {
         "study": doc["study"],
         "title": doc.get("title", ""),
@@ -186,9 +242,18 @@ def summary_row(doc: dict[str, Any]) -> dict[str, Any]:
         "values compared": len(diffs),
         "median rel. diff": median,
         "max rel. diff": max(diffs) if diffs else None,
+        "largest differences": compared,
+        "verdicts": _verdict_counts(doc),
         "seconds": doc.get("seconds"),
         "status": "failed" if doc.get("error") else "ok",
     }
+
+
+def _verdict_rows(doc: dict[str, Any]) -> list[dict[str, Any]]:
+    return [{"verdict": v.get("name"), "claim": v.get("claim"), "outcome": v.get("outcome"), "value": v.get("value"),
+             "spread": v.get("spread") if v.get("spread_kind") else None, "spread kind": v.get("spread_kind"),
+             "tolerance": v.get("tolerance"), "seeds": v.get("seeds"), "how": v.get("how"), "detail": v.get("detail")}
+            for v in doc.get("verdicts") or []]
 
 
 def load_documents(folder: str | os.PathLike[str], names: Sequence[str] | None = None) -> list[dict[str, Any]]:
@@ -253,6 +318,8 @@ def _markdown(docs: Sequence[dict[str, Any]], header: list[str]) -> str:
             parts += ["### Thesis\n", _md_table(d["reference"])]
             rows, _ = compare(d)
             parts += ["### Side by side\n", _md_table(rows)]
+        if d.get("verdicts"):
+            parts += ["### Verdicts\n", _md_table(_verdict_rows(d))]
         if d.get("notes"):
             parts += ["### Notes\n"] + [f"- {n}" for n in d["notes"]] + [""]
         parts += [f"![{f}]({f})\n" for f in d.get("figures", [])]
@@ -287,6 +354,9 @@ def _html_table(rows: Sequence[dict[str, Any]], link_first: bool = False) -> str
             cls = ' class="text"' if isinstance(v, str) else ""
             if c == "status":
                 cls = f' class="{"failed" if v == "failed" else "ok"}"'
+            elif c == "outcome":
+                cls = {"reproduced": ' class="ok"', "holds": ' class="ok"', "not reproduced": ' class="failed"',
+                       "fails": ' class="failed"'}.get(str(v), "")
             if link_first and k == 0:
                 text = f'<a href="#{_anchor(str(v))}">{text}</a>'
             out.append(f"<td{cls}>{text}</td>")
@@ -312,6 +382,8 @@ def _html(docs: Sequence[dict[str, Any]], folder: Path, header: list[str]) -> st
         if d.get("reference"):
             rows, _ = compare(d)
             body.append("<details><summary>Side by side (matched rows)</summary>" + _html_table(rows) + "</details>")
+        if d.get("verdicts"):
+            body.append("<h3>Verdicts</h3>" + _html_table(_verdict_rows(d)))
         if d.get("notes"):
             body.append("<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in d["notes"]) + "</ul>")
         for f in d.get("figures", []):
@@ -361,7 +433,8 @@ def write_report(
         + (f", {len(failed)} failed ({', '.join(failed)})" if failed else "")
         + f"; {total:.1f} s of study time" + (f", {wall_seconds:.1f} s wall time" if wall_seconds else "") + ".",
         "Thesis: Lai Chow Yin, Identification and Control of Nonlinear Systems using Multiple Models, NUS 2011. "
-        "Relative differences are |a - b| / max(|a|, |b|) over the values both tables give.",
+        "Relative differences are |a - b| / max(|a|, |b|) over each study's declared result columns and the "
+        "thesis's columns of the same names; verdicts are computed from each run's numbers (see each study).",
     ]
     md_path = folder / "index.md"
     html_path = folder / "index.html"

@@ -1,4 +1,4 @@
-"""The study report: matching thesis rows, the summary line, index.md and the self-contained index.html."""
+"""The study report: declared columns only, matching thesis rows, the summary line, index.md and index.html."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from pwaopt.exceptions import DataError
-from pwaopt.studies.report import compare, format_cell, load_documents, summary_row, write_report
+from pwaopt.studies._framework import check
+from pwaopt.studies.report import compare, differences, format_cell, load_documents, summary_row, write_report
 
 
 def doc(name="s", table=None, reference=None, figures=(), **extra):
@@ -20,7 +21,8 @@ def doc(name="s", table=None, reference=None, figures=(), **extra):
 
 def test_compare_matches_by_label_columns():
     d = doc(table=[{"method": "LGM", "N": 2, "fit": 80.0, "extra": 1.0}, {"method": "LHM", "N": 2, "fit": 90.0}],
-            reference=[{"method": "LHM", "N": 2, "fit": 92.0}, {"method": "LGM", "N": 2, "fit": 80.0}])
+            reference=[{"method": "LHM", "N": 2, "fit": 92.0}, {"method": "LGM", "N": 2, "fit": 80.0}],
+            compare=["fit"])
     rows, diffs = compare(d)
     assert rows == [{"method": "LHM", "N": 2, "fit": 90.0, "fit (thesis)": 92.0},
                     {"method": "LGM", "N": 2, "fit": 80.0, "fit (thesis)": 80.0}]
@@ -28,24 +30,27 @@ def test_compare_matches_by_label_columns():
 
 
 def test_compare_by_position_without_labels_and_relaxed_labels():
-    rows, diffs = compare(doc(table=[{"a": 1.0}, {"a": 2.0}], reference=[{"a": 1.0}, {"a": 4.0}]))
+    rows, diffs = compare(doc(table=[{"a": 1.0}, {"a": 2.0}], reference=[{"a": 1.0}, {"a": 4.0}], compare=["a"]))
     assert [r["a"] for r in rows] == [1.0, 2.0] and diffs == pytest.approx([0.0, 0.5])
     # a label the table spells differently is dropped from the match, the others still match
     rows, _ = compare(doc(table=[{"m": "LGM", "tol": 1e-6, "k": 3.0}, {"m": "LHM", "tol": 1e-6, "k": 4.0}],
-                          reference=[{"m": "LHM", "tol": "acceptable", "k": 5.0}]))
+                          reference=[{"m": "LHM", "tol": "acceptable", "k": 5.0}], compare=["k"]))
     assert rows[0]["k"] == 4.0 and rows[0]["k (thesis)"] == 5.0
 
 
 def test_compare_unmatched_row_and_no_reference():
-    rows, diffs = compare(doc(table=[{"m": "A", "v": 1.0}], reference=[{"m": "Z", "v": 2.0}]))
+    rows, diffs = compare(doc(table=[{"m": "A", "v": 1.0}], reference=[{"m": "Z", "v": 2.0}], compare=["v"]))
     assert rows == [{"m": "Z", "v": None, "v (thesis)": 2.0}] and diffs == []
     assert compare(doc(table=[{"v": 1.0}])) == ([], [])
 
 
 def test_summary_row():
-    d = doc(table=[{"a": 1.0}, {"a": 2.0}, {"a": 3.0}], reference=[{"a": 1.0}, {"a": 4.0}, {"a": 3.0}])
+    d = doc(table=[{"k": 1, "a": 1.0}, {"k": 2, "a": 2.0}, {"k": 3, "a": 3.0}],
+            reference=[{"k": 1, "a": 1.0}, {"k": 2, "a": 4.0}, {"k": 3, "a": 3.0}], compare=["a"])
     row = summary_row(d)
     assert row["values compared"] == 3 and row["median rel. diff"] == 0.0 and row["max rel. diff"] == 0.5
+    # the largest differences are named by column and row, largest first
+    assert row["largest differences"].startswith("a [k=2]: 2.0000 vs 4.0000 (0.50)")
     assert row["status"] == "ok" and summary_row(doc(error="ValueError: x"))["status"] == "failed"
     assert summary_row(doc())["median rel. diff"] is None
 
@@ -64,7 +69,9 @@ def _png(path):
 
 def test_write_report_is_self_contained(tmp_path):
     _png(tmp_path / "f1.png")
-    docs = [doc("b", table=[{"k": 1, "v": 0.5}], reference=[{"k": 1, "v": 0.6}], figures=["f1.png"]),
+    verdict = check("v small", "v is small", [0.5], bound=1.0, sense="<=", tolerance=0.0, how="v").to_dict()
+    docs = [doc("b", table=[{"k": 1, "v": 0.5}], reference=[{"k": 1, "v": 0.6}], figures=["f1.png"], compare=["v"],
+                verdicts=[verdict]),
             doc("a", table=[{"v": 1.0}], error="RuntimeError: broke")]
     for d in docs:
         (tmp_path / f"{d['study']}.json").write_text(json.dumps(d))
@@ -81,6 +88,8 @@ def test_write_report_is_self_contained(tmp_path):
     assert mdt.index("## a:") < mdt.index("## b:")  # sorted by name
     assert "### Side by side" in mdt and "v (thesis)" in mdt and "![f1.png](f1.png)" in mdt
     assert "1 failed (a)" in mdt
+    assert "### Verdicts" in mdt and "v is small" in mdt and "1 reproduced" in mdt
+    assert "<h3>Verdicts</h3>" in text and '<td class="ok">reproduced</td>' in text
 
 
 def test_missing_figure_is_reported(tmp_path):
@@ -103,16 +112,43 @@ def test_load_documents_errors(tmp_path):
 
 def test_compare_is_strict_and_honours_declared_keys():
     # the quick run lacks N=8: no match rather than a wrong one
-    rows, diffs = compare(doc(table=[{"method": "IV", "N": 2, "s": 0.1}], reference=[{"method": "IV", "N": 8, "s": 120.0}]))
+    rows, diffs = compare(doc(table=[{"method": "IV", "N": 2, "s": 0.1}], reference=[{"method": "IV", "N": 8, "s": 120.0}],
+                              compare=["s"]))
     assert rows[0]["s"] is None and diffs == []
     # integer results (successes) would block a match: the study declares its keys
     d = doc(table=[{"method": "LGM", "noise": 0.0, "successes": 4}, {"method": "LGM", "noise": 0.2, "successes": 9}],
-            reference=[{"method": "LGM", "noise": 0.2, "successes": 10}], keys=["method", "noise"])
+            reference=[{"method": "LGM", "noise": 0.2, "successes": 10}], keys=["method", "noise"],
+            compare=["successes"])
     rows, _ = compare(d)
     assert rows == [{"method": "LGM", "noise": 0.2, "successes": 9, "successes (thesis)": 10}]
 
 
-def test_columns_repeating_the_thesis_are_not_compared():
-    d = doc(table=[{"N": 1, "fit": 57.0, "thesis fit": 59.0}], reference=[{"N": 1, "fit": 59.0, "thesis fit": 59.0}])
+def test_only_declared_result_columns_are_compared():
+    # the constant "true" column and the thesis's own numbers repeated in our table are never compared
+    table = [{"parameter": "a1", "true": 2.0, "estimate": 1.9, "thesis": 2.0003},
+             {"parameter": "a2", "true": 0.0, "estimate": 0.4, "thesis": 0.0216}]
+    reference = [{"parameter": "a1", "true": 2.0, "estimate": 2.0003}, {"parameter": "a2", "true": 0.0, "estimate": 0.0216}]
+    d = doc(table=table, reference=reference, keys=["parameter"], compare=["estimate"])
     rows, diffs = compare(d)
-    assert list(rows[0]) == ["N", "fit", "fit (thesis)"] and len(diffs) == 1
+    assert [list(r) for r in rows] == [["parameter", "estimate", "estimate (thesis)"]] * 2
+    assert diffs == pytest.approx([0.1003 / 2.0003, (0.4 - 0.0216) / 0.4])
+    assert [x["row"] for x in differences(d)] == ["parameter=a1", "parameter=a2"]
+    # without the declaration nothing is compared, and the summary says why
+    undeclared = doc(table=table, reference=reference, keys=["parameter"])
+    assert compare(undeclared)[1] == [] and summary_row(undeclared)["values compared"] == 0
+    assert summary_row(undeclared)["largest differences"] == "no result columns declared"
+
+
+def test_compare_rows_restricts_the_thesis_rows():
+    table = [{"iteration": 0, "a": 0.3}, {"iteration": "final", "a": 2.0}]
+    reference = [{"iteration": 0, "a": 0.9}, {"iteration": "final", "a": 2.0001}]
+    d = doc(table=table, reference=reference, keys=["iteration"], compare=["a"], compare_rows={"iteration": ["final"]})
+    rows, diffs = compare(d)
+    assert rows == [{"iteration": "final", "a": 2.0, "a (thesis)": 2.0001}] and len(diffs) == 1
+
+
+def test_summary_counts_verdicts_by_outcome():
+    v = [check("x", "x", [1.0], bound=0.0, sense=">=", tolerance=0.0, how="h").to_dict(),
+         check("y", "y", [-1.0], bound=0.0, sense=">=", tolerance=0.0, how="h").to_dict(),
+         check("z", "z", [0.0, 2.0], bound=0.5, sense=">=", tolerance=0.0, how="h").to_dict()]
+    assert summary_row(doc(table=[{"a": 1.0}], verdicts=v))["verdicts"] == "1 reproduced, 1 not reproduced, 1 tie"
