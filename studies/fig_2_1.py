@@ -7,11 +7,24 @@ from matplotlib.figure import Figure
 
 import pwaopt as po
 from pwaopt.studies._chapter2 import LABELS, as_row, matched, switched_data
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 #: Length of the online data stream (full, quick).  The thesis's figures do
 #: not state it; 3000 samples let one pass settle in the noiseless case.
 _T_STREAM = (3000, 600)
+#: Seeds of the verdict (new data and initial parameters each).
+_N_SEEDS = 5
+#: "Identified correctly" (noiseless, Fig. 2.1) / "can still be estimated" (noise std 0.1, Fig. 2.2):
+#: every final parameter within this of the truth.
+_FINAL_TOL = {0.0: 0.01, 0.1: 0.1}
+
+
+def _final_error(args: tuple[int, float, int]) -> float:
+    """Largest final parameter error of one pass of the online algorithm (seed, noise std, samples)."""
+    seed, noise, T = args
+    data = switched_data(seed, noise=noise, T=T)
+    est = po.OnlineSwitchedLS(4, random_state=seed).fit(data.Phi, data.Y)
+    return po.max_parameter_error(est.theta_, data.theta_true)
 
 
 def _online(ctx: StudyContext, noise: float, name: str) -> StudyResult:
@@ -30,6 +43,12 @@ def _online(ctx: StudyContext, noise: float, name: str) -> StudyResult:
         {"row": "final estimate", **as_row(matched(est.theta_, data.theta_true))},
         {"row": "true", **as_row(data.theta_true)},
     ]
+    finals = np.array(ctx.map(_final_error, [(ctx.seed + i, noise, T) for i in range(_N_SEEDS)]))
+    claim = ("the subsystem parameters can be identified correctly by the online algorithm (Fig. 2.1)" if noise == 0
+             else f"despite the noise (std {noise:g}) the parameters can still be estimated online (Fig. 2.2)")
+    verdict = check("online estimates converge", claim, finals, bound=_FINAL_TOL[noise], sense="<=", tolerance=0.0,
+                    how=f"largest |theta - theta*| after one pass over {T} samples, mean over seeds "
+                        f"{ctx.seed}..{ctx.seed + _N_SEEDS - 1} (data and initial parameters)")
     notes = [
         f"One pass over {T} samples of (2.54), u uniform in [0, 10], random switching, noise std {noise}; "
         f"random initial parameters in [0, 1) (seed {ctx.seed}).",
@@ -48,7 +67,7 @@ def _online(ctx: StudyContext, noise: float, name: str) -> StudyResult:
     for ax in axes[1]:
         ax.set_xlabel("sample")
     fig.suptitle(f"Online estimates, noise std {noise}")
-    return StudyResult(table=table, figures={f"{name}.png": fig}, notes=notes)
+    return StudyResult(table=table, figures={f"{name}.png": fig}, notes=notes, verdicts=[verdict])
 
 
 @study("fig-2-1", "Online parameter estimates of (2.54), noiseless")

@@ -15,11 +15,13 @@ import numpy as np
 
 import pwaopt as po
 from pwaopt.studies._chapter5 import MLP, match_networks, network_rms, plot_tests, train_mlps
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 N_TRAIN = 1000
 EPOCHS = 20000
-N_RUNS = 3  # independent data sets / initialisations in the full version
+N_RUNS = 3  # independent data sets / initialisations in the full version (a run trains for minutes)
+#: "Accurate approximation": every subsystem's matched test RMS at most this.
+RMS_TOL = 0.1
 SUBSYSTEMS = (
     "1: (3 + sin 2y) u",
     "2: 0.1 y + u (2 + u^2) / (1 + 2 u^2)",
@@ -48,6 +50,7 @@ def _case(args: tuple[np.random.SeedSequence, float, int, bool]) -> dict:
     return {
         "model": model, "seconds": seconds, "warnings": caught, "tests": tests, "rms": rms,
         "matched": match_networks(rms), "train_y": (float(reg.X[:, 0].min()), float(reg.X[:, 0].max())),
+        "share_y_above_2": float(np.mean(reg.X[:, 0] > 2.0)),
         "epochs": int(model.n_iter_),
     }
 
@@ -75,12 +78,23 @@ def _run(ctx: StudyContext, noise: float, fig_name: str, fig_title: str) -> Stud
             })
     first = results[0]
     fig = plot_tests(first["model"], first["tests"], first["matched"], fig_title)
-    distinct = [len(set(r["matched"].tolist())) == len(r["matched"]) and
-                all(r["rms"][k, r["matched"][k]] == r["rms"][k].min() for k in range(len(r["matched"])))
-                for r in results]
+    distinct = np.array([len(set(r["matched"].tolist())) == len(r["matched"]) and
+                         all(r["rms"][k, r["matched"][k]] == r["rms"][k].min() for k in range(len(r["matched"])))
+                         for r in results], dtype=float)
     matched_rms = np.array([r["rms"][np.arange(3), r["matched"]] for r in results])  # (runs, 3)
-    worst = float(matched_rms.max())
+    worst_per_run = matched_rms.max(axis=1)
     mean = matched_rms.mean(axis=0)
+    figure = "Fig. 2.4" if noise else "Fig. 2.3"
+    verdicts = [
+        check("specialised", f"each of the three MLPs specialises on one subsystem ({figure})", distinct,
+              bound=1.0, sense=">=", tolerance=0.0, spread="sem",
+              how="share of runs in which every subsystem is matched to a distinct MLP that is also its best one"),
+        check("accurate", "the MLPs approximate the three subsystems accurately"
+              + (", even from noisy training data" if noise else "") + f" ({figure})", worst_per_run,
+              bound=RMS_TOL, sense="<=", tolerance=0.0,
+              how="largest matched test RMS of the three subsystems per run (noiseless 40-sample records), "
+                  "mean over runs"),
+    ]
     notes = [
         f"Plant 'switched-nonlinear' (2.68): {N_TRAIN} training samples from y(0) = 0, u uniform in "
         f"[0, 1], equiprobable switching" + (f", training outputs with white noise of std {noise:g}" if noise else "")
@@ -92,36 +106,29 @@ def _run(ctx: StudyContext, noise: float, fig_name: str, fig_title: str) -> Stud
         else f" (the thesis's 20000), early stopping on {MLP.validation_fraction:.0%} of the training "
         f"samples held out (patience {MLP.n_iter_no_change} epochs, best epoch kept), best of "
         f"{MLP.n_init} starts by held-out loss") + "; inputs and output standardised inside the model. "
-        "The settings are shared with fig-5-6 (studies/_chapter5.py) and chosen without the test records.",
+        "The settings are shared with fig-5-6 (studies/_chapter5.py) and chosen without the test records; "
+        "docs/investigations.md records the earlier settings and their numbers.",
         "Each subsystem is matched to one MLP by the assignment of least total test RMS; 'best other "
-        "MLP RMS' shows that the others do not fit it (specialisation).",
+        "MLP RMS' shows whether the others fit it too (no specialisation).",
         f"Runs with every subsystem matched to a distinct MLP that is also its best one: "
-        f"{sum(distinct)}/{len(results)}; matched test RMS per subsystem, mean over the {len(results)} "
-        f"run(s): {mean[0]:.3f} / {mean[1]:.3f} / {mean[2]:.3f}, largest {worst:.3f}; epochs run "
+        f"{int(distinct.sum())}/{len(results)}; matched test RMS per subsystem, mean over the {len(results)} "
+        f"run(s): {mean[0]:.3f} / {mean[1]:.3f} / {mean[2]:.3f}, largest {worst_per_run.max():.3f}; epochs run "
         f"{', '.join(str(r['epochs']) for r in results)}.",
-        "The thesis gives the figures only (no RMS, no timing): each MLP specialised on one subsystem, "
-        "with a small residue that more epochs would reduce.",
+        "The thesis gives the figures only (no RMS, no timing): each MLP specialised on one subsystem.",
     ]
-    if worst > 0.1:
+    poorest = int(np.argmax(matched_rms.max(axis=0)))
+    if not verdicts[1].holds:
         notes.append(
-            f"Not fully reproduced: the thesis shows every subsystem approximated accurately; here the "
-            f"largest matched test RMS is {worst:.3f} (table). Every subsystem is still matched to its "
-            "own MLP; the poorest is subsystem 1, whose no-switching test record climbs to y of about "
-            "3.6, where the switched training data are sparse (in one data set measured, 15 % of the samples have y > 2)"
-            + (", and with noisy training data the noisy input y(t) and the mis-assignment of samples "
-               "where two subsystems' outputs lie within the noise bias the fits." if noise else ".")
-        )
-    if noise and not ctx.quick:
-        notes.append(
-            "Before the schedule and early stopping (constant rate 0.1 for all 20000 epochs) the "
-            "matched test RMS ranged 0.07-1.39 and the match was not always one-to-one: at a constant "
-            "rate the per-sample updates on noisy data jitter (the fit changes by tens of percent "
-            "between epochs), so the last epoch is a random draw; the weighted back-propagation itself "
-            "was checked against (2.67)/(A.27)-(A.29) (tests/test_multiple_mlp.py)."
+            f"The poorest subsystem is {SUBSYSTEMS[poorest]}; its no-switching test record reaches y = "
+            f"{max(float(r['tests'][poorest][1][:, 0].max()) for r in results):.2f}, while "
+            f"{100 * np.mean([r['share_y_above_2'] for r in results]):.0f} % of the switched training samples "
+            "have y > 2 (mean over the runs)"
+            + ("; with noisy training data the noisy input y(t) and the mis-assignment of samples where two "
+               "subsystems' outputs lie within the noise also bias the fits." if noise else ".")
         )
     for r in results:
         notes += [f"run warning: {w}" for w in r["warnings"]]
-    return StudyResult(table=rows, figures={fig_name: fig}, notes=notes)
+    return StudyResult(table=rows, figures={fig_name: fig}, notes=notes, verdicts=verdicts)
 
 
 @study("fig-2-3", title="Three MLPs by weighted back-propagation on (2.68), noiseless (Fig. 2.3)")

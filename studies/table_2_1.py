@@ -7,7 +7,7 @@ from matplotlib.figure import Figure
 
 import pwaopt as po
 from pwaopt.studies._chapter2 import LABELS, as_row, first_sweep_within, matched, switched_data
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 # Table 2.1 of the thesis (noiseless): iterations 0 (random start) .. 7.
 _T21 = [
@@ -34,16 +34,33 @@ _T22 = [
     [-0.4773, -0.8921, 0.7869, 0.2998, -0.7032, -0.3110, 0.2101, 0.3931, -0.3199, -0.1792, 0.6003, 0.1691, -0.5969, -0.7887, 0.2055, 0.0871],
     [-0.4773, -0.8921, 0.7869, 0.2998, -0.7032, -0.3110, 0.2101, 0.3931, -0.3199, -0.1792, 0.6003, 0.1691, -0.5969, -0.7887, 0.2055, 0.0871],
 ]
-#: Seeds used for the single-start statistics (full, quick).
+#: Seeds of the per-seed statistics (full, quick): each seed draws new data and new random starts.
 _N_SEEDS = (30, 5)
+#: "Correct" estimates: every parameter within the thesis's 4 decimals of (2.54) (noiseless case).
+_EXACT_TOL = 1e-4
+#: Table 2.1's claim: the correct estimates "in less than ten iterations".
+_MAX_SWEEPS = 9
+#: Share of seeds allowed to miss the noiseless claim, and tolerance on the noisy parameter error.
+_SHARE_TOL = 0.1
+_ERROR_TOL = 0.01
 
 
 def _single_start(args: tuple[int, float]) -> tuple[int | None, int]:
+    """One random start (the thesis's procedure): first sweep within the tolerance, sweeps run."""
     seed, noise = args
     data = switched_data(seed, noise=noise)
     fit = po.lgm(data.Phi, data.Y, 4, n_init=1, record_history=True, random_state=seed)
-    tol = 1e-6 if noise == 0 else 0.1
+    tol = _EXACT_TOL if noise == 0 else 0.1
     return first_sweep_within(fit.theta_history, data.theta_true, tol), fit.n_iter
+
+
+def _default_starts(args: tuple[int, float]) -> tuple[float, int | None]:
+    """po.lgm's defaults (best of 10 starts): largest parameter error, first sweep within _EXACT_TOL."""
+    seed, noise = args
+    data = switched_data(seed, noise=noise)
+    fit = po.lgm(data.Phi, data.Y, 4, record_history=True, random_state=seed)
+    return po.max_parameter_error(fit.theta, data.theta_true), first_sweep_within(fit.theta_history, data.theta_true,
+                                                                                  _EXACT_TOL)
 
 
 def _iterations(ctx: StudyContext, noise: float, reference: list[list[float]], title: str, figure: str) -> StudyResult:
@@ -55,20 +72,44 @@ def _iterations(ctx: StudyContext, noise: float, reference: list[list[float]], t
     for k, th in enumerate(fit.theta_history[: max(n_show, 1)]):
         table.append({"iteration": k, **as_row(th[perm])})
     final = matched(fit.theta, data.theta_true)
-    table.append({"iteration": f"final ({fit.n_iter})", **as_row(final)})
+    table.append({"iteration": "final", "sweeps": fit.n_iter, **as_row(final)})
     table.append({"iteration": "true", **as_row(data.theta_true)})
     ref = [{"iteration": k, **dict(zip(LABELS, row))} for k, row in enumerate(reference)]
+    ref.append({"iteration": "final", "sweeps": len(reference) - 1, **dict(zip(LABELS, reference[-1]))})
     n_seeds = _N_SEEDS[1] if ctx.quick else _N_SEEDS[0]
-    stats = ctx.map(_single_start, [(ctx.seed + i, noise) for i in range(n_seeds)])
+    cases = [(ctx.seed + i, noise) for i in range(n_seeds)]
+    stats = ctx.map(_single_start, cases)
+    best = ctx.map(_default_starts, cases)
+    tol = _EXACT_TOL if noise == 0 else 0.1
     within = [s for s, _ in stats if s is not None]
-    tol = "1e-6" if noise == 0 else "0.1"
+    errors = np.array([e for e, _ in best])
+    thesis_error = po.max_parameter_error(np.reshape(reference[-1], (4, 4)), data.theta_true)
+    if noise == 0:
+        ok = np.array([k is not None and k <= _MAX_SWEEPS for _, k in best], dtype=float)
+        verdict = check(
+            "correct in under ten sweeps",
+            "LGM gives the correct parameter estimates of (2.54) in less than ten iterations (Table 2.1)",
+            ok, bound=1.0, sense=">=", tolerance=_SHARE_TOL, spread="sem",
+            how=f"share of seeds on which po.lgm (best of 10 random starts) has every parameter within "
+                f"{_EXACT_TOL:g} of the truth after at most {_MAX_SWEEPS} sweeps")
+    else:
+        verdict = check(
+            "good estimates under noise",
+            f"LGM gives good estimates at noise std {noise:g} (Table 2.2: largest error of the final estimate "
+            f"{thesis_error:.4f})",
+            errors, bound=thesis_error, sense="<=", tolerance=_ERROR_TOL,
+            how="largest |theta - theta*| of po.lgm (best of 10 random starts) after convergence, mean over seeds")
     notes = [
         f"pwaopt's rows: the best of {len(fit.start_costs)} random starts in [0, 1) chosen by the cost "
-        f"(po.lgm defaults), seed {ctx.seed}; the thesis shows one random start, so row 0 differs.",
-        f"Best start: max |theta - theta*| = {po.max_parameter_error(fit.theta, data.theta_true):.2e} after "
-        f"{fit.n_iter} sweeps; within {tol} after sweep {first_sweep_within(fit.theta_history, data.theta_true, float(tol))}.",
-        f"Single random starts over {n_seeds} seeds: {len(within)} reach every parameter within {tol} "
-        + (f"(sweeps needed: median {int(np.median(within))}, max {max(within)})." if within else "."),
+        f"(po.lgm defaults), seed {ctx.seed}; the thesis shows one random start, so its iterations are a "
+        "different path: only the final estimates are compared with the thesis's last iteration.",
+        f"Best start, seed {ctx.seed}: max |theta - theta*| = {po.max_parameter_error(fit.theta, data.theta_true):.2e} "
+        f"after {fit.n_iter} sweeps; within {tol:g} after sweep "
+        f"{first_sweep_within(fit.theta_history, data.theta_true, tol)}.",
+        f"Over {n_seeds} seeds (new data and starts each): largest final error of the default fit "
+        f"{errors.mean():.3g} on average (max {errors.max():.3g}); single random starts, the thesis's procedure, "
+        f"reach every parameter within {tol:g} on {len(within)} of {n_seeds} seeds"
+        + (f" (sweeps needed: median {int(np.median(within))}, max {max(within)})." if within else "."),
         "Estimated models are listed in the order of the true subsystems they match.",
     ]
     fig = Figure(figsize=(7, 4))
@@ -78,7 +119,8 @@ def _iterations(ctx: StudyContext, noise: float, reference: list[list[float]], t
     ax.set_xlabel("sweep")
     ax.set_ylabel("parameter estimate")
     ax.set_title(title)
-    return StudyResult(table=table, reference=ref, figures={figure: fig}, notes=notes)
+    return StudyResult(table=table, reference=ref, figures={figure: fig}, notes=notes, keys=["iteration"],
+                       compare=list(LABELS), compare_rows={"iteration": ["final"]}, verdicts=[verdict])
 
 
 @study("table-2-1", "LGM iterations on the switched system (2.54), noiseless")
