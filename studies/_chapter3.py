@@ -102,7 +102,7 @@ class NonlinearSettings:
     n_train_quick: int = 600
     #: Runs averaged (independent training inputs and seeds).
     n_seeds: int = 5
-    n_seeds_quick: int = 1
+    n_seeds_quick: int = 3
 
 
 NL = NonlinearSettings()
@@ -239,9 +239,16 @@ def nonlinear_study(
     equation: str,
     figure: str,
     decimals: int = 1,
+    similar_tol: float | None = None,
 ) -> Any:
-    """Tables 3.5-3.7: Fit of PWARX models of a nonlinear system, mean over seeds."""
-    from pwaopt.studies._framework import StudyResult
+    """Tables 3.5-3.7: Fit of PWARX models of a nonlinear system, mean over seeds.
+
+    Verdicts (spread: the standard deviation over seeds, the thesis's values being single runs):
+    one-step Fit at least the thesis's at every N, to half a unit of the thesis's precision
+    (``decimals``); Fit increasing with N (paired by seed); with two classifiers and
+    ``similar_tol``, ``|Fit I - Fit II| <= similar_tol`` at every N.
+    """
+    from pwaopt.studies._framework import StudyResult, check, combine, ordering
 
     Ns = list(n_models)[:2] if ctx.quick else list(n_models)
     n_seeds = NL.n_seeds_quick if ctx.quick else NL.n_seeds
@@ -252,33 +259,54 @@ def nonlinear_study(
     results = ctx.map(nonlinear_case, cases)
     table, ref_rows = [], []
     conv_total = 0
+    fits: dict[tuple[str, int], np.ndarray] = {}
     for reg in regressors:
         for N in Ns:
-            runs = [r["rows"][reg] for r in results if r["N"] == N]
-            one = [r["one_step"] for r in runs]
-            free = [r["free_run"] for r in runs]
-            conv_total += sum(r["conv_warnings"] for r in runs)
+            runs = sorted((r for r in results if r["N"] == N), key=lambda r: r["seed"])
+            rows = [r["rows"][reg] for r in runs]
+            one = [r["one_step"] for r in rows]
+            free = [r["free_run"] for r in rows]
+            fits[(reg, N)] = np.array(one)
+            conv_total += sum(r["conv_warnings"] for r in rows)
             m1, s1 = mean_std(one)
             m2, _ = mean_std(free)
-            row = {
+            table.append({
                 "classifier": CLASSIFIER_LABEL[reg],
                 "N": N,
                 "Fit one-step (%)": m1,
                 "Fit free-run (%)": m2,
                 "Fit one-step min (%)": float(np.min(one)),
                 "Fit one-step std": s1,
-                "Fit training one-step (%)": float(np.mean([r["train"] for r in runs])),
-                "identification seconds": float(np.mean([r["seconds"] for r in runs])),
-                "runs": len(runs),
-            }
-            if (reg, N) in reference:
-                row["thesis Fit (%)"] = reference[(reg, N)]
-                # compared at the thesis's own precision (Table 3.5 gives whole percents)
-                row["one-step >= thesis"] = bool(round(m1, decimals) >= reference[(reg, N)])
-            table.append(row)
+                "Fit training one-step (%)": float(np.mean([r["train"] for r in rows])),
+                "identification seconds": float(np.mean([r["seconds"] for r in rows])),
+                "runs": len(rows),
+            })
     for (reg, N), value in reference.items():
-        ref_rows.append({"classifier": CLASSIFIER_LABEL[reg], "N": N, "Fit one-step (%)": value,
-                         "thesis Fit (%)": value})
+        ref_rows.append({"classifier": CLASSIFIER_LABEL[reg], "N": N, "Fit one-step (%)": value})
+    seeds = f"{n_seeds} seed(s) from {ctx.seed}"
+    half_unit = 0.5 * 10.0 ** (-decimals)
+    verdicts = [combine(
+        "Fit at least the thesis's",
+        f"one-step Fit at least the thesis's at every N ({equation})",
+        [check(f"{CLASSIFIER_LABEL[reg]} N={N}", f"Fit >= {reference[(reg, N)]}", fits[(reg, N)],
+               bound=reference[(reg, N)], sense=">=", tolerance=half_unit, how="one-step Fit (%)")
+         for reg in regressors for N in Ns if (reg, N) in reference],
+        how=f"one-step Fit (%) on the test input, mean over {seeds} against the thesis's value, tolerance half a "
+            f"unit of its precision")]
+    if len(Ns) > 1:
+        verdicts.append(combine(
+            "Fit increases with N", f"the data fit improves as the number of subsystems increases ({equation})",
+            [ordering(f"Classifier {CLASSIFIER_LABEL[reg]}", "Fit increases with N",
+                      {N: fits[(reg, N)] for N in Ns}, better="higher", tolerance=half_unit, how="one-step Fit (%)")
+             for reg in regressors],
+            how=f"one-step Fit (%) of consecutive N, paired by seed ({seeds})"))
+    if similar_tol is not None and len(regressors) > 1:
+        verdicts.append(combine(
+            "Classifier I and II similar", f"the model accuracy is similar for both classifiers ({equation})",
+            [check(f"N={N}", "|Fit I - Fit II| small", np.abs(fits[(regressors[0], N)] - fits[(regressors[1], N)]),
+                   bound=0.0, sense="==", tolerance=similar_tol, how="|one-step Fit I - Fit II|") for N in Ns],
+            how=f"|one-step Fit of Classifier I - Classifier II| per seed, mean over {seeds}, at most {similar_tol} "
+                "points (the thesis's largest difference in this table, rounded up)"))
     first = [r for r in results if r["rows"][regressors[0]]["traj"] is not None]
     figures = {}
     if first:
@@ -294,9 +322,6 @@ def nonlinear_study(
             fname = figure.format(CLASSIFIER_LABEL[reg])
             figures[fname] = plot_outputs(
                 f"{equation}: test input (3.26), seed {ctx.seed}", t, y_test, panels)
-    ok = [r for r in table if "one-step >= thesis" in r]
-    below = [f"Classifier {r['classifier']} N = {r['N']} ({r['Fit one-step (%)']:.1f} % vs {r['thesis Fit (%)']} %)"
-             for r in ok if not r["one-step >= thesis"]]
     notes = [
         f"Plant {name!r} {equation}; training: {n_train} samples, u uniform in "
         f"{po.models.get(name).default_input_range}; test: {TEST_HORIZON} samples of (3.26) from a zero state.",
@@ -311,11 +336,8 @@ def nonlinear_study(
     if len(regressors) > 1:
         notes.append("Classifier II reuses Classifier I's first step (same theta and labels) and trains its "
                      "own MLP on x~(t), so the two rows differ only in the classifier input.")
-    if ok:
-        notes.append(f"Compared at the thesis's precision ({decimals} decimal(s)). "
-                     + ("One-step Fit >= thesis at every N." if not below else
-                        "One-step Fit below the thesis at: " + "; ".join(below) + "."))
-    return StudyResult(table=table, reference=ref_rows, figures=figures, notes=notes)
+    return StudyResult(table=table, reference=ref_rows, figures=figures, notes=notes, keys=["classifier", "N"],
+                       compare=["Fit one-step (%)"], verdicts=verdicts)
 
 
 # ------------------------------------------------------------------ PWA system 1 (3.18)
@@ -405,13 +427,18 @@ def pwa1_order_case(args: tuple[str, int, int, int, bool] | tuple[str, int, int,
             "sigma_eps2": sig, "seconds": seconds, "first_step_seconds": first_seconds, "conv": n_conv}
 
 
+#: Figs 3.2-3.3: log10 sigma_eps^2 = -2 (the noise variance 0.01) "is considered satisfactory"; a cell
+#: counts as satisfactory up to this above it (a factor of 2 in sigma_eps^2).
+SIGMA_LOG_TOL = 0.3
+
+
 def sigma_map_study(ctx: Any, method: str, figure: str) -> Any:
     """Figs 3.2 (LGM) and 3.3 (LHM): log10 sigma_eps^2 over the assumed orders."""
-    from pwaopt.studies._framework import StudyResult
+    from pwaopt.studies._framework import StudyResult, check
 
     tna = PWA1.thesis_na[:2] if ctx.quick else PWA1.thesis_na
     tnb = PWA1.thesis_nb[:2] if ctx.quick else PWA1.thesis_nb
-    n_seeds = 1 if ctx.quick else PWA1.n_seeds_maps
+    n_seeds = 3 if ctx.quick else PWA1.n_seeds_maps
     readings = ("dynamic", "static")
     cases = [(method, a + 1, b + 1, ctx.seed + i, ctx.quick, rd)
              for rd in readings for a in tna for b in tnb for i in range(n_seeds)]
@@ -447,6 +474,17 @@ def sigma_map_study(ctx: Any, method: str, figure: str) -> Any:
     fig.suptitle(f"log10 sigma_eps^2 (3.20), {method.upper()}, PWA system 1, noise variance 0.01")
     fig.colorbar(im, ax=list(axes))
     worst = {rd: float(np.nanmax(g)) for rd, g in grids.items()}
+    claim = ("the LGM estimates are affected slightly by over-estimated n_a, but acceptable (Fig. 3.2)" if method == "lgm"
+             else "LHM gives accurate estimates regardless of the assumed orders (Fig. 3.3)")
+    verdicts = []
+    for rd, label in zip(readings, ("A (the dynamic (3.18))", "B (the static [30])")):
+        per_seed = [max(np.log10(r["sigma_eps2"]) for r in results if r["reading"] == rd and r["seed"] == ctx.seed + i)
+                    for i in range(n_seeds)]
+        verdicts.append(check(
+            f"satisfactory at every order ({label[0]})", f"{claim}; reading {label}", per_seed, bound=-2.0,
+            sense="<=", tolerance=SIGMA_LOG_TOL,
+            how=f"largest log10 sigma_eps^2 (3.20) over the {grid.size} assumed orders per seed, mean over "
+                f"{n_seeds} seed(s); -2 is the noise variance"))
     notes = [
         f"PWA system 1 (3.18), {PWA1.n_samples} samples, eta(t) of variance {PWA1.overfit_variance} "
         "(equation error), u uniform in [-10, 10]; regressor [y(t..t-n_a), u(t..t-n_b), 1]; "
@@ -458,7 +496,7 @@ def sigma_map_study(ctx: Any, method: str, figure: str) -> Any:
         "reading B (the static benchmark of [30]: the scheduling variable uniform in [-10, 10], not fed back; "
         "see table-3-3).",
     ]
-    return StudyResult(table=table, figures={figure: fig}, notes=notes)
+    return StudyResult(table=table, figures={figure: fig}, notes=notes, verdicts=verdicts)
 
 
 @dataclass(frozen=True)

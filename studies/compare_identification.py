@@ -19,6 +19,12 @@ same seed.  A run **fails** when the method raises, when ``Delta_theta > 0.1``
 of the linear ARX model (N = 1) on the same data.  The table gives, per case
 and method, the mean and median of the accuracy measure over the seeds, the
 failure rate and the mean seconds of the first step.
+
+Verdicts (the study's own claims, beyond the thesis): for each other method,
+"LHM is more accurate than it on every case" -- per case a paired comparison
+over the seeds of log10 Delta_theta (lower is better) or of the NL1 Fit
+(higher is better), with the standard deviation over seeds as the spread; a
+run that raised counts against its method.
 """
 
 from __future__ import annotations
@@ -39,17 +45,21 @@ import pwaopt.identification.klinreg  # noqa: F401
 import pwaopt.identification.mip  # noqa: F401
 from pwaopt.exceptions import ConvergenceWarning
 from pwaopt.studies._chapter3 import MLP_OPTIONS, MLP_QUICK, fit_quiet, nonlinear_data, pwa1_record, single_thread
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, combine, compare, study
 
 #: Methods in table order.
 METHODS = ("lgm", "lhm", "hmm-em", "algebraic", "clustering", "bayesian", "k-linreg")
 #: Delta_theta above which a run counts as failed.
 FAIL_DELTA = 0.1
 #: Method options of the NL1 case: EM does not converge on a nonlinear system and each of its
-#: 5 starts ran the default 200 iterations (38 s per fit at T = 2000, N = 4); 50 keep the study short.
+#: 5 starts runs the default 200 iterations (docs/investigations.md); 50 keep the study short.
 NL1_OPTIONS: dict[str, dict[str, Any]] = {"hmm-em": {"max_iter": 50}}
 #: Seeds of the full and quick versions.
-N_SEEDS, N_SEEDS_QUICK = 10, 1
+N_SEEDS, N_SEEDS_QUICK = 10, 3
+#: Differences that are no differences: in log10 Delta_theta (a factor 1.26), in Fit points.
+LOG_TOL, FIT_TOL = 0.1, 0.5
+#: Delta_theta at or below this is an exact recovery.
+EXACT = 1e-6
 
 
 def _cases(quick: bool) -> list[dict[str, Any]]:
@@ -173,7 +183,6 @@ def run(ctx: StudyContext) -> StudyResult:
         {"case": "PWA1, T=100, var=0.01", "method": "lhm", "measure": "Delta_theta", "mean": 0.0034},
         {"case": "PWA1, T=100, var=0.1", "method": "lgm", "measure": "Delta_theta", "mean": 0.0695},
         {"case": "PWA1, T=100, var=0.1", "method": "lhm", "measure": "Delta_theta", "mean": 0.0196},
-        {"case": "NL1, N=4, T=4000", "method": "lgm/lhm", "measure": "Fit %", "mean": 85.0},
     ]
     notes = [
         f"{n_seeds} seeds per case (seed s seeds the data and every method); defaults of every method; "
@@ -182,42 +191,34 @@ def run(ctx: StudyContext) -> StudyResult:
         f"{'300' if ctx.quick else '2000'} training samples (the thesis: 4000) and the MLP classifier of "
         "the Chapter 3 studies on x(t); (2.54): u uniform in [0, 10], equiprobable modes.",
         f"Exception to the defaults: HMM EM on NL1 with {NL1_OPTIONS['hmm-em']} (EM does not converge "
-        "on a nonlinear system; 200 iterations x 5 starts took 38 s per fit).",
+        "on a nonlinear system with the default 200 iterations; docs/investigations.md).",
         "Bayesian ends with re-attribution / least-squares rounds (estimate='lstsq', refine=20), the same "
         "fixed-point iteration as k-LinReg: where both reach the same assignment their results coincide.",
         "MIP only on the 40-sample PWA1 case (80 binaries; full version only): larger cases exceed its "
         "size guard.",
     ]
-    # where LHM is better or worse than each baseline
-    by = {(r["case"], r["method"]): r for r in table}
-    for m in METHODS + ("mip",):
-        if m == "lhm":
-            continue
-        better, worse, tie = [], [], []
-        for c in cases:
-            a, b = by.get((c["case"], "lhm")), by.get((c["case"], m))
-            if a is None or b is None:
-                continue
-            fit_kind = c["kind"] == "nl1"
-            key_a, key_b = a["median"], b["median"]
-            if a["failure rate"] != b["failure rate"]:
-                (better if a["failure rate"] < b["failure rate"] else worse).append(
-                    f"{c['case']} (failures {a['failure rate']:.0%} vs {b['failure rate']:.0%})")
-                continue
-            if not (np.isfinite(key_a) and np.isfinite(key_b)):
-                continue
-            if fit_kind:
-                diff = key_a - key_b
-                lab = f"{c['case']} (median Fit {key_a:.1f} vs {key_b:.1f})"
-                (better if diff > 0.5 else worse if diff < -0.5 else tie).append(lab)
-            else:
-                lab = f"{c['case']} (median Delta_theta {key_a:.2g} vs {key_b:.2g})"
-                ratio = (key_a + 1e-12) / (key_b + 1e-12)
-                (better if ratio < 0.8 and key_b > 1e-6 else worse if ratio > 1.25 and key_a > 1e-6
-                 else tie).append(lab)
-        notes.append(f"LHM vs {m}: better on " + ("; ".join(better) or "none") + ". Worse on "
-                     + ("; ".join(worse) or "none") + ". Similar on " + ("; ".join(tie) or "none") + ".")
+
+    def series(case: dict[str, Any], method: str) -> np.ndarray:
+        rs = sorted((r for r in runs if r["case"] == case["case"] and r["method"] == method), key=lambda r: r["seed"])
+        vals = np.array([np.nan if r["error"] else r["value"] for r in rs], dtype=float)
+        # Delta_theta below EXACT counts as exact recovery: differences at rounding level are no differences
+        return vals if case["kind"] == "nl1" else np.log10(np.maximum(vals, EXACT))
+
+    verdicts = []
+    for m in [x for x in METHODS if x != "lhm"] + ["mip"]:
+        parts = [compare(c["case"], f"LHM more accurate than {m} on {c['case']}", series(c, "lhm"), series(c, m),
+                         better="higher" if c["kind"] == "nl1" else "lower",
+                         tolerance=FIT_TOL if c["kind"] == "nl1" else LOG_TOL,
+                         how="Fit (%)" if c["kind"] == "nl1" else "log10 Delta_theta", labels=("LHM", m),
+                         source="study")
+                 for c in cases if m in c["methods"]]
+        if parts:
+            verdicts.append(combine(
+                f"LHM vs {m}", f"LHM is more accurate than {m} on every case", parts, source="study",
+                how=f"per case, log10 max(Delta_theta, {EXACT:g}) (lower is better) or the NL1 Fit (higher is "
+                    f"better), LHM against {m}, paired over {n_seeds} seed(s)"))
     errors = sorted({f"{r['method']}: {r['error']}" for r in runs if r["error"]})
     if errors:
         notes.append("Errors: " + " | ".join(errors[:5]) + (" ..." if len(errors) > 5 else ""))
-    return StudyResult(table=table, reference=reference, notes=notes)
+    return StudyResult(table=table, reference=reference, notes=notes, keys=["case", "method"], compare=["mean"],
+                       verdicts=verdicts)

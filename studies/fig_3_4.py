@@ -6,7 +6,14 @@ import numpy as np
 
 import pwaopt as po
 from pwaopt.studies._chapter3 import MLP_OPTIONS, MLP_QUICK, PWA2, fit_quiet, plot_outputs, single_thread
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
+
+
+#: "Very accurate": the free-run Fit on (3.23) at least this (%), and, noiseless, every parameter within PARAM_TOL.
+FIT_TARGET = 95.0
+PARAM_TOL = 1e-3
+#: Seeds of the quick version.
+N_SEEDS_QUICK = 3
 
 
 @single_thread
@@ -34,7 +41,7 @@ def _case(args: tuple[str, float, int, int, bool]) -> dict:
 def run(ctx: StudyContext) -> StudyResult:
     """Section 3.6.2: 4000 samples, u uniform in [-13, 13], LGM (and LHM) + MLP on x(t)."""
     n_train = PWA2.n_train_quick if ctx.quick else PWA2.n_train
-    n_seeds = 1 if ctx.quick else PWA2.n_seeds
+    n_seeds = N_SEEDS_QUICK if ctx.quick else PWA2.n_seeds
     methods = ("lgm",) if ctx.quick else ("lgm", "lhm")
     cases = [(m, v, ctx.seed + i, n_train, ctx.quick) for v in (0.0, PWA2.noise_variance)
              for m in methods for i in range(n_seeds)]
@@ -63,6 +70,19 @@ def run(ctx: StudyContext) -> StudyResult:
     fig = plot_outputs("PWA system 2 (3.22), test input (3.23): true (solid) and estimated outputs",
                        np.arange(PWA2.n_test), y_true, panels)
     noiseless = [r for r in results if r["variance"] == 0]
+    seeds = f"seeds {ctx.seed}..{ctx.seed + n_seeds - 1}"
+    verdicts = [
+        check("parameters exact (noiseless)", "from noiseless data LGM identifies the parameters of (3.22) "
+              "(section 3.6.2)", [r["max error"] for r in noiseless if r["method"] == "lgm"], bound=PARAM_TOL,
+              sense="<=", tolerance=0.0, how=f"largest |theta - theta*| of LGM, mean over {seeds}"),
+    ]
+    for v, label in ((0.0, "noiseless"), (PWA2.noise_variance, "noisy")):
+        verdicts.append(check(
+            f"free run very accurate ({label})", f"the identified PWARX model is very accurate on the test input "
+            f"(3.23): the true output is almost completely covered (Fig. 3.4, {label} case)",
+            [r["free"] for r in results if r["method"] == "lgm" and r["variance"] == v], bound=FIT_TARGET,
+            sense=">=", tolerance=0.0, how=f"free-run Fit (%) of LGM + MLP on {PWA2.n_test} samples of (3.23), "
+                                           f"mean over {seeds}"))
     notes = [
         f"Training: {n_train} samples of (3.22) from zero initial values, u uniform in [-13, 13]; "
         f"noisy case: equation error eta(t) of variance {PWA2.noise_variance} (the thesis gives no level). "
@@ -71,7 +91,7 @@ def run(ctx: StudyContext) -> StudyResult:
         f"Test: {PWA2.n_test} samples of (3.23) from zero initial values, compared with the noise-free output; "
         f"means over {n_seeds} seed(s) from {ctx.seed}. The figure shows the free run, as Fig. 3.4 does, and the "
         "one-step prediction.",
-        f"Noiseless: largest parameter error {max(r['max error'] for r in noiseless):.1e} (target 1e-3), lowest "
-        f"free-run Fit {min(r['free'] for r in noiseless):.2f} % (target 95 %).",
+        f"Noiseless: largest parameter error {max(r['max error'] for r in noiseless):.1e}, lowest free-run Fit "
+        f"{min(r['free'] for r in noiseless):.2f} %.",
     ]
-    return StudyResult(table=table, figures={"fig-3-4.png": fig}, notes=notes)
+    return StudyResult(table=table, figures={"fig-3-4.png": fig}, notes=notes, verdicts=verdicts)

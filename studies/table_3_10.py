@@ -6,11 +6,14 @@ import numpy as np
 
 import pwaopt as po
 from pwaopt.studies._chapter3 import ARM, MLP_OPTIONS, MLP_QUICK, fit_quiet, single_thread
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, combine, ordering, study
 from matplotlib.figure import Figure
 
 #: Table 3.10 of the thesis: N -> (training, test).
 REFERENCE = {1: (96.26, 96.37), 2: (97.49, 97.59), 4: (98.14, 98.14), 8: (98.33, 98.49)}
+#: Seeds of the quick version (the full one uses ARM.n_seeds), and the Fit difference (points) that is none.
+N_SEEDS_QUICK = 3
+FIT_TOL = 0.005
 
 
 @single_thread
@@ -39,7 +42,7 @@ def _case(args: tuple[int, int, bool]) -> dict:
 def run(ctx: StudyContext) -> StudyResult:
     """Section 3.7.2: (3.45)-(3.48), LHM + MLP on x~(t), training reference (3.49), test (3.51)."""
     Ns = ARM.n_models[:2] if ctx.quick else ARM.n_models
-    n_seeds = 1 if ctx.quick else ARM.n_seeds
+    n_seeds = N_SEEDS_QUICK if ctx.quick else ARM.n_seeds
     results = ctx.map(_case, [(N, ctx.seed + i, ctx.quick) for N in Ns for i in range(n_seeds)])
     table, ref = [], []
     for N in Ns:
@@ -69,6 +72,14 @@ def run(ctx: StudyContext) -> StudyResult:
         fig.suptitle(f"Robotic arm, {label} set: one-step identification error alpha - alpha_hat")
         fig.tight_layout()
         figures[fname] = fig
+    fits = {(k, N): np.array([r[k][0] for r in sorted((r for r in results if r["N"] == N), key=lambda r: r["seed"])])
+            for k in ("train", "test") for N in Ns}
+    verdicts = [combine(
+        "Fit increases with N", "the data fit improves as the number of subsystems increases, on the training and "
+        "the test set (Table 3.10)",
+        [ordering(label, f"{label} Fit increases with N", {N: fits[(k, N)] for N in Ns}, better="higher",
+                  tolerance=FIT_TOL, how="one-step Fit (%)") for k, label in (("train", "training"), ("test", "test"))],
+        how=f"one-step Fit (%) of consecutive N, paired by seed over {n_seeds} seed(s) from {ctx.seed}")]
     notes = [
         "Plant 'robot-arm': a simulated stand-in for the thesis's arm (pendulum (3.44) with a PD loop, 10 Hz), "
         "not the hardware; its input is the PD reference r(t), as in the thesis.",
@@ -78,4 +89,5 @@ def run(ctx: StudyContext) -> StudyResult:
         f"Means over {n_seeds} seed(s) from {ctx.seed}. Fit (3.50) is one-step; the free-run Fit is given beside it.",
         "Figs 3.21-3.22 plot the identification errors (one-step), as the thesis's do.",
     ]
-    return StudyResult(table=table, reference=ref, figures=figures, notes=notes)
+    return StudyResult(table=table, reference=ref, figures=figures, notes=notes, keys=["N"],
+                       compare=["training one-step (%)", "test one-step (%)"], verdicts=verdicts)

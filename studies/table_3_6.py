@@ -17,5 +17,5 @@ def run(ctx: StudyContext) -> StudyResult:
     """Section 3.6.4: x(t) = [y(t), y(t-1), u(t), u(t-1)], x~(t) without u(t), test input (3.33)."""
     return nonlinear_study(
         ctx, name="nl2", na=2, nb=2, n_models=(1, 2, 4, 8), regressors=("standard", "modified"),
-        reference=REFERENCE, equation="Nonlinear system 2 (3.28)", figure="fig-3-6-7-{}.png",
+        reference=REFERENCE, equation="Nonlinear system 2 (3.28)", figure="fig-3-6-7-{}.png", similar_tol=2.0,
     )

@@ -17,5 +17,5 @@ def run(ctx: StudyContext) -> StudyResult:
     """Section 3.6.5: x(t) = [y(t..t-2), u(t..t-2)], x~(t) without u(t), test input (3.38)."""
     return nonlinear_study(
         ctx, name="nl3", na=3, nb=3, n_models=(1, 2, 4), regressors=("standard", "modified"),
-        reference=REFERENCE, equation="Nonlinear system 3 (3.35)", figure="fig-3-8-9-{}.png",
+        reference=REFERENCE, equation="Nonlinear system 3 (3.35)", figure="fig-3-8-9-{}.png", similar_tol=6.5,
     )

@@ -22,7 +22,13 @@ Choices (documented in the notes as well):
 * the MIP method is not run: 4000 samples x 2 modes = 8000 binaries, far
   above its size guard;
 * model settings (orders, 2-12-2 MLP) are the table-3-8 study's
-  (:data:`pwaopt.studies._chapter3.MOTOR`), one seed;
+  (:data:`pwaopt.studies._chapter3.MOTOR`); the tuning search uses the base
+  seed, the chosen settings are then run on :data:`N_SEEDS` seeds (random
+  starts and classifier initialisation; the plant and inputs are
+  deterministic), and the table gives means with the standard deviation;
+* verdicts: LHM (and LGM) better than each of the thesis's baselines, on the
+  mean one-step Fit of the two test records, paired by seed (differences
+  within the spread over seeds are ties);
 * seconds: wall time of the first step (the switched regression) alone, and
   of the whole fit including the MLP.
 """
@@ -42,7 +48,7 @@ import pwaopt.identification.clustering  # noqa: F401
 import pwaopt.identification.hmm_em  # noqa: F401
 import pwaopt.identification.klinreg  # noqa: F401
 from pwaopt.studies._chapter3 import MOTOR, fit_quiet, single_thread
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, combine, compare, study
 
 #: Algorithms in table order; "linear" is the single model (3.41), N = 1.
 METHODS = ("linear", "lgm", "lhm", "hmm-em", "algebraic", "clustering", "bayesian", "k-linreg")
@@ -73,6 +79,11 @@ QUICK_OPTIONS: dict[str, dict[str, Any]] = {
 }
 #: The 2-12-2 MLP of section 3.7.1, as in the table-3-8 study.
 MLP = dict(MOTOR.mlp)
+#: Seeds of the chosen settings (full, quick), and the Fit difference (points) that is no difference.
+N_SEEDS = (MOTOR.n_seeds, 3)
+FIT_TOL = 0.05
+#: The thesis's baselines (k-LinReg is beyond it).
+BASELINES = ("hmm-em", "algebraic", "clustering", "bayesian")
 
 
 def _records(quick: bool) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -159,53 +170,66 @@ def run(ctx: StudyContext) -> StudyResult:
             tuning_rows.append(f"{m}: " + ", ".join(
                 f"{r['options']} -> {r['training']:.2f} %" for r in cand) + f"; chose {best['options']}")
     classifier = "logistic" if ctx.quick else "mlp"
-    rows = ctx.map(_case, [(m, chosen[m], classifier, seed, ctx.quick) for m in METHODS])
+    n_seeds = N_SEEDS[1] if ctx.quick else N_SEEDS[0]
+    runs = ctx.map(_case, [(m, chosen[m], classifier, seed + i, ctx.quick) for m in METHODS for i in range(n_seeds)])
+    by = {m: [r for r in runs if r["method"] == m] for m in METHODS}
+    rows = [by[m][0] for m in METHODS]  # the base seed's runs (parameters, figure)
     table = []
-    for r in rows:
-        m = r["method"]
-        row: dict[str, Any] = {"algorithm": LABEL[m], "options": str(r["options"]) if r["options"] else "defaults"}
-        if "error" in r:
-            row.update({"training": float("nan"), "test 1": float("nan"), "test 2": float("nan"),
-                        "seconds": float("nan"), "first-step seconds": float("nan")})
-            notes.append(f"{LABEL[m]} failed: {r['error']}")
-        else:
-            row.update({"training": r["training"], "test 1": r["test 1"], "test 2": r["test 2"],
-                        "seconds": r["seconds"], "first-step seconds": r["first_step_seconds"]})
+    for m in METHODS:
+        good = [r for r in by[m] if "error" not in r]
+        row: dict[str, Any] = {"algorithm": LABEL[m], "options": str(chosen[m]) if chosen[m] else "defaults"}
+        for k in ("training", "test 1", "test 2"):
+            vals = [r[k] for r in good]
+            row[k] = float(np.mean(vals)) if vals else float("nan")
+            row[f"{k} std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else float("nan")
+        row["seconds"] = float(np.mean([r["seconds"] for r in good])) if good else float("nan")
+        row["first-step seconds"] = float(np.mean([r["first_step_seconds"] for r in good])) if good else float("nan")
+        row["runs"] = len(good)
+        for r in by[m]:
+            if "error" in r:
+                notes.append(f"{LABEL[m]} failed: {r['error']}")
         table.append(row)
     reference = [
         {"algorithm": LABEL[m], "training": v[0], "test 1": v[1], "test 2": v[2]} for m, v in REFERENCE.items()
     ]
-    # comparison notes
+
+    def test_fit(m: str) -> np.ndarray:
+        # a failed run scores NaN: compare() then decides against the side that failed
+        return np.array([0.5 * (r["test 1"] + r["test 2"]) if "error" not in r else np.nan for r in by[m]])
+
+    seeds = f"paired by seed over {n_seeds} seed(s) from {seed}"
+    verdicts = [
+        combine(f"{LABEL[ours]} better than baselines", f"{LABEL[ours]} outperforms the other compared methods "
+                f"(HMM EM, algebraic, clustering, Bayesian) on the test data (Table 3.9)",
+                [compare(LABEL[m], f"{LABEL[ours]} better than {LABEL[m]}", test_fit(ours), test_fit(m),
+                         better="higher", tolerance=FIT_TOL, how="mean one-step Fit (%) of test 1 and 2",
+                         labels=(LABEL[ours], LABEL[m])) for m in BASELINES],
+                how=f"mean one-step Fit (%) of the two test records, {LABEL[ours]} minus each baseline, {seeds}")
+        for ours in ("lhm", "lgm")
+    ]
     ok = {r["method"]: r for r in rows if "error" not in r}
     if "lhm" in ok:
-        lhm = ok["lhm"]
-        for m in METHODS:
-            if m in ("lhm",) or m not in ok:
-                continue
-            diffs = [lhm[k] - ok[m][k] for k in ("training", "test 1", "test 2")]
-            verdict = ("better" if min(diffs) > 0 else "worse" if max(diffs) < 0 else "mixed")
-            notes.append(f"LHM vs {LABEL[m]}: {verdict} (Fit differences training/test 1/test 2 = "
-                         + "/".join(f"{d:+.2f}" for d in diffs) + " points).")
-        thesis_lhm = REFERENCE["lhm"]
-        notes.append("Thesis LHM: " + "/".join(f"{v:.1f}" for v in thesis_lhm) + " %; ours: "
-                     + "/".join(f"{lhm[k]:.2f}" for k in ("training", "test 1", "test 2")) + " %.")
-        notes.append("LHM parameters " + str(np.round(np.array(lhm["theta"]), 3).tolist())
+        lhm = table[METHODS.index("lhm")]
+        notes.append("Thesis LHM: " + "/".join(f"{v:.1f}" for v in REFERENCE["lhm"]) + " %; ours (mean over "
+                     f"{lhm['runs']} seeds): " + "/".join(f"{lhm[k]:.2f}" for k in ("training", "test 1", "test 2")) + " %.")
+        notes.append(f"LHM parameters, seed {seed}: " + str(np.round(np.array(ok["lhm"]["theta"]), 3).tolist())
                      + " against the thesis's (3.43) [[0.948, 0.283, 0.022], [0.999, 0.001, 0.000]].")
     if "bayesian" in ok:
-        notes.append("Bayesian parameters " + str(np.round(np.array(ok["bayesian"]["theta"]), 3).tolist()) + ".")
+        notes.append(f"Bayesian parameters, seed {seed}: " + str(np.round(np.array(ok["bayesian"]["theta"]), 3).tolist()) + ".")
     if "hmm-em" in ok:
-        notes.append("HMM EM parameters " + str(np.round(np.array(ok["hmm-em"]["theta"]), 3).tolist()) + ".")
+        notes.append(f"HMM EM parameters, seed {seed}: " + str(np.round(np.array(ok["hmm-em"]["theta"]), 3).tolist()) + ".")
     notes.append("The plant is pwaopt's simulated motor (models/hardware.py), not the thesis's hardware: the "
                  "velocity is quantised by the 500-count encoder differenced over 1 ms (steps of 0.11 rad/s) and the "
                  "saturation is "
                  "the amplifier limit, so the numbers are comparable in kind, not in value.")
-    notes.append("Tuning (training data, logistic classifier, training one-step Fit): "
+    notes.append("Tuning (training data, logistic classifier, training one-step Fit, base seed): "
                  + ("; ".join(tuning_rows) if tuning_rows else "none in the quick version") + ".")
     notes.append("MIP (Roll et al. 2004) is not run: 4000 samples x 2 modes = 8000 binaries, above its "
                  "size guard of 100.")
-    n_conv = sum(r.get("n_conv", 0) for r in rows)
+    n_conv = sum(r.get("n_conv", 0) for r in runs)
     if n_conv:
         notes.append(f"{n_conv} ConvergenceWarning(s) (classifier or method at its iteration limit).")
     figures = {"fig-3-16.png": _figure([r for r in rows if r["method"] in ("linear", "lhm", "hmm-em",
                                                                            "clustering", "bayesian")], ctx.quick)}
-    return StudyResult(table=table, reference=reference, figures=figures, notes=notes)
+    return StudyResult(table=table, reference=reference, figures=figures, notes=notes, keys=["algorithm"],
+                       compare=["training", "test 1", "test 2"], verdicts=verdicts)
