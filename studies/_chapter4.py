@@ -21,6 +21,15 @@ samples and a smaller network.
 
 Models are cached per process (the test suite runs every quick study in
 one process), keyed by every setting.
+
+Seeds: every figure study identifies its models from :data:`N_SEEDS` (full)
+or :data:`N_SEEDS_QUICK` independent training records and fits (seeds
+``ctx.seed + i``) and runs the same closed loops on each, so that its
+verdicts compare the log10 tracking-error variance paired by seed, with the
+standard deviation over seeds as the spread (the thesis shows one run).
+Tolerances in log10 of the variance: :data:`TOL_BETTER` for "better",
+:data:`TOL_SIGNIFICANT` for "significantly better", "very poor" and
+"comparable" (a factor of 2).
 """
 
 from __future__ import annotations
@@ -28,7 +37,7 @@ from __future__ import annotations
 import functools
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -39,7 +48,13 @@ from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.control import OneStepAhead
 
 __all__ = [
+    "N_SEEDS",
+    "better_at_every_n",
+    "faster",
+    "N_SEEDS_QUICK",
     "ORDERS",
+    "TOL_BETTER",
+    "TOL_SIGNIFICANT",
     "identify",
     "no_consistent_share",
     "result_row",
@@ -60,6 +75,12 @@ QUICK_HIDDEN = (8,)
 QUICK_MLP_ITER = 150
 #: Input held before t = 0 in closed loop: the arm rests upright for r = pi.
 U_INIT: dict[str, float] = {"robot-arm": float(np.pi)}
+#: Identification seeds of the figure studies (full, quick); see the module notes.
+N_SEEDS = 5
+N_SEEDS_QUICK = 3
+#: Tolerances of the verdicts, in log10 of the tracking-error variance.
+TOL_BETTER = 0.1
+TOL_SIGNIFICANT = float(np.log10(2.0))
 #: Input bounds in closed loop: the training range, where the PWARX model is
 #: valid (the thesis gives no bounds; outside it the model extrapolates and
 #: NL1's Method III diverges).
@@ -233,6 +254,58 @@ THESIS_TIMES: dict[str, list[dict[str, Any]]] = {
 }
 
 
+def log_variances(rows: Sequence[dict[str, Any]], method: str, n: int) -> np.ndarray:
+    """log10 tracking-error variance of the per-seed rows of ``method`` and ``N = n``, in seed order."""
+    return np.log10([r["tracking error variance"] for r in sorted(rows, key=lambda r: r["seed"])
+                     if r["method"] == method and r["N"] == n])
+
+
+def better_at_every_n(name: str, claim: str, rows: Sequence[dict[str, Any]], better: str, worse: str, n_seeds: int,
+                      *, tolerance: float = TOL_SIGNIFICANT,
+                      meaning: str = "'significantly': by more than a factor of 2") -> Any:
+    """Verdict: method row ``better`` tracks better than ``worse`` at every N, paired by seed (log10 variance)."""
+    from pwaopt.studies._framework import combine, compare
+
+    ns = sorted({r["N"] for r in rows if r["method"] == better})
+    return combine(name, claim, [
+        compare(f"N={n}", f"{better} better than {worse} at N = {n}", log_variances(rows, better, n),
+                log_variances(rows, worse, n), better="lower", tolerance=tolerance, labels=(better, worse),
+                how="log10 tracking-error variance") for n in ns],
+        how=f"log10 tracking-error variance of {better} minus {worse}, paired over {n_seeds} identification "
+            f"seeds; {meaning}")
+
+
+def faster(name: str, claim: str, rows: Sequence[dict[str, Any]], fast: str, slow: str, n: int) -> Any:
+    """Timing verdict: ``fast`` takes at least 10 times less controller time per step than ``slow`` at N = n."""
+    from pwaopt.studies._framework import compare
+
+    def log_ms(method: str) -> np.ndarray:
+        return np.log10([r["ms per step"] for r in sorted(rows, key=lambda r: r["seed"])
+                         if r["method"] == method and r["N"] == n])
+
+    return compare(name, claim, log_ms(slow), log_ms(fast), better="higher", tolerance=1.0, labels=(slow, fast),
+                   timing=True, how=f"log10 ms per step of {slow} minus {fast}, paired by seed; 'much': a factor of 10")
+
+
+def mean_rows(rows: Sequence[dict[str, Any]], labels: Sequence[str]) -> list[dict[str, Any]]:
+    """One row per distinct ``labels`` of the per-seed ``rows``: means over seeds, and the log10 variance's spread."""
+    out: list[dict[str, Any]] = []
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r.get(c) for c in labels), []).append(r)
+    for key, rs in groups.items():
+        logv = np.log10([r["tracking error variance"] for r in rs])
+        row = {c: v for c, v in zip(labels, key) if v is not None}
+        row["tracking error variance"] = float(np.mean([r["tracking error variance"] for r in rs]))
+        row["log10 variance"] = float(logv.mean())
+        row["log10 variance std"] = float(np.std(logv, ddof=1)) if len(rs) > 1 else 0.0
+        for c in ("total s", "ms per step", "fallback steps"):
+            row[c] = float(np.mean([r[c] for r in rs]))
+        row["seeds"] = len(rs)
+        out.append(row)
+    return out
+
+
 def method_study(
     ctx: Any,
     *,
@@ -243,64 +316,88 @@ def method_study(
     quick_reference: np.ndarray,
     n_models: Sequence[int],
     lam: float,
-    contrast: bool = True,
+    contrast: str | None = None,
     thesis: str = "",
     fallback: str | None = None,
     fallback_contrast: Sequence[str] = (),
+    claims: Callable[[list[dict[str, Any]], int], list[Any]] | None = None,
 ) -> Any:
     """Closed-loop tracking of plant ``name`` with one method for several N (Figs 4.1-4.8).
 
-    With ``contrast``, Method I on the same models is run too (cheap), so
-    that each table shows the thesis's ordering.  ``fallback`` is the
-    controller's rule when Method III/IV finds no consistent mode (None: the
-    controller's default); each rule in ``fallback_contrast`` adds a row of
-    the same method with that rule (the figure shows ``fallback``).
+    Every seed's models (module notes) run ``method``; with ``contrast``, that
+    method also runs on the same data (labelled ``"<contrast> (same data)"``: the same models, or for
+    Method V against another the Classifier II model of the same record and seed).
+    ``fallback`` is the controller's rule when Method III/IV finds no
+    consistent mode (None: the controller's default); each rule in
+    ``fallback_contrast`` adds a row of the same method with that rule (the
+    figure shows ``fallback``).  ``claims(rows, n_seeds)`` computes the
+    verdicts from the per-seed rows (:func:`log_variances`); the table shows
+    their means over seeds (:func:`mean_rows`).
     """
     from pwaopt.studies import StudyResult
 
     ref = quick_reference if ctx.quick else reference
     ns = tuple(n_models)[:2] if ctx.quick else tuple(n_models)
+    n_seeds = N_SEEDS_QUICK if ctx.quick else N_SEEDS
     regressor = "modified" if method == "V" else "standard"
-    rows: list[dict[str, Any]] = []
+    per_seed: list[dict[str, Any]] = []
     runs: list[tuple[str, ClosedLoopResult]] = []
     fb_opts: dict[str, Any] = {} if fallback is None else {"fallback": fallback}
-    fb_label: dict[str, Any] = {} if fallback is None else {"fallback": fallback}
     shares: dict[int, float] = {}
-    for n in ns:
-        model = identify(name, n, regressor, quick=ctx.quick, seed=ctx.seed)
-        res = run_controller(name, model, method, ref, lam=lam, **fb_opts)
-        rows.append(result_row(res, method=method, N=n, **fb_label))
-        runs.append((f"Method {method}, N = {n}", res))
-        for other in fallback_contrast:
-            res_fb = run_controller(name, model, method, ref, lam=lam, fallback=other)
-            rows.append(result_row(res_fb, method=method, N=n, fallback=other))
-        if method == "III":
-            shares[n] = no_consistent_share(name, model, ref, lam=lam, y_values=(-2.0, 0.0, 2.0))
-        if contrast and method != "I":
-            res_i = run_controller(name, model, "I", ref, lam=lam)
-            rows.append(result_row(res_i, method="I (same model)", N=n))
-    fig = tracking_figure(runs, f"{figure}: {name.upper()}, Method {method} (solid: reference, dashed: output)")
+    for i in range(n_seeds):
+        seed = ctx.seed + i
+        for n in ns:
+            model = identify(name, n, regressor, quick=ctx.quick, seed=seed)
+            res = run_controller(name, model, method, ref, lam=lam, **fb_opts)
+            per_seed.append(result_row(res, method=method, N=n, fallback=fallback, seed=seed))
+            if i == 0:
+                runs.append((f"Method {method}, N = {n}", res))
+            for other in fallback_contrast:
+                res_fb = run_controller(name, model, method, ref, lam=lam, fallback=other)
+                per_seed.append(result_row(res_fb, method=f"{method} (fallback {other})", N=n, fallback=other,
+                                           seed=seed))
+            if method == "III" and i == 0:
+                shares[n] = no_consistent_share(name, model, ref, lam=lam, y_values=(-2.0, 0.0, 2.0))
+            if contrast is not None:
+                other_model = model if (contrast == "V") == (regressor == "modified") else identify(
+                    name, n, "modified" if contrast == "V" else "standard", quick=ctx.quick, seed=seed)
+                res_c = run_controller(name, other_model, contrast, ref, lam=lam,
+                                       **(fb_opts if contrast in ("III", "IV") else {}))
+                per_seed.append(result_row(res_c, method=f"{contrast} (same data)", N=n, seed=seed))
+    rows = mean_rows(per_seed, ["method", "N", "fallback"])
+    fig = tracking_figure(runs, f"{figure}: {name.upper()}, Method {method}, seed {ctx.seed} "
+                                "(solid: reference, dashed: output)")
     reference_rows = [r for r in THESIS_TIMES.get(name, []) if r["method"] == method]
     notes = [
         f"PWARX models: LHM + MLP classifier ({'Classifier II on x~(t)' if regressor == 'modified' else 'Classifier I on x(t)'}), "
-        f"{QUICK_TRAIN if ctx.quick else N_TRAIN} training samples, na, nb = {ORDERS[name]}; lambda = {lam}.",
+        f"{QUICK_TRAIN if ctx.quick else N_TRAIN} training samples, na, nb = {ORDERS[name]}; lambda = {lam}; "
+        f"{n_seeds} identification seeds from {ctx.seed} (new training record and fit each); the table gives "
+        "means over the seeds, the figure the first seed.",
         "Tracking error variance of r(t) - y(t) for t >= 1; times are controller time only (this machine).",
         f"Inputs bounded to the training range {U_BOUNDS.get(name)} (the thesis gives no bounds).",
     ]
-    if method == "IV":
+    if contrast is not None:
+        notes.append(f"'{contrast} (same data)': Method {contrast} on the models of the same seed (Classifier "
+                     f"{'II' if contrast == 'V' else 'I'}), for the thesis's comparison.")
+    if "IV" in (method, contrast):
         notes.append(
             "Method IV solved exactly (solver='exact': global optimum of (4.12) per mode); "
             "the thesis used a general NLP solver, see bench-method-iv for IPOPT."
         )
     if shares:
         notes.append(
-            "Share of targets r(t+1) over the reference's range (y(t) = -2, 0, 2) for which no mode's "
-            "own law (4.10) makes the classifier pick that mode, i.e. Method III must fall back: "
+            f"Share of targets r(t+1) over the reference's range (y(t) = -2, 0, 2; seed {ctx.seed}) for which no "
+            "mode's own law (4.10) makes the classifier pick that mode, i.e. Method III must fall back: "
             + ", ".join(f"N = {n}: {100 * v:.0f} %" for n, v in shares.items())
             + ". This is a property of the identified models (the PWARX map is discontinuous at region "
             "boundaries and a mode's region can be several u-intervals, so its inverse has gaps), not of "
             "the closed loop."
         )
+    if reference_rows:
+        notes.append("The thesis's times (reference rows) are MATLAB with a general NLP solver on a 2011 laptop; "
+                     "they are shown, not compared.")
     if thesis:
         notes.append(f"Thesis: {thesis}")
-    return StudyResult(table=rows, reference=reference_rows, figures={f"{figure.replace('.', '_').replace(' ', '_').lower()}.png": fig}, notes=notes)
+    verdicts = claims(per_seed, n_seeds) if claims is not None else []
+    return StudyResult(table=rows, reference=reference_rows, notes=notes, verdicts=verdicts, keys=["method", "N"],
+                       figures={f"{figure.replace('.', '_').replace(' ', '_').lower()}.png": fig})

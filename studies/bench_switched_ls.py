@@ -7,6 +7,10 @@ peak of Python/numpy allocations during the fit (``tracemalloc``), which
 excludes the data themselves.  Growth exponents are least-squares slopes of
 ``log(seconds)`` against ``log T`` and ``log N`` over the cases with
 ``T >= 1e4`` (smaller ones are dominated by per-sweep overhead).
+
+Verdicts (full version only; timing verdicts, not pinned by the tests): a
+sweep costs O(T N d^2), so the exponents of T and of N are 1 within
+:data:`EXPONENT_TOL`.
 """
 
 from __future__ import annotations
@@ -19,12 +23,14 @@ import numpy as np
 
 import pwaopt as po
 from pwaopt.exceptions import ConvergenceWarning, RankWarning
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 _D = 7
 _SWEEPS = 30
 _FULL = {"T": (1_000, 10_000, 100_000, 1_000_000), "N": (2, 4, 8, 16)}
 _QUICK = {"T": (1_000, 10_000), "N": (2, 4)}
+#: Tolerance of the verdicts on the growth exponents.
+EXPONENT_TOL = 0.25
 
 
 def _case(T: int, N: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -74,10 +80,16 @@ def bench_switched_ls(ctx: StudyContext) -> StudyResult:
                     "bytes per T*N": peak * 2**20 / (T * N),
                 })
     notes = []
+    verdicts = []
     for method in ("lgm", "lhm"):
         a, b = _exponents(rows, method)
         if np.isfinite(a):
             notes.append(f"{method.upper()}: seconds grow as T^{a:.2f} N^{b:.2f} (fit over T >= 1e4).")
+            for what, value in (("T", a), ("N", b)):
+                verdicts.append(check(
+                    f"{method.upper()} linear in {what}", f"{method.upper()}'s time per sweep grows linearly in "
+                    f"{what} (O(T N d^2))", [value], bound=1.0, sense="==", tolerance=EXPONENT_TOL, source="study",
+                    timing=True, how=f"least-squares exponent of {what} in log(seconds) over the cases with T >= 1e4"))
         else:
             notes.append(f"{method.upper()}: too few cases with T >= 1e4 for growth exponents (run the full study).")
     big = [r for r in rows if r["T"] == max(grid["T"]) and r["N"] == max(grid["N"])]
@@ -85,4 +97,4 @@ def bench_switched_ls(ctx: StudyContext) -> StudyResult:
         notes.append(f"{r['method'].upper()} at T = {r['T']}, N = {r['N']}: {r['seconds']:.1f} s for {_SWEEPS} sweeps, "
                      f"peak {r['peak MiB']:.0f} MiB beyond the data.")
     notes.append("Shared 2-core machine: times are indicative; compare ratios within one run.")
-    return StudyResult(table=rows, notes=notes)
+    return StudyResult(table=rows, notes=notes, verdicts=verdicts)

@@ -18,8 +18,8 @@ from typing import Any
 
 import pwaopt as po
 from pwaopt import signals
-from pwaopt.studies._chapter4 import identify, method_study
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._chapter4 import TOL_BETTER, identify, log_variances, method_study, result_row, run_controller
+from pwaopt.studies._framework import StudyContext, StudyResult, check, combine, compare, study
 
 #: Input weight of the weighted law (4.10); the thesis does not give it.
 LAM = 0.01
@@ -29,23 +29,24 @@ FALLBACK = "max-margin"
 THESIS_FALLBACKS = ("previous", "least-cost")
 
 
-def _claim_note(table: list[dict[str, Any]]) -> str:
-    """Whether the thesis's statement (N = 2, 4, 16 track better than N = 1) holds in ``table``."""
-    var = {row["N"]: row["tracking error variance"] for row in table if row.get("fallback") == FALLBACK}
-    if 1 not in var or len(var) < 2:
-        return ""
-    better = [n for n in var if n > 1 and var[n] < var[1]]
-    worse = [n for n in var if n > 1 and var[n] >= var[1]]
-    text = ", ".join(f"N = {n}: {v:.2f}" for n, v in var.items())
-    if not worse:
-        verdict = "reproduced: every N > 1 tracks better than the single linear model"
-    else:
-        verdict = (
-            "NOT fully reproduced: N = " + ", ".join(map(str, worse))
-            + " did not track better than N = 1"
-            + ("" if not better else " (N = " + ", ".join(map(str, better)) + " did)")
-        )
-    return f"Thesis claim (tracking with 2, 4, 16 subsystems better than with one), fallback {FALLBACK!r}: {text}; {verdict}."
+def _claims(rows: list[dict[str, Any]], n_seeds: int) -> list[Any]:
+    """Fig. 4.1's statements, from the per-seed rows of method_study."""
+    ns = sorted({r["N"] for r in rows})
+    seeds = f"paired by seed over {n_seeds} identification seeds"
+    return [
+        combine("N > 1 better than N = 1", "with 2, 4 and 16 subsystems NL1 tracks rather well, compared with one "
+                "linear model (Fig. 4.1)",
+                [compare(f"N={n}", f"N = {n} better than N = 1", log_variances(rows, "III", n),
+                         log_variances(rows, "III", 1), better="lower", tolerance=TOL_BETTER,
+                         how="log10 tracking-error variance", labels=(f"N={n}", "N=1")) for n in ns if n > 1],
+                how=f"log10 tracking-error variance of Method III (fallback {FALLBACK!r}) with N subsystems minus "
+                    f"N = 1, {seeds}"),
+        check("sometimes no consistent mode", "sometimes none of the computed inputs makes its assumed subsystem "
+              "active (Fig. 4.1)", [sum(r["fallback steps"] for r in rows if r["method"] == "III" and r["N"] > 1
+                                        and r["seed"] == s) for s in sorted({r["seed"] for r in rows})],
+              bound=1.0, sense=">=", tolerance=0.0,
+              how="steps on which Method III found no consistent mode, summed over N > 1, mean over seeds"),
+    ]
 
 
 def _model_fits(ns: list[int], *, quick: bool, seed: int) -> dict[int, float]:
@@ -71,31 +72,39 @@ def run(ctx: StudyContext) -> StudyResult:
         quick_reference=signals.reference_4_15(40),
         n_models=(1, 2, 4, 16),
         lam=LAM,
-        contrast=False,
         fallback=FALLBACK,
         fallback_contrast=THESIS_FALLBACKS,
         thesis="tracks rather well with 2, 4 and 16 subsystems compared with one linear model; "
         "sometimes inaccurate where no computed u(t) makes its assumed subsystem active.",
+        claims=_claims,
     )
     result.notes.append(
         f"When no mode is consistent the figure's rows use fallback {FALLBACK!r} (the mode whose own "
         "law fails Method III's check least; decided before running); the thesis's options, Method I "
-        f"('previous') and Method II ('least-cost'), are the other rows. When several modes are "
-        "consistent the first in mode order is used, as in the thesis (with the first, the last or the "
-        "largest-margin consistent mode the full-run variances of seed 0 differed by at most 0.02)."
+        "('previous') and Method II ('least-cost'), are the other rows. When several modes are "
+        "consistent the first in mode order is used, as in the thesis (docs/investigations.md records how "
+        "much other choices changed)."
     )
-    fits = _model_fits(sorted({row["N"] for row in result.table}), quick=ctx.quick, seed=ctx.seed)
+    ns = sorted({row["N"] for row in result.table})
+    fits = _model_fits(ns, quick=ctx.quick, seed=ctx.seed)
     result.notes.append(
-        "Model check, one-step Fit (3.27) on 100 samples of the test input (3.26), as Table 3.5 "
+        f"Model check, seed {ctx.seed}: one-step Fit (3.27) on 100 samples of the test input (3.26), as Table 3.5 "
         "(thesis 60/77/85/93 % for N = 1/2/4/16): "
         + ", ".join(f"N = {n}: {f:.0f} %" for n, f in fits.items()) + "."
     )
-    result.notes.append(
-        "Input bounds are not why Method III falls back: without them (seed 0, full run) the fallback "
-        "steps were the same to within one step at N = 4 and 16, while N = 1 extrapolated beyond the "
-        "training range and tracked far worse (variance about 25)."
-    )
-    claim = _claim_note(result.table)
-    if claim:
-        result.notes.append(claim)
+    if not ctx.quick:
+        # are the input bounds why Method III falls back? the same models and loops without them
+        ref = signals.reference_4_15(100)
+        for n in ns:
+            model = identify("nl1", n, "standard", quick=False, seed=ctx.seed)
+            res = run_controller("nl1", model, "III", ref, lam=LAM, fallback=FALLBACK, u_bounds=None)
+            result.table.append({**result_row(res, method="III (no input bounds)", N=n, fallback=FALLBACK), "seeds": 1})
+        bounded = {r["N"]: r for r in result.table if r["method"] == "III" and r.get("fallback") == FALLBACK}
+        free = {r["N"]: r for r in result.table if r["method"] == "III (no input bounds)"}
+        result.notes.append(
+            f"Without input bounds (seed {ctx.seed}): fallback steps "
+            + ", ".join(f"N = {n}: {free[n]['fallback steps']:.0f}" for n in ns)
+            + " and tracking-error variance " + ", ".join(f"N = {n}: {free[n]['tracking error variance']:.3g}" for n in ns)
+            + " (with the bounds, mean over the seeds: fallback steps "
+            + ", ".join(f"N = {n}: {bounded[n]['fallback steps']:.1f}" for n in ns) + ").")
     return result

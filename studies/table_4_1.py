@@ -8,6 +8,15 @@ alpha(t-1), u(t-1)]) and controlled with Method V and the weighted law
 (4.10).  The PID baseline is tuned on the same simulated arm, separately
 for each reference, by minimising the tracking-error variance
 (:func:`pwaopt.control.tune_pid`).
+
+The arm's models are identified from :data:`pwaopt.studies._chapter4.N_SEEDS`
+(quick: ``N_SEEDS_QUICK``) seeds (reference (3.49) and fit); the table gives
+means over them.  Verdicts, per reference signal, paired by seed with the
+standard deviation as the spread: the tracking-error variance decreases as N
+increases (log10, consecutive N), and Method V with N >= 2 tracks better than
+the PID (the thesis's N = 1 is worse than its PID on reference 1).  Absolute
+variances are not compared with the thesis's hardware numbers (no sensor
+noise, friction or backlash here): the reference rows are shown only.
 """
 
 from __future__ import annotations
@@ -18,8 +27,9 @@ import pwaopt as po
 from pwaopt import signals
 from pwaopt.control.closed_loop import closed_loop
 from pwaopt.control import tune_pid
-from pwaopt.studies._chapter4 import U_INIT, identify, result_row, run_controller, tracking_figure
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._chapter4 import (N_SEEDS, N_SEEDS_QUICK, TOL_BETTER, U_INIT, identify, log_variances, mean_rows,
+                                     result_row, run_controller, tracking_figure)
+from pwaopt.studies._framework import StudyContext, StudyResult, combine, compare, ordering, study
 
 #: Input weight of the weighted law (4.10); the thesis does not give it.
 LAM_ARM = 1e-3
@@ -38,21 +48,27 @@ def run(ctx: StudyContext) -> StudyResult:
     ns = (1, 2) if ctx.quick else (1, 2, 4, 8)
     arm = po.models.get("robot-arm")
     u0 = U_INIT["robot-arm"]
-    rows: list[dict[str, Any]] = []
+    n_seeds = N_SEEDS_QUICK if ctx.quick else N_SEEDS
+    per_seed: list[dict[str, Any]] = []
     reference_rows: list[dict[str, Any]] = []
     figs = {}
+    gains = {}
+    verdicts = []
     for k, ref in refs.items():
         runs = []
-        for n in ns:
-            model = identify("robot-arm", n, "modified", quick=ctx.quick, seed=ctx.seed)
-            res = run_controller("robot-arm", model, "V", ref, lam=LAM_ARM)
-            rows.append(result_row(res, **{"reference signal": k, "controller": f"Method V, N = {n}"}))
-            runs.append((f"Method V, N = {n}", res))
+        label = {"reference signal": k}
+        for i in range(n_seeds):
+            for n in ns:
+                model = identify("robot-arm", n, "modified", quick=ctx.quick, seed=ctx.seed + i)
+                res = run_controller("robot-arm", model, "V", ref, lam=LAM_ARM)
+                per_seed.append(result_row(res, method=f"Method V, N = {n}", N=n, seed=ctx.seed + i, **label))
+                if i == 0:
+                    runs.append((f"Method V, N = {n}", res))
         pid = tune_pid(arm, ref, u_offset=u0, u_init=u0, start=(0.5, 0.5, 0.0), maxiter=15 if ctx.quick else 300)
         res = closed_loop(arm, pid, ref, u_init=u0)
-        row = result_row(res, **{"reference signal": k, "controller": "PID"})
-        row["gains (kp, ki, kd)"] = f"{pid.kp:.3g}, {pid.ki:.3g}, {pid.kd:.3g}"
-        rows.append(row)
+        gains[k] = f"{pid.kp:.3g}, {pid.ki:.3g}, {pid.kd:.3g}"
+        for i in range(n_seeds):  # the PID does not depend on the identification seed
+            per_seed.append(result_row(res, method="PID", N=0, seed=ctx.seed + i, **label))
         runs.append(("PID", res))
         for n in (1, 2, 4, 8):
             reference_rows.append(
@@ -60,18 +76,39 @@ def run(ctx: StudyContext) -> StudyResult:
             )
         reference_rows.append({"reference signal": k, "controller": "PID", "tracking error variance": THESIS[k]["PID"]})
         figs[f"table_4_1_reference_{k}.png"] = tracking_figure(
-            runs, f"Robotic arm, reference ({'4.28' if k == 1 else '4.29'})", ylabel="alpha [rad]"
+            runs, f"Robotic arm, reference ({'4.28' if k == 1 else '4.29'}), seed {ctx.seed}", ylabel="alpha [rad]"
         )
-    best_v = {k: min(r["tracking error variance"] for r in rows if r["reference signal"] == k and r["controller"] != "PID") for k in refs}
-    pid_v = {k: next(r["tracking error variance"] for r in rows if r["reference signal"] == k and r["controller"] == "PID") for k in refs}
+        rows_k = [r for r in per_seed if r["reference signal"] == k]
+        series = {n: log_variances(rows_k, f"Method V, N = {n}", n) for n in ns}
+        seeds = f"paired over {n_seeds} identification seeds"
+        verdicts.append(ordering(
+            f"errors decrease with N (reference {k})", f"the tracking errors decrease as the number of subsystems "
+            f"increases, reference {k} (Table 4.1)", series, better="lower", tolerance=TOL_BETTER,
+            how=f"log10 tracking-error variance of Method V, consecutive N, {seeds}"))
+        pid_series = log_variances(rows_k, "PID", 0)
+        verdicts.append(combine(
+            f"V better than PID (reference {k})", f"Method V with the PWARX model tracks more accurately than the "
+            f"tuned PID, reference {k} (Table 4.1, N >= 2)",
+            [compare(f"N={n}", f"N = {n} better than PID", series[n], pid_series, better="lower",
+                     tolerance=TOL_BETTER, labels=(f"N={n}", "PID"), how="log10 tracking-error variance")
+             for n in ns if n >= 2],
+            how=f"log10 tracking-error variance of Method V minus the PID's, {seeds}"))
+    rows = []
+    for row in mean_rows(per_seed, ["reference signal", "method"]):
+        ctrl = row.pop("method")
+        row = {"reference signal": row.pop("reference signal"), "controller": ctrl, **row}
+        if ctrl == "PID":
+            row["gains (kp, ki, kd)"] = gains[row["reference signal"]]
+        rows.append(row)
     notes = [
         "Simulated arm (models/hardware.py), not the thesis's hardware: no sensor noise, friction or "
-        "backlash, so absolute variances are not comparable; the orderings are.",
+        "backlash, so absolute variances are not comparable (the thesis's rows are shown, not compared); "
+        "the orderings are the verdicts.",
         f"Method V with the weighted law (4.10), lambda = {LAM_ARM}; before t = 0 the arm rests at pi "
-        "with input pi.",
+        f"with input pi; {n_seeds} identification seeds from {ctx.seed}, means in the table, the figures show "
+        "the first seed.",
         "PID: u = pi + kp e + ki ts sum e + kd de/ts on e(t) = r(t) - alpha(t), gains tuned per reference "
-        "by Nelder-Mead on the simulated arm.",
-        "Best Method V variance vs PID: "
-        + "; ".join(f"reference {k}: {best_v[k]:.3g} vs {pid_v[k]:.3g}" for k in refs),
+        "by Nelder-Mead on the simulated arm (one PID per reference, beside every seed's models).",
     ]
-    return StudyResult(table=rows, reference=reference_rows, figures=figs, notes=notes)
+    return StudyResult(table=rows, reference=reference_rows, figures=figs, notes=notes,
+                       keys=["reference signal", "controller"], verdicts=verdicts)
