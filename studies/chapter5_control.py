@@ -14,10 +14,14 @@ from matplotlib.figure import Figure
 
 import pwaopt as po
 from pwaopt.studies._chapter5 import CONTROL
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, check, compare, study
 from pwaopt.control.transition_control import simulate_transition_control
 
 LABELS = {False: "2 controllers (5.67)-(5.68)", True: "4 controllers (5.67)-(5.70)"}
+#: "Improved significantly" / "much better": the RMS error smaller by more than a factor of 2 (log10).
+TOL_MUCH = float(np.log10(2.0))
+#: Noiseless, the 4 controllers invert the exact one-step models: RMS error at rounding level.
+EXACT_RMS = 1e-9
 
 
 def _runs(ctx: StudyContext, noise: float) -> tuple[dict, list[dict], dict]:
@@ -61,7 +65,7 @@ def _runs(ctx: StudyContext, noise: float) -> tuple[dict, list[dict], dict]:
         f"mean RMS ({n_runs} runs)": float(np.mean(ratios)),
         "min ratio over runs": float(np.min(ratios)),
     })
-    return shown, rows, {"min_ratio": float(np.min(ratios)), "n_runs": n_runs}
+    return shown, rows, {"min_ratio": float(np.min(ratios)), "n_runs": n_runs, "rms": summary}
 
 
 def _figure(shown: dict, title: str, noisy: bool) -> Figure:
@@ -83,6 +87,24 @@ def _figure(shown: dict, title: str, noisy: bool) -> Figure:
     return fig
 
 
+def _verdicts(noise: float, info: dict, figure: str) -> list:
+    n = info["n_runs"]
+    tiny = np.finfo(float).tiny
+    verdicts = [compare(
+        "4 controllers much better", "tracking with the 4 controllers that take the transition models into account "
+        f"is much better than with 2 controllers ({figure}" + (", measurement noise of variance 0.0011)" if noise else ")"),
+        np.log10(np.maximum(info["rms"][True], tiny)), np.log10(np.maximum(info["rms"][False], tiny)),
+        better="lower", tolerance=TOL_MUCH, labels=("4 controllers", "2 controllers"),
+        how=f"log10 RMS tracking error, 4 minus 2 controllers, paired over {n} switching signals; 'much': by more "
+            "than a factor of 2")]
+    if not noise:
+        verdicts.append(check(
+            "4 controllers exact", "noiseless, the 4 controllers invert the exact one-step models: the error is at "
+            "rounding level", info["rms"][True], bound=EXACT_RMS, sense="<=", tolerance=0.0, source="study",
+            how=f"RMS tracking error of the 4 controllers, mean over {n} switching signals"))
+    return verdicts
+
+
 def _notes(noise: float, info: dict) -> list[str]:
     return [
         "System (5.20)-(5.21) with the parameters of section 5.5.1 (plant 'ss-5.20'), xi(0) = 0; "
@@ -95,9 +117,7 @@ def _notes(noise: float, info: dict) -> list[str]:
         "Errors are y*(t) - y(t) of the true output for t >= 1 (y(0) is fixed by the initial "
         "state); u(t) is computed to make y(t+1) = y*(t+1).",
         f"Measurement noise: std {noise:.4g}" + (" (variance 0.0011, as the thesis)." if noise else " (none)."),
-        "The thesis gives no numbers for this figure, only the plots: poor tracking with 2 "
-        "controllers, much better with 4. With the exact transition models the noiseless "
-        "4-controller error is at rounding level: the law inverts the exact one-step model.",
+        "The thesis gives no numbers for this figure, only the plots.",
         f"Smallest RMS ratio (2 controllers / 4 controllers) over the runs: {info['min_ratio']:.3g}.",
     ]
 
@@ -107,7 +127,8 @@ def run_fig_5_3(ctx: StudyContext) -> StudyResult:
     """Fig. 5.3: tracking with the N no-switching controllers vs the N**p transition-aware ones."""
     shown, rows, info = _runs(ctx, 0.0)
     fig = _figure(shown, "Fig. 5.3: tracking with (a) 2 controllers, (b) 4 controllers", noisy=False)
-    return StudyResult(table=rows, figures={"fig-5-3.png": fig}, notes=_notes(0.0, info))
+    return StudyResult(table=rows, figures={"fig-5-3.png": fig}, notes=_notes(0.0, info),
+                       verdicts=_verdicts(0.0, info, "Fig. 5.3"))
 
 
 @study("fig-5-4", title="One-step-ahead control of (5.20) with measurement noise of variance 0.0011 (Fig. 5.4)")
@@ -118,4 +139,5 @@ def run_fig_5_4(ctx: StudyContext) -> StudyResult:
     fig = _figure(
         shown, "Fig. 5.4: tracking with (a) 2 controllers, (b) 4 controllers, noisy output", noisy=True
     )
-    return StudyResult(table=rows, figures={"fig-5-4.png": fig}, notes=_notes(noise, info))
+    return StudyResult(table=rows, figures={"fig-5-4.png": fig}, notes=_notes(noise, info),
+                       verdicts=_verdicts(noise, info, "Fig. 5.4"))

@@ -16,13 +16,15 @@ import numpy as np
 
 import pwaopt as po
 from pwaopt.studies._chapter5 import MLP, network_rms, plot_tests, train_mlps
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._framework import StudyContext, StudyResult, combine, compare, study
 from pwaopt.control.transition_control import np_model_setup
 
 N_TRAIN = 2000
 EPOCHS = 10000
 EPOCHS_QUICK = 100
-N_RUNS = 3  # independent data sets / initialisations in the full version
+N_RUNS = 3  # independent data sets / initialisations in the full version (a run trains for minutes)
+#: "Improves significantly": test RMS smaller by more than a factor of 2 (log10).
+TOL_MUCH = float(np.log10(2.0))
 N_SWITCH_TEST = 400
 NAMES = {
     (0, 0): "stays in 1, F11 (5.78)",
@@ -135,7 +137,8 @@ def run(ctx: StudyContext) -> StudyResult:
            f"samples held out (patience {MLP.n_iter_no_change} epochs, best epoch kept), best of "
            f"{MLP.n_init} starts by held-out loss")
         + ", same initialisation seed for 4 and 2 MLPs. Settings shared with fig-2-3/fig-2-4 "
-        "(studies/_chapter5.py), chosen without the test records.",
+        "(studies/_chapter5.py), chosen without the test records; docs/investigations.md records the earlier "
+        "settings and their numbers.",
         "Stays: 40 noiseless test samples per subsystem without switching (the thesis's test). "
         f"Transitions (beyond the thesis): a {N_SWITCH_TEST}-sample record with random switching, "
         "targets y(t+1) grouped by (sigma(t-1), sigma(t)). 'best MLP' is the network of least test "
@@ -146,17 +149,15 @@ def run(ctx: StudyContext) -> StudyResult:
         "The thesis gives the figure only: two of the four MLPs approximate the subsystems "
         "accurately, two MLPs give a rather poor test result.",
     ]
-    if not all(a < b for a, b in zip(mean[4], mean[2])):
-        notes.append(
-            "Not reproduced: on average over the runs 4 MLPs do not beat 2 MLPs on every "
-            "no-switching subsystem (see the rows of each run)."
-        )
-    if not ctx.quick:
-        notes.append(
-            "Before the schedule and early stopping (constant rate 0.1 for all 10000 epochs, one "
-            "start, one data set) subsystem 1 did not reproduce (4 MLPs 0.343 / 0.025 vs 2 MLPs "
-            "0.295 / 0.052) and the run took about 470 s."
-        )
+    four, two = np.array(stay[setup.n_models]), np.array(stay[2])  # (runs, 2 subsystems)
+    verdicts = [combine(
+        "4 MLPs better than 2", "with N^p = 4 MLPs the identification improves significantly over 2 MLPs: two of "
+        "the four approximate the no-switching subsystems accurately (Fig. 5.6)",
+        [compare(f"subsystem {k + 1}", f"4 MLPs better on subsystem {k + 1}", np.log10(four[:, k]),
+                 np.log10(two[:, k]), better="lower", tolerance=TOL_MUCH, labels=("4 MLPs", "2 MLPs"),
+                 how="log10 test RMS") for k in range(2)],
+        how=f"log10 test RMS of the best network for each no-switching subsystem, 4 minus 2 MLPs, paired over "
+            f"{n_runs} data set(s); 'significantly': by more than a factor of 2")]
     for res in results:
         notes += [f"{res['n']} MLPs warning: {w}" for w in res["warnings"]]
-    return StudyResult(table=rows, figures=figures, notes=notes)
+    return StudyResult(table=rows, figures=figures, notes=notes, verdicts=verdicts)

@@ -5,6 +5,14 @@ Section 5.5.2: 100 samples y(1..100) from xi(0) = 0, u(0..99) uniform in
 (one per state-space subsystem) LGM cannot fit the data, because at the
 switching instants the data follow the transition models (5.75), (5.76);
 with N**p = 4 models it recovers (5.73)-(5.76) exactly.
+
+Verdicts over :data:`N_DATASETS` data sets (quick: :data:`N_DATASETS_QUICK`),
+each with its own input, switching and random starts: two models fail
+(largest error to the no-switching models above :data:`FAIL_ERROR` on
+average), four models recover (5.73)-(5.76) within :data:`TOL` on every data
+set (a share of data sets), in about the thesis's 7-8 sweeps.  Only the
+converged estimates are compared with the thesis's table (its iterations
+follow its own random start).
 """
 
 from __future__ import annotations
@@ -15,13 +23,22 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import pwaopt as po
-from pwaopt.studies._framework import StudyContext, StudyResult, study
+from pwaopt.studies._chapter2 import first_sweep_within
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 from pwaopt.control.transition_control import np_model_setup
 
 N_SAMPLES = 100
 N_DATASETS = 50
 N_DATASETS_QUICK = 5
 TOL = 1e-6
+#: Two models "fail" when the largest error to the no-switching models exceeds this (parameters are O(1)).
+FAIL_ERROR = 0.1
+#: Sweeps to the thesis's 4 decimals: Table 5.1 shows them reached at iteration 7-8.
+SWEEP_TOL = 1e-4
+THESIS_SWEEPS = 8
+SWEEP_SLACK = 2.0
+#: Share of data sets allowed to miss the exact recovery.
+SHARE_TOL = 0.05
 COLS = ("a1", "a2", "b1", "b2")  # coefficients of y(t), y(t-1), u(t), u(t-1), as in Table 5.1
 MODEL_NAMES = {
     (0, 0): "1: stays in 1 (5.73)",
@@ -69,7 +86,7 @@ def _fit(X: np.ndarray, Y: np.ndarray, n_models: int, seed: int, history: bool =
         return po.lgm(X, Y, n_models, random_state=seed, record_history=history)
 
 
-@study("table-5-1", title="LGM on the switched system (5.71): 2 models fail, N^p = 4 models recover (5.73)-(5.76) (Table 5.1)")
+@study("table-5-1", title="LGM on the switched system (5.71) with 2 and with N^p = 4 models (Table 5.1)")
 def run(ctx: StudyContext) -> StudyResult:
     """Table 5.1: parameter estimates of the four models per iteration; the two-model failure."""
     plant = po.models.get("ss-5.71")
@@ -88,8 +105,9 @@ def run(ctx: StudyContext) -> StudyResult:
         m4 = setup.match(f4.theta, tm)
         e2 = reg.Y[:, None] - reg.X @ f2.theta.T
         e4 = reg.Y[:, None] - reg.X @ f4.theta.T
+        order = [m4.index[key] for key in setup.keys]
         return {
-            "f4": f4, "f2": f2, "m4": m4,
+            "f4": f4, "f2": f2, "m4": m4, "sweeps": first_sweep_within(f4.theta_history[:, order], true, SWEEP_TOL),
             "err2": po.max_parameter_error(f2.theta, true[: plant.n_modes]),
             "res2": float(np.sqrt(np.mean(np.min(e2**2, axis=1)))),
             "res4": float(np.sqrt(np.mean(np.min(e4**2, axis=1)))),
@@ -114,6 +132,9 @@ def run(ctx: StudyContext) -> StudyResult:
         rows.append(_row("2 (one per subsystem)", MODEL_NAMES[key], f"final ({f2.n_iter})",
                          f2.theta[perm2[k]], np.max(np.abs(f2.theta[perm2[k]] - true[k]))))
     for k, key in enumerate(setup.keys):
+        rows.append(_row("4 (N^p)", MODEL_NAMES[key], "final", f4.theta[m4.index[key]],
+                         np.max(np.abs(f4.theta[m4.index[key]] - true[k]))))
+    for k, key in enumerate(setup.keys):
         rows.append(_row("true", MODEL_NAMES[key], "", true[k]))
     ok4 = [r["m4"].max_error < TOL for r in results]
     errs4 = np.array([r["m4"].max_error for r in results])
@@ -132,6 +153,22 @@ def run(ctx: StudyContext) -> StudyResult:
         _row("4 (N^p)", MODEL_NAMES[setup.keys[m - 1]], it, np.array([a1, a2, b1, b2]))
         for m, it, a1, a2, b1, b2 in THESIS
     ]
+    last = max(it for _, it, *_ in THESIS)
+    reference += [_row("4 (N^p)", MODEL_NAMES[setup.keys[m - 1]], "final", np.array(v))
+                  for m, it, *v in THESIS if it == last]
+    sweeps = [np.inf if r["sweeps"] is None else r["sweeps"] for r in results]
+    sets = f"{n_sets} data sets (own input, switching and random starts each)"
+    verdicts = [
+        check("2 models fail", "with two models, one per subsystem, LGM does not identify the system parameters "
+              "(section 5.5.2)", errs2, bound=FAIL_ERROR, sense=">=", tolerance=0.0,
+              how=f"largest error of the 2-model fit to the no-switching models (5.73), (5.74), mean over {sets}"),
+        check("4 models exact", "with N^p = 4 models LGM identifies (5.73)-(5.76) perfectly (Table 5.1)",
+              np.array(ok4, dtype=float), bound=1.0, sense=">=", tolerance=SHARE_TOL, spread="sem",
+              how=f"share of the {sets} with every coefficient within {TOL:g}"),
+        check("4 models in about 8 sweeps", "LGM with 4 models reaches the true values in about 7-8 iterations "
+              "(Table 5.1)", sweeps, bound=THESIS_SWEEPS, sense="<=", tolerance=SWEEP_SLACK,
+              how=f"first sweep with every coefficient within {SWEEP_TOL:g}, mean over {sets} (inf if never)"),
+    ]
     fig = _figure(f4, m4, setup, true, f2)
     notes = [
         "System (5.71)-(5.72) (plant 'ss-5.71'), xi(0) = 0, u(t) uniform in [0, 10], equiprobable "
@@ -143,14 +180,18 @@ def run(ctx: StudyContext) -> StudyResult:
         f"4 models: largest coefficient error {first['m4'].max_error:.2e} after {f4.n_iter} sweeps on the "
         f"data set shown; {sum(ok4)}/{n_sets} data sets within {TOL:g} of (5.73)-(5.76) "
         f"(worst {errs4.max():.2e}). The thesis needed 7-8 iterations.",
-        f"2 models fail: largest error to the matched no-switching models (5.73), (5.74) "
+        f"2 models: largest error to the matched no-switching models (5.73), (5.74) "
         f"{first['err2']:.3f} on the data set shown, at least {errs2.min():.3f} on every data set; "
         f"RMS of the smallest residual {first['res2']:.3f} against {first['res4']:.1e} with 4 models "
         f"(RMS of y: {first['y_rms']:.2f}). The thesis reports the failure without numbers.",
+        "Only the final estimates ('final' rows) are compared with the thesis's last iteration: its earlier "
+        "iterations follow its own random start.",
         "Columns a1, a2, b1, b2 are the coefficients of y(t), y(t-1), u(t), u(t-1), as in Table 5.1 "
         "(e.g. model 1 is y(t+1) = -0.5 y(t) - 0.9 y(t-1) + 0.8 u(t) + 0.3 u(t-1)).",
     ]
-    return StudyResult(table=rows, reference=reference, figures={"table-5-1.png": fig}, notes=notes)
+    return StudyResult(table=rows, reference=reference, figures={"table-5-1.png": fig}, notes=notes,
+                       keys=["models", "model", "iteration"], compare=list(COLS), compare_rows={"iteration": ["final"]},
+                       verdicts=verdicts)
 
 
 def _figure(f4, m4, setup, true, f2) -> Figure:
