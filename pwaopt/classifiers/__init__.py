@@ -55,6 +55,7 @@ from pwaopt.classifiers.polyhedral import (
     RLPClassifier,
 )
 from pwaopt.classifiers.svm import SVMClassifier
+from pwaopt._registry import Registry
 from pwaopt.exceptions import ModelFileError
 
 __all__ = [
@@ -78,7 +79,7 @@ __all__ = [
     "register",
 ]
 
-_REGISTRY: dict[str, type[Classifier]] = {}
+_REGISTRY: Registry[type[Classifier]] = Registry("classifier")
 
 
 def register(cls: type[Classifier]) -> type[Classifier]:
@@ -93,10 +94,7 @@ def register(cls: type[Classifier]) -> type[Classifier]:
     """
     if not (isinstance(cls, type) and issubclass(cls, Classifier)) or not cls.kind:
         raise TypeError(f"register needs a Classifier subclass with a 'kind', got {cls!r}")
-    if _REGISTRY.get(cls.kind, cls) is not cls:
-        raise ValueError(f"a classifier is already registered as {cls.kind!r}")
-    _REGISTRY[cls.kind] = cls
-    return cls
+    return _REGISTRY.add(cls.kind, cls)
 
 
 for _cls in (
@@ -113,12 +111,12 @@ for _cls in (
 
 def names() -> tuple[str, ...]:
     """Names of the registered classifiers, sorted."""
-    return tuple(sorted(_REGISTRY))
+    return tuple(_REGISTRY.names())
 
 
 def polyhedral_names() -> tuple[str, ...]:
     """Names of the registered kinds whose regions are polyhedra (``regions()`` works), sorted."""
-    return tuple(k for k in names() if _REGISTRY[k].is_polyhedral)
+    return tuple(k for k in names() if _REGISTRY.get(k).is_polyhedral)
 
 
 def get(name: str, **params: Any) -> Classifier:
@@ -140,7 +138,7 @@ def get(name: str, **params: Any) -> Classifier:
     """
     if not isinstance(name, str) or name not in _REGISTRY:
         raise ValueError(f"classifier must be one of {', '.join(map(repr, names()))}, got {name!r}")
-    return _REGISTRY[name](**params)
+    return _REGISTRY.get(name)(**params)
 
 
 def from_dict(d: Mapping[str, Any]) -> Classifier:
@@ -158,4 +156,4 @@ def from_dict(d: Mapping[str, Any]) -> Classifier:
         raise ModelFileError(
             f"unknown classifier kind {kind!r}; known kinds are {', '.join(names())}"
         )
-    return _REGISTRY[kind].from_dict(d)
+    return _REGISTRY.get(kind).from_dict(d)
