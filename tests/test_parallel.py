@@ -16,9 +16,10 @@ STUDIES = ["table-2-1", "fig-5-3"]
 
 
 def _tables(docs):
-    """Tables without wall-clock columns (the only entries allowed to differ between runs)."""
+    """Tables without wall-clock columns (the only entries allowed to differ between runs), and the verdicts."""
     timing = ("second", "ms per", "peak")
-    return {d["study"]: [{k: v for k, v in r.items() if not any(t in k for t in timing)} for r in d["table"]]
+    return {d["study"]: ([{k: v for k, v in r.items() if not any(t in k for t in timing)} for r in d["table"]],
+                         [(v["name"], v["outcome"]) for v in d["verdicts"] if not v["timing"]])
             for d in docs}
 
 
