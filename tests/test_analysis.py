@@ -1,0 +1,140 @@
+"""pwaopt.analysis: PWA systems from PWARX models, Lyapunov certificates checked independently, clear failures."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+import pwaopt as po
+from pwaopt.analysis import (
+    PWASystem,
+    closed_loop_system,
+    lyapunov,
+    model_system,
+    transitions,
+)
+
+pytest.importorskip("cvxpy")
+
+
+def _two_cell(A0: np.ndarray, A1: np.ndarray) -> PWASystem:
+    """z+ = A_i z on the half-planes z_1 <= 0 (cell 0) and z_1 >= 0 (cell 1)."""
+    G = (np.array([[1.0, 0.0]]), np.array([[-1.0, 0.0]]))
+    g = (np.zeros(1), np.zeros(1))
+    return PWASystem(np.stack((A0, A1)), np.zeros((2, 2)), G, g, np.array([0, 1]), np.zeros(2))
+
+
+def test_stable_switched_system_has_a_verified_common_certificate():
+    sys_ = _two_cell(np.array([[0.5, 0.2], [0.0, 0.4]]), np.array([[0.3, -0.2], [0.1, 0.6]]))
+    res = lyapunov(sys_, "common")
+    assert res.certified and res.status == "verified"
+    assert res.min_positivity_eig >= 0 and res.max_decrease_eig <= 1e-9 and res.sampled_steps > 100
+    z = np.array([0.3, -0.7])
+    z1, _ = sys_.step(z)
+    assert res.value(z1) < res.value(z)
+
+
+def test_unstable_system_is_not_found():
+    sys_ = _two_cell(np.array([[1.2, 0.0], [0.0, 0.5]]), np.array([[1.1, 0.0], [0.0, 0.5]]))
+    for kind in ("common", "piecewise"):
+        res = lyapunov(sys_, kind)
+        assert not res.certified and res.status.startswith("not found")
+        with pytest.raises(ValueError, match="no Lyapunov function"):
+            res.value(np.zeros(2))
+
+
+def test_piecewise_certificate_on_cells_with_affine_terms():
+    # y+ = 0.5 y - 0.2 for y < 0 and y+ = 0.3 y - 0.2 for y >= 0 (in the state [y(t)]): one equilibrium, -0.4;
+    # around it the second cell has an affine term, so its P has a constant part
+    A = np.array([[[0.5]], [[0.3]]])
+    a = np.array([[0.0], [0.3 * -0.4 - 0.2 + 0.4]])  # shifted: z+ = A z + (A z* + c - z*), z* = -0.4
+    G = (np.array([[1.0]]), np.array([[-1.0]]))
+    g = (np.array([0.4]), np.array([-0.4]))
+    sys_ = PWASystem(A, a, G, g, np.array([0, 1]), np.array([-0.4]))
+    for kind in ("common", "piecewise"):
+        res = lyapunov(sys_, kind, sample_radius=3.0)
+        assert res.certified, res.status
+    assert res.P[0][1, 1] == 0.0  # the cell through the equilibrium has no constant term: V(0) = 0
+
+
+def test_transitions_are_decided_by_lps():
+    sys_ = _two_cell(np.array([[0.5, 0.0], [0.0, 0.5]]), np.array([[0.5, 0.0], [0.0, 0.5]]))
+    # a scaling keeps the sign of z_1: no switch between the half-planes except on the boundary z_1 = 0
+    assert set(transitions(sys_)) == {(0, 0), (0, 1), (1, 0), (1, 1)}
+    shifted = PWASystem(sys_.A, np.array([[0.0, 0.0], [0.0, 0.0]]), (np.array([[1.0, 0.0]]), np.array([[-1.0, 0.0]])),
+                        (np.array([-1.0]), np.array([-1.0])), np.array([0, 1]), np.zeros(2))
+    assert (0, 1) not in transitions(shifted)  # z_1 <= -1 maps to z_1 <= -0.5: never into z_1 >= 1
+
+
+def _modified_model(theta: np.ndarray, W: np.ndarray, b: np.ndarray) -> po.PWARX:
+    return po.PWARX.from_parts(theta, (W, b), 2, 2, "modified")
+
+
+def test_method_v_closed_loop_of_a_known_model_is_certified():
+    # two modes split by y(t) >= 0, stable zero dynamics (|b1 / b0| < 1): the deadbeat law (4.9) converges
+    theta = np.array([[0.5, 0.1, 1.0, 0.4, 0.1], [0.8, -0.2, 1.2, 0.3, -0.1]])
+    W = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    model = _modified_model(theta, W, np.zeros(2))
+    system = closed_loop_system(model, reference=0.5)
+    assert system.n_states == 3 and system.equilibrium[0] == pytest.approx(0.5)
+    assert system.equilibrium[2] == pytest.approx((0.5 * (1 - 0.8 + 0.2) + 0.1) / 1.5)
+    res = lyapunov(system, "piecewise")
+    assert res.certified
+    Z, _ = system.simulate(np.array([0.3, -0.2, 0.4]), 40)
+    assert np.abs(Z[-1]).max() < 1e-6  # the closed loop of the model converges to its equilibrium
+
+
+def test_model_system_and_equilibria():
+    theta = np.array([[0.5, 0.0, 1.0, 0.0, -0.2], [0.3, 0.0, 1.0, 0.0, -0.2]])  # mode 0 on y < 0, 1 on y > 0
+    W = np.array([[-1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
+    model = po.PWARX.from_parts(theta, (W, np.zeros(2)), 2, 2, "standard")
+    system = model_system(model, u=0.0)
+    assert system.n_states == 2
+    assert system.equilibrium == pytest.approx([-0.4, -0.4])  # the first cell's fixed point in its own cell
+    assert lyapunov(model, "common").certified  # a PWARX model means model_system(model)
+
+
+def test_bad_systems():
+    theta = np.array([[0.5, 0.1, 1.0, 0.4, 0.1], [0.8, -0.2, 1.2, 0.3, -0.1]])
+    std = po.PWARX.from_parts(theta, (np.array([[-1.0, 0, 0, 0], [1.0, 0, 0, 0]]), np.zeros(2)), 2, 2, "standard")
+    with pytest.raises(ValueError, match="Classifier II"):
+        closed_loop_system(std, 0.5)
+    # no fixed point in its own region: y+ = y + 1 on y >= 0 and y+ = y + 1 on y <= 0
+    drift = po.PWARX.from_parts(np.array([[1.0, 0.0, 1.0, 0.0, 1.0], [1.0, 0.0, 1.0, 0.0, 1.0]]),
+                                (np.array([[-1.0, 0, 0, 0], [1.0, 0, 0, 0]]), np.zeros(2)), 2, 2, "standard")
+    with pytest.raises(ValueError, match="no equilibrium"):
+        model_system(drift)
+    with pytest.raises(TypeError, match="PWASystem"):
+        lyapunov(np.eye(2))
+    with pytest.raises(ValueError, match="kind"):
+        lyapunov(_two_cell(np.eye(2) * 0.5, np.eye(2) * 0.5), "quartic")
+
+
+def test_mlp_model_has_no_polyhedral_system():
+    plant = po.models.get("nl2")
+    u = po.signals.uniform(301, -1.5, 1.5, random_state=0)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
+        m = po.PWARX(n_models=2, na=2, nb=2, classifier="mlp", regressor="modified",
+                     classifier_options={"hidden_layer_sizes": (4,), "max_iter": 30}, random_state=0).fit(
+            u, plant.simulate(u))
+    with pytest.raises(TypeError, match="polyhedral"):
+        closed_loop_system(m, 0.0)
+
+
+def test_missing_cvxpy_is_a_clear_import_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "cvxpy", None)
+    with pytest.raises(ImportError, match=r"pwaopt\[analysis\]"):
+        lyapunov(_two_cell(np.eye(2) * 0.5, np.eye(2) * 0.5))
+
+
+def test_pwa_system_checks_shapes():
+    with pytest.raises(po.exceptions.DataError, match="A must have shape"):
+        PWASystem(np.zeros((2, 2)), np.zeros((2, 2)), (), (), np.zeros(2), np.zeros(2))
+    with pytest.raises(po.exceptions.DataError, match="one"):
+        PWASystem(np.zeros((1, 2, 2)), np.zeros((1, 2)), (np.zeros((1, 2)),), (np.zeros(2),), np.zeros(1),
+                  np.zeros(2))
