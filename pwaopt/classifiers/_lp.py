@@ -38,6 +38,7 @@ __all__ = [
     "max_linear",
     "multicategory_rlp",
     "reduce_rows",
+    "sample_costs",
 ]
 
 #: Radius (in the coordinates of the LP) below which a polyhedron counts as
@@ -263,3 +264,13 @@ def reduce_rows(H: np.ndarray, h: np.ndarray, tol: float = 1e-9) -> tuple[np.nda
         if max_linear(Hn[k], A, b) <= hn[k] + tol:
             alive[k] = False
     return H[alive], h[alive]
+
+
+def sample_costs(groups: np.ndarray, n_groups: int, weight: np.ndarray | None, class_weight: Any) -> np.ndarray:
+    """LP costs of the samples: ``weight`` (1 if None), balanced per group if asked, mean 1."""
+    w = np.ones(groups.shape[0]) if weight is None else np.asarray(weight, dtype=np.float64)
+    if class_weight == "balanced":
+        totals = np.bincount(groups, weights=w, minlength=n_groups)
+        used = np.count_nonzero(totals > 0)
+        w = w * (w.sum() / used) / np.where(totals > 0, totals, 1.0)[groups]
+    return w / w.mean()

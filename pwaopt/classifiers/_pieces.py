@@ -1,0 +1,277 @@
+"""The pieces, pairwise hyperplanes and decision-DAG leaves behind the ``"pairwise"`` and ``"polyhedral"`` kinds.
+
+:class:`PieceFitter` holds the convex pieces of every mode, fits one robust LP
+hyperplane per pair of pieces of different modes (:func:`~._lp.binary_rlp`),
+assigns points by the decision DAG, and splits pieces by weighted 2-means;
+:func:`dag_leaves` enumerates the non-empty cells of the DAG by HiGHS
+feasibility LPs and :func:`irredundant` removes their redundant rows.  The
+scheme is described in :mod:`pwaopt.classifiers.polyhedral`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pwaopt.classifiers._lp import INTERIOR_TOL, binary_rlp, chebyshev, max_linear, sample_costs
+
+__all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_leaves", "irredundant", "piece_pairs", "weighted_kmeans"]
+
+#: Normals shorter than this (relative) count as zero: the LP put every sample
+#: on one side, and the pair's "hyperplane" is the constant sign of its offset.
+_ZERO_NORMAL: float = 1e-10
+#: Slack of the redundancy test of the leaves' rows.
+_IMPLIED_TOL: float = 1e-9
+
+
+def cmin(terms: list[Any]) -> Any:
+    return terms[0] if len(terms) == 1 else ca.mmin(ca.vertcat(*terms))
+
+
+def cmax(terms: list[Any]) -> Any:
+    return terms[0] if len(terms) == 1 else ca.mmax(ca.vertcat(*terms))
+
+
+def dag_leaves(
+    modes: np.ndarray, normals: np.ndarray, offsets: np.ndarray
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Non-empty cells of the decision DAG over the pieces (sorted by mode).
+
+    Depth-first over the DAG: the list of remaining pieces is always a
+    contiguous run ``[a, b]`` of the sorted pieces; while ``modes[a] !=
+    modes[b]`` the pair ``(a, b)`` splits the cell into ``h_ab >= 0`` (``b``
+    dropped) and ``h_ab <= 0`` (``a`` dropped), each kept if it has an
+    interior (Chebyshev LP, in standardised coordinates).  Returns the piece
+    that ends each leaf and its irredundant rows ``(pair index, sign)``.
+    """
+    P = modes.size
+    if P == 0:
+        return np.zeros(0, dtype=np.int64), []
+    d = normals.shape[1]
+    pairs = piece_pairs(modes)
+    index = {(int(p), int(q)): k for k, (p, q) in enumerate(pairs)}
+    ends: list[int] = []
+    conds: list[np.ndarray] = []
+    stack: list[tuple[int, int, list[tuple[int, int]]]] = [(0, P - 1, [])]
+    while stack:
+        a, b, cond = stack.pop()
+        if modes[a] == modes[b]:
+            ends.append(a)
+            conds.append(irredundant(cond, normals, offsets, d))
+            continue
+        k = index[(a, b)]
+        for sign, na, nb in ((-1, a + 1, b), (1, a, b - 1)):  # pushed so that "a wins" is explored first
+            new = cond + [(k, sign)]
+            H, h = cond_rows(new, normals, offsets, d)
+            if chebyshev(H, h)[0] > INTERIOR_TOL:
+                stack.append((na, nb, new))
+    order = np.argsort(np.asarray(ends), kind="stable")
+    return np.asarray(ends, dtype=np.int64)[order], [conds[i] for i in order]
+
+
+def cond_rows(
+    cond: list[tuple[int, int]], normals: np.ndarray, offsets: np.ndarray, d: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``H z <= h`` of the conditions ``sign * h_k(z) >= 0``."""
+    if not cond:
+        return np.zeros((0, d)), np.zeros(0)
+    k = np.array([c[0] for c in cond])
+    sg = np.array([c[1] for c in cond], dtype=np.float64)
+    return -sg[:, None] * normals[k], sg * offsets[k]
+
+
+def irredundant(
+    cond: list[tuple[int, int]], normals: np.ndarray, offsets: np.ndarray, d: int
+) -> np.ndarray:
+    """The conditions of a cell without those the others imply (at least one kept)."""
+    alive = list(range(len(cond)))
+    for i in range(len(cond)):
+        others = [cond[j] for j in alive if j != i]
+        if not others:
+            break
+        H, h = cond_rows(others, normals, offsets, d)
+        k, sg = cond[i]
+        g, o = -sg * normals[k], sg * offsets[k]
+        # row i (g z <= o) is redundant if max g z over the others (and g z <= o + 1) is <= o
+        if not np.any(g):
+            redundant = o >= 0  # a constant row: always true (an empty cell never gets here)
+        else:
+            top = max_linear(g, np.vstack([H, g]), np.concatenate([h, [o + 1.0]]))
+            redundant = top <= o + _IMPLIED_TOL
+        if redundant:
+            alive.remove(i)
+    if not alive:
+        alive = [0]
+    return np.array([cond[j] for j in alive], dtype=np.int64).reshape(-1, 2)
+
+
+def weighted_kmeans(
+    Z: np.ndarray, w: np.ndarray, k: int, seed: Any, n_init: int = 4, max_iter: int = 100
+) -> np.ndarray:
+    """Labels of a weighted k-means (k-means++ starts, Lloyd iterations, best of ``n_init``).
+
+    A small numpy implementation: scikit-learn's ``KMeans`` starts OpenMP
+    threads whose start-up dominates on the few hundred to few thousand
+    points of a piece (measured: 0.3 s per run on 1000 points on a shared
+    2-core machine, against milliseconds here).  Deterministic for an int seed.
+    """
+    rng = np.random.default_rng(seed)
+    best_lab, best_sse = np.zeros(Z.shape[0], dtype=np.int64), np.inf
+    p_w = w / w.sum()
+    for _ in range(n_init):
+        centres = [Z[rng.choice(Z.shape[0], p=p_w)]]
+        for _ in range(1, k):
+            d2 = np.min([np.sum((Z - c) ** 2, axis=1) for c in centres], axis=0) * w
+            if d2.sum() <= 0:
+                break
+            centres.append(Z[rng.choice(Z.shape[0], p=d2 / d2.sum())])
+        C = np.array(centres)
+        lab = np.zeros(Z.shape[0], dtype=np.int64)
+        for it in range(max_iter):
+            D = ((Z[:, None, :] - C[None, :, :]) ** 2).sum(axis=2)
+            new = np.argmin(D, axis=1)
+            if it > 0 and np.array_equal(new, lab):
+                break
+            lab = new
+            for c in range(C.shape[0]):
+                m = lab == c
+                if np.any(m):
+                    C[c] = np.average(Z[m], axis=0, weights=w[m])
+        sse = float((w * ((Z - C[lab]) ** 2).sum(axis=1)).sum())
+        if sse < best_sse:
+            best_lab, best_sse = lab, sse
+    return best_lab
+
+
+def piece_pairs(modes: np.ndarray) -> np.ndarray:
+    """Pairs (p, q), p < q, of pieces of different modes, in row-major order."""
+    P = modes.size
+    out = [(p, q) for p in range(P) for q in range(p + 1, P) if modes[p] != modes[q]]
+    return np.array(out, dtype=np.int64).reshape(-1, 2)
+
+
+class PieceFitter:
+    """The pieces of the fit and the pairwise LPs between them (cached per pair)."""
+
+    def __init__(
+        self, Z: np.ndarray, cls: np.ndarray, w: np.ndarray, alpha: float, class_weight: Any, seed: Any
+    ) -> None:
+        self.Z, self.cls, self.w = Z, cls, w
+        self.alpha, self.class_weight, self.seed = alpha, class_weight, seed
+        self.mode: list[int] = []
+        self.idx: list[np.ndarray] = []
+        self.alive: list[int] = []
+        self.lp: dict[tuple[int, int], tuple[np.ndarray, float]] = {}
+
+    def add_piece(self, mode: int, idx: np.ndarray) -> int:
+        self.mode.append(int(mode))
+        self.idx.append(np.asarray(idx, dtype=np.int64))
+        p = len(self.mode) - 1
+        self.alive.append(p)
+        return p
+
+    def kmeans(self, idx: np.ndarray, k: int) -> list[np.ndarray]:
+        """``idx`` split into at most ``k`` non-empty clusters (weighted k-means in z)."""
+        k = min(k, idx.size)
+        if k <= 1:
+            return [idx]
+        lab = weighted_kmeans(self.Z[idx], self.w[idx], k, self.seed)
+        return [idx[lab == c] for c in range(k) if np.any(lab == c)]
+
+    def _pair(self, p: int, q: int) -> tuple[np.ndarray, float]:
+        key = (p, q)
+        if key not in self.lp:
+            ip, iq = self.idx[p], self.idx[q]
+            Zs = np.vstack([self.Z[ip], self.Z[iq]])
+            sign = np.concatenate([np.ones(ip.size), -np.ones(iq.size)])
+            group = np.concatenate([np.zeros(ip.size, dtype=np.int64), np.ones(iq.size, dtype=np.int64)])
+            cost = sample_costs(group, 2, np.concatenate([self.w[ip], self.w[iq]]), self.class_weight)
+            a, beta = binary_rlp(Zs, sign, cost, self.alpha)
+            norm = float(np.linalg.norm(a))
+            if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
+                self.lp[key] = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)
+            else:
+                self.lp[key] = (a / norm, beta / norm)
+        return self.lp[key]
+
+    def fit_pairs(self) -> None:
+        for i, p in enumerate(self.alive):
+            for q in self.alive[i + 1 :]:
+                if self.mode[p] != self.mode[q]:
+                    self._pair(min(p, q), max(p, q))
+
+    def assign(self) -> np.ndarray:
+        """Piece that the decision DAG over the alive pieces gives every sample."""
+        order = sorted(self.alive, key=lambda p: (self.mode[p], p))
+        modes = np.array([self.mode[p] for p in order])
+        P, n = len(order), self.Z.shape[0]
+        # Hm[:, a, b] = h_{order[a], order[b]}(z) for pieces of different modes
+        Hm = np.zeros((n, P, P))
+        for a in range(P):
+            for b in range(a + 1, P):
+                if modes[a] != modes[b]:
+                    p, q = order[a], order[b]
+                    nrm, o = self._pair(min(p, q), max(p, q))
+                    h = self.Z @ nrm + o
+                    Hm[:, a, b] = h if p < q else -h
+        lo = np.zeros(n, dtype=np.int64)
+        hi = np.full(n, P - 1)
+        rows = np.arange(n)
+        for _ in range(P - 1):
+            active = modes[lo] != modes[hi]
+            if not np.any(active):
+                break
+            a_wins = Hm[rows, lo, hi] >= 0
+            hi = np.where(active & a_wins, hi - 1, hi)
+            lo = np.where(active & ~a_wins, lo + 1, lo)
+        return np.asarray(order, dtype=np.int64)[lo]
+
+    def error(self) -> float:
+        """Weighted training error of the decision DAG."""
+        mode = np.asarray(self.mode, dtype=np.int64)
+        return float(self.w[mode[self.assign()] != self.cls].sum())
+
+    def piece_errors(self) -> dict[int, float]:
+        """Weighted error each piece is involved in: its samples lost, others' samples taken."""
+        mode = np.asarray(self.mode, dtype=np.int64)
+        got = self.assign()
+        wrong = mode[got] != self.cls
+        taken = np.bincount(got[wrong], weights=self.w[wrong], minlength=len(self.mode))
+        return {
+            p: float(self.w[self.idx[p]][wrong[self.idx[p]]].sum() + taken[p]) for p in self.alive
+        }
+
+    def split(self, p: int, parts: list[np.ndarray]) -> list[int]:
+        self.alive.remove(p)
+        children = [self.add_piece(self.mode[p], idx) for idx in parts]
+        self.fit_pairs()
+        return children
+
+    def undo_split(self, p: int, children: list[int]) -> None:
+        for c in children:
+            self.alive.remove(c)
+        self.alive.append(p)
+        self.alive.sort()
+
+    def redo_split(self, p: int, children: list[int]) -> None:
+        """Apply a split tried before (its pairwise LPs are cached)."""
+        self.alive.remove(p)
+        self.alive.extend(children)
+        self.alive.sort()
+
+    def export(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Alive pieces sorted by mode; normals and offsets in canonical pair order."""
+        order = sorted(self.alive, key=lambda p: (self.mode[p], p))
+        modes = np.array([self.mode[p] for p in order], dtype=np.int64)
+        pairs = piece_pairs(modes)
+        d = self.Z.shape[1]
+        normals = np.zeros((pairs.shape[0], d))
+        offsets = np.zeros(pairs.shape[0])
+        for k, (a, b) in enumerate(pairs):
+            p, q = order[a], order[b]
+            n, o = self._pair(min(p, q), max(p, q))
+            s = 1.0 if p < q else -1.0
+            normals[k], offsets[k] = s * n, s * o
+        return modes, normals, offsets
