@@ -381,19 +381,28 @@ def _fit(
     n_init = check_int(n_init, "n_init", minimum=1)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
     tol = check_real(tol, "tol", minimum=0.0)
+    max_memory = check_real(max_memory, "max_memory", minimum=0.0, strict=True)
+
+    def size_guards(T: int, d: int) -> None:
+        if d < 1:
+            raise DataError("Phi must have at least one column")
+        if T < d:
+            raise DataError(f"Phi has {T} rows but each model has {d} parameters: need at least {d} samples")
+        check_samples_per_model(T, n_models, d, what="Phi")
+        check_limit(memory_estimate(T, n_models, d, n_init=n_init, max_iter=max_iter, record_history=record_history),
+                    max_memory, f"{method}: memory estimate for T={T} samples, N={n_models} models of d={d} "
+                    "parameters", "max_memory (bytes; pwaopt identify --max-memory GB)", unit="bytes")
+
+    # a numeric array is checked before it is copied (a large record is not copied to be refused)
+    early = isinstance(Phi, np.ndarray) and Phi.ndim == 2 and np.issubdtype(Phi.dtype, np.number)
+    if early:
+        size_guards(*Phi.shape)
     Phi = as_array(Phi, "Phi", ndim=2)
     Y = as_array(Y, "Y", ndim=1)
     T = check_same_length(Phi=Phi, Y=Y)
     d = Phi.shape[1]
-    if d < 1:
-        raise DataError("Phi must have at least one column")
-    if T < d:
-        raise DataError(f"Phi has {T} rows but each model has {d} parameters: need at least {d} samples")
-    check_samples_per_model(T, n_models, d, what="Phi")
-    max_memory = check_real(max_memory, "max_memory", minimum=0.0, strict=True)
-    check_limit(memory_estimate(T, n_models, d, n_init=n_init, max_iter=max_iter, record_history=record_history),
-                max_memory, f"{method}: memory estimate for T={T} samples, N={n_models} models of d={d} parameters",
-                "max_memory (bytes; pwaopt identify --max-memory GB)", unit="bytes")
+    if not early:
+        size_guards(T, d)
     sw = log_sw = None
     if sample_weight is not None:
         sw = as_array(sample_weight, "sample_weight", ndim=1)
