@@ -34,6 +34,7 @@ from pwaopt.exceptions import SolverError
 __all__ = [
     "binary_rlp",
     "chebyshev",
+    "finish_piece",
     "interior_radius",
     "max_linear",
     "multicategory_rlp",
@@ -274,3 +275,22 @@ def sample_costs(groups: np.ndarray, n_groups: int, weight: np.ndarray | None, c
         used = np.count_nonzero(totals > 0)
         w = w * (w.sum() / used) / np.where(totals > 0, totals, 1.0)[groups]
     return w / w.mean()
+
+
+def finish_piece(
+    H: np.ndarray, h: np.ndarray, mean: np.ndarray, scale: np.ndarray, reduce: bool
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A piece ``H x <= h`` in original coordinates, optionally reduced.
+
+    The LPs run in standardised coordinates ``z = (x - mean) / scale`` (rows
+    ``H diag(scale) z <= h - H mean``), where they are well scaled.  Returns
+    ``None`` if ``reduce`` and the piece has no interior.
+    """
+    if not reduce:
+        return H.copy(), h.copy()
+    Hz = H * scale
+    hz = h - H @ mean
+    if interior_radius(Hz, hz) <= INTERIOR_TOL:
+        return None
+    Hz, hz = reduce_rows(Hz, hz)
+    return Hz / scale, hz + (Hz / scale) @ mean

@@ -44,7 +44,7 @@ from __future__ import annotations
 import inspect
 import numbers
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import casadi as ca
@@ -52,6 +52,8 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from pwaopt._validation import as_array, check_int, check_same_length
+from pwaopt.classifiers._decode import decode_array, decode_int
+from pwaopt.classifiers._lp import finish_piece
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
 
 __all__ = ["EMPTY_SCORE", "FORMAT_VERSION", "Classifier"]
@@ -647,75 +649,7 @@ class Classifier(BaseEstimator, ABC):
         return obj._set_fitted(n_classes, present.astype(np.int64), mean, scale, weights, bias, None)
 
 
-# ------------------------------------------------------ decoding helpers
-def _check_numeric_tree(value: Any, key: str) -> None:
-    if isinstance(value, (list, tuple)):
-        for item in value:
-            _check_numeric_tree(item, key)
-    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ModelFileError(
-            f"{key!r} must hold only numbers, found a {type(value).__name__}"
-        )
-
-
-def decode_array(
-    d: Mapping[str, Any], key: str, shape: Sequence[int | None]
-) -> np.ndarray:
-    """Read ``d[key]`` as a finite float array of the given shape.
-
-    ``None`` in ``shape`` accepts any length along that axis; an empty list
-    stands for an array with zero rows.
-
-    Raises
-    ------
-    ModelFileError
-        If the entry is missing, not a (nested) list of numbers, ragged,
-        non-finite or of the wrong shape.
-    """
-    if key not in d:
-        raise ModelFileError(f"classifier dict lacks the entry {key!r}")
-    value = d[key]
-    if not isinstance(value, (list, tuple)):
-        raise ModelFileError(f"{key!r} must be a list, got {type(value).__name__}")
-    _check_numeric_tree(value, key)
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ModelFileError(f"{key!r} is not a rectangular numeric array") from None
-    want = tuple(shape)
-    if arr.size == 0 and arr.ndim < len(want) and arr.shape[0] == 0:
-        arr = arr.reshape(tuple(0 if s is None else s for s in want))
-    if arr.ndim != len(want) or any(s is not None and s != a for s, a in zip(want, arr.shape)):
-        shown = tuple("any" if s is None else s for s in want)
-        raise ModelFileError(f"{key!r} must have shape {shown}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ModelFileError(f"{key!r} holds NaN or infinite values")
-    return arr
-
-
-def decode_int(d: Mapping[str, Any], key: str, *, minimum: int = 0) -> int:
-    """Read ``d[key]`` as an int >= ``minimum``, or raise :class:`ModelFileError`."""
-    if key not in d:
-        raise ModelFileError(f"classifier dict lacks the entry {key!r}")
-    value = d[key]
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ModelFileError(f"{key!r} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def decode_real(d: Mapping[str, Any], key: str, *, positive: bool = False) -> float:
-    """Read ``d[key]`` as a finite float (optionally > 0), or raise :class:`ModelFileError`."""
-    if key not in d:
-        raise ModelFileError(f"classifier dict lacks the entry {key!r}")
-    value = d[key]
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
-        raise ModelFileError(f"{key!r} must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ModelFileError(f"{key!r} must be positive, got {value!r}")
-    return float(value)
-
-
-# ------------------------------------------------------------ weights, pieces
+# ------------------------------------------------------------ weights
 def _check_sample_weight(sample_weight: Any, n: int) -> np.ndarray | None:
     """``sample_weight`` as a checked float array of length ``n`` (or ``None``)."""
     if sample_weight is None:
@@ -732,24 +666,3 @@ def _check_sample_weight(sample_weight: Any, n: int) -> np.ndarray | None:
     if not np.any(w > 0):
         raise DataError("sample_weight must have at least one positive entry")
     return w
-
-
-def finish_piece(
-    H: np.ndarray, h: np.ndarray, mean: np.ndarray, scale: np.ndarray, reduce: bool
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """A piece ``H x <= h`` in original coordinates, optionally reduced.
-
-    The LPs run in standardised coordinates ``z = (x - mean) / scale`` (rows
-    ``H diag(scale) z <= h - H mean``), where they are well scaled.  Returns
-    ``None`` if ``reduce`` and the piece has no interior.
-    """
-    if not reduce:
-        return H.copy(), h.copy()
-    from pwaopt.classifiers._lp import INTERIOR_TOL, interior_radius, reduce_rows
-
-    Hz = H * scale
-    hz = h - H @ mean
-    if interior_radius(Hz, hz) <= INTERIOR_TOL:
-        return None
-    Hz, hz = reduce_rows(Hz, hz)
-    return Hz / scale, hz + (Hz / scale) @ mean

@@ -36,7 +36,8 @@ from scipy.special import expit
 from sklearn.neural_network import MLPClassifier as _SkMLPClassifier
 
 from pwaopt._validation import check_choice
-from pwaopt.classifiers.base import Classifier, decode_array, sklearn_seed
+from pwaopt.classifiers._decode import decode_array
+from pwaopt.classifiers.base import Classifier, sklearn_seed
 from pwaopt.exceptions import ModelFileError
 
 __all__ = [

@@ -94,7 +94,9 @@ import numpy as np
 from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.classifiers._lp import multicategory_rlp, sample_costs
 from pwaopt.classifiers._pieces import PieceFitter, cmax, cmin, dag_leaves, piece_pairs
-from pwaopt.classifiers.base import Classifier, decode_array, finish_piece, sklearn_seed
+from pwaopt.classifiers._decode import decode_array
+from pwaopt.classifiers._lp import finish_piece
+from pwaopt.classifiers.base import Classifier, sklearn_seed
 from pwaopt.classifiers.linear import LinearClassifier
 from pwaopt.exceptions import ModelFileError
 

@@ -30,7 +30,8 @@ from sklearn.multiclass import OneVsRestClassifier
 from sklearn.svm import SVC
 
 from pwaopt._validation import check_real
-from pwaopt.classifiers.base import Classifier, decode_array, decode_real, sklearn_seed
+from pwaopt.classifiers._decode import decode_array, decode_real
+from pwaopt.classifiers.base import Classifier, sklearn_seed
 
 __all__ = ["DEFAULT_C", "DEFAULT_GAMMA", "SVMClassifier"]
 

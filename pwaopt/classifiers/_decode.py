@@ -1,0 +1,80 @@
+"""Checked reading of the numbers in a classifier's JSON form (:meth:`Classifier.from_dict`)."""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from pwaopt.exceptions import ModelFileError
+
+__all__ = ["decode_array", "decode_int", "decode_real"]
+
+
+def _check_numeric_tree(value: Any, key: str) -> None:
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            _check_numeric_tree(item, key)
+    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ModelFileError(
+            f"{key!r} must hold only numbers, found a {type(value).__name__}"
+        )
+
+
+def decode_array(
+    d: Mapping[str, Any], key: str, shape: Sequence[int | None]
+) -> np.ndarray:
+    """Read ``d[key]`` as a finite float array of the given shape.
+
+    ``None`` in ``shape`` accepts any length along that axis; an empty list
+    stands for an array with zero rows.
+
+    Raises
+    ------
+    ModelFileError
+        If the entry is missing, not a (nested) list of numbers, ragged,
+        non-finite or of the wrong shape.
+    """
+    if key not in d:
+        raise ModelFileError(f"classifier dict lacks the entry {key!r}")
+    value = d[key]
+    if not isinstance(value, (list, tuple)):
+        raise ModelFileError(f"{key!r} must be a list, got {type(value).__name__}")
+    _check_numeric_tree(value, key)
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ModelFileError(f"{key!r} is not a rectangular numeric array") from None
+    want = tuple(shape)
+    if arr.size == 0 and arr.ndim < len(want) and arr.shape[0] == 0:
+        arr = arr.reshape(tuple(0 if s is None else s for s in want))
+    if arr.ndim != len(want) or any(s is not None and s != a for s, a in zip(want, arr.shape)):
+        shown = tuple("any" if s is None else s for s in want)
+        raise ModelFileError(f"{key!r} must have shape {shown}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelFileError(f"{key!r} holds NaN or infinite values")
+    return arr
+
+
+def decode_int(d: Mapping[str, Any], key: str, *, minimum: int = 0) -> int:
+    """Read ``d[key]`` as an int >= ``minimum``, or raise :class:`ModelFileError`."""
+    if key not in d:
+        raise ModelFileError(f"classifier dict lacks the entry {key!r}")
+    value = d[key]
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ModelFileError(f"{key!r} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def decode_real(d: Mapping[str, Any], key: str, *, positive: bool = False) -> float:
+    """Read ``d[key]`` as a finite float (optionally > 0), or raise :class:`ModelFileError`."""
+    if key not in d:
+        raise ModelFileError(f"classifier dict lacks the entry {key!r}")
+    value = d[key]
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
+        raise ModelFileError(f"{key!r} must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise ModelFileError(f"{key!r} must be positive, got {value!r}")
+    return float(value)
