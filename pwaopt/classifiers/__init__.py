@@ -41,6 +41,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from pwaopt._registry import Registry
 from pwaopt.classifiers.base import EMPTY_SCORE, FORMAT_VERSION, Classifier
 from pwaopt.classifiers.costs import (
     clean_labels,
@@ -55,7 +56,6 @@ from pwaopt.classifiers.polyhedral import (
     RLPClassifier,
 )
 from pwaopt.classifiers.svm import SVMClassifier
-from pwaopt._registry import Registry
 from pwaopt.exceptions import ModelFileError
 
 __all__ = [

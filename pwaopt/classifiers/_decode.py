@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import numbers
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from pwaopt.exceptions import ModelFileError
 
-__all__ = ["decode_array", "decode_int", "decode_real"]
+__all__ = ["decode_array", "decode_fitted", "decode_int", "decode_real"]
 
 
 def _check_numeric_tree(value: Any, key: str) -> None:
@@ -78,3 +78,44 @@ def decode_real(d: Mapping[str, Any], key: str, *, positive: bool = False) -> fl
     if positive and value <= 0:
         raise ModelFileError(f"{key!r} must be positive, got {value!r}")
     return float(value)
+
+
+def decode_fitted(
+    d: Mapping[str, Any], n_phi_of: Callable[[int], int]
+) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The numbers every fitted classifier has, checked: ``(n_classes, present, mean, scale, W, b)``.
+
+    ``n_phi_of(n_features)`` reads the kind's own entries and returns the
+    number of features of its map ``phi`` (the rows of ``W``).
+
+    Raises
+    ------
+    ModelFileError
+        On a missing entry, wrong shapes, non-finite numbers, classes out of
+        range, a non-positive scale, or score weights of an untrained mode.
+    """
+    n_classes = decode_int(d, "n_classes", minimum=1)
+    n_features = decode_int(d, "n_features", minimum=1)
+    present = decode_array(d, "present_classes", (None,))
+    if (
+        present.size == 0
+        or not np.all(present == np.round(present))
+        or np.any(np.diff(present) <= 0)
+        or present[0] < 0
+        or present[-1] >= n_classes
+    ):
+        raise ModelFileError(
+            f"'present_classes' must be increasing mode indices in 0..{n_classes - 1}"
+        )
+    mean = decode_array(d, "mean", (n_features,))
+    scale = decode_array(d, "scale", (n_features,))
+    if np.any(scale <= 0):
+        raise ModelFileError("'scale' must be positive")
+    n_phi = n_phi_of(n_features)
+    weights = decode_array(d, "score_weights", (n_phi, n_classes))
+    bias = decode_array(d, "score_bias", (n_classes,))
+    present = present.astype(np.int64)
+    empty = np.setdiff1d(np.arange(n_classes), present)
+    if np.any(weights[:, empty] != 0):
+        raise ModelFileError("modes without training samples must have zero score weights")
+    return n_classes, present, mean, scale, weights, bias

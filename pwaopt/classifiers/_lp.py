@@ -29,10 +29,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
 
-from pwaopt.exceptions import SolverError
+from pwaopt._validation import as_array
+from pwaopt.exceptions import DataError, SolverError
 
 __all__ = [
     "binary_rlp",
+    "box_rows",
     "chebyshev",
     "finish_piece",
     "interior_radius",
@@ -294,3 +296,18 @@ def finish_piece(
         return None
     Hz, hz = reduce_rows(Hz, hz)
     return Hz / scale, hz + (Hz / scale) @ mean
+
+
+def box_rows(bounds: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``H x <= h`` of the box ``bounds = (lo, hi)`` in ``n`` dimensions (none for ``None``)."""
+    if bounds is None:
+        return np.zeros((0, n)), np.zeros(0)
+    if not isinstance(bounds, (tuple, list)) or len(bounds) != 2:
+        raise TypeError(f"bounds must be a pair (lo, hi), got {type(bounds).__name__}")
+    lo = np.broadcast_to(as_array(bounds[0], "bounds[0]", ndim=(0, 1), allow_nonfinite=True), (n,))
+    hi = np.broadcast_to(as_array(bounds[1], "bounds[1]", ndim=(0, 1), allow_nonfinite=True), (n,))
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+        raise DataError(f"bounds must satisfy lo <= hi without NaN, got lo={lo}, hi={hi}")
+    eye = np.eye(n)
+    up, dn = np.isfinite(hi), np.isfinite(lo)
+    return np.vstack([eye[up], -eye[dn]]), np.concatenate([hi[up], -lo[dn]])

@@ -15,7 +15,13 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt.classifiers._lp import INTERIOR_TOL, binary_rlp, chebyshev, max_linear, sample_costs
+from pwaopt.classifiers._lp import (
+    INTERIOR_TOL,
+    binary_rlp,
+    chebyshev,
+    max_linear,
+    sample_costs,
+)
 
 __all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_leaves", "irredundant", "piece_pairs", "weighted_kmeans"]
 

@@ -52,11 +52,12 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from pwaopt._validation import as_array, check_int, check_same_length
-from pwaopt.classifiers._decode import decode_array, decode_int
-from pwaopt.classifiers._lp import finish_piece
+from pwaopt.classifiers._decode import decode_fitted
+from pwaopt.classifiers._inputs import check_sample_weight, sklearn_seed
+from pwaopt.classifiers._lp import box_rows
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
 
-__all__ = ["EMPTY_SCORE", "FORMAT_VERSION", "Classifier"]
+__all__ = ["EMPTY_SCORE", "FORMAT_VERSION", "Classifier", "sklearn_seed"]
 
 #: Constant score of a mode that had no training samples.  Trained modes
 #: always have a maximum score >= 0, so an empty mode is never predicted.
@@ -77,25 +78,6 @@ _COMMON_KEYS = (
     "score_weights",
     "score_bias",
 )
-
-
-def sklearn_seed(random_state: Any) -> int | np.random.RandomState | None:
-    """Convert pwaopt's ``random_state`` into one scikit-learn accepts.
-
-    ``None``, an int and a legacy ``RandomState`` pass through; a numpy
-    ``Generator`` (which scikit-learn does not accept) is used to draw an int
-    seed.
-    """
-    if random_state is None or isinstance(random_state, np.random.RandomState):
-        return random_state
-    if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):
-        return int(random_state)
-    if isinstance(random_state, np.random.Generator):
-        return int(random_state.integers(0, 2**31 - 1))
-    raise TypeError(
-        "random_state must be None, an int, a numpy Generator or a RandomState, "
-        f"got {type(random_state).__name__}"
-    )
 
 
 class Classifier(BaseEstimator, ABC):
@@ -209,7 +191,7 @@ class Classifier(BaseEstimator, ABC):
                 f"got values in {int(y.min())}..{int(y.max())}"
             )
         y = y.astype(np.int64)
-        weight = _check_sample_weight(sample_weight, y.shape[0])
+        weight = check_sample_weight(sample_weight, y.shape[0])
         self._check_hyperparameters()
 
         mean = X.mean(axis=0)
@@ -503,7 +485,7 @@ class Classifier(BaseEstimator, ABC):
         rows: their constant score :data:`EMPTY_SCORE` is below the largest
         score everywhere.  Rows of non-adjacent modes are redundant but kept
         (removing them needs one LP per row).  Kinds with piecewise-affine
-        scores override this method.
+        scores give their own pieces (``_regions``).
 
         Raises
         ------
@@ -522,34 +504,11 @@ class Classifier(BaseEstimator, ABC):
                 f"classifier are not polyhedra. Use one of {', '.join(map(repr, poly))}"
             )
         self._check_fitted()
-        if not self.is_linear:  # pragma: no cover - polyhedral subclasses override
-            raise NotImplementedError(f"{type(self).__name__} must implement regions()")
-        box = self._box_rows(bounds)
-        W, b = self.linear_scores()
-        present = [int(k) for k in self.present_classes_]
-        out: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(self.n_classes_)]
-        for i in present:
-            others = [j for j in present if j != i]
-            H = np.vstack([(W[others] - W[i]).reshape(len(others), W.shape[1]), box[0]])
-            h = np.concatenate([(b[i] - b[others]).reshape(len(others)), box[1]])
-            piece = finish_piece(H, h, self.mean_, self.scale_, reduce)
-            out[i] = [] if piece is None else [piece]
-        return out
+        return self._regions(box_rows(bounds, self.n_features_in_), reduce)
 
-    def _box_rows(self, bounds: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Rows ``H x <= h`` of the box ``bounds = (lo, hi)`` (none for ``None``)."""
-        n = self.n_features_in_
-        if bounds is None:
-            return np.zeros((0, n)), np.zeros(0)
-        if not isinstance(bounds, (tuple, list)) or len(bounds) != 2:
-            raise TypeError(f"bounds must be a pair (lo, hi), got {type(bounds).__name__}")
-        lo = np.broadcast_to(as_array(bounds[0], "bounds[0]", ndim=(0, 1), allow_nonfinite=True), (n,))
-        hi = np.broadcast_to(as_array(bounds[1], "bounds[1]", ndim=(0, 1), allow_nonfinite=True), (n,))
-        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
-            raise DataError(f"bounds must satisfy lo <= hi without NaN, got lo={lo}, hi={hi}")
-        eye = np.eye(n)
-        up, dn = np.isfinite(hi), np.isfinite(lo)
-        return np.vstack([eye[up], -eye[dn]]), np.concatenate([hi[up], -lo[dn]])
+    def _regions(self, box: tuple[np.ndarray, np.ndarray], reduce: bool) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """:meth:`regions` of a fitted polyhedral kind, each piece intersected with ``box`` rows."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _regions()")  # pragma: no cover
 
     # -------------------------------------------------------- serialisation
     def to_dict(self) -> dict[str, Any]:
@@ -622,47 +581,7 @@ class Classifier(BaseEstimator, ABC):
         except (TypeError, ValueError) as exc:
             raise ModelFileError(f"invalid {cls.kind!r} hyperparameters: {exc}") from None
 
-        n_classes = decode_int(d, "n_classes", minimum=1)
-        n_features = decode_int(d, "n_features", minimum=1)
-        present = decode_array(d, "present_classes", (None,))
-        if (
-            present.size == 0
-            or not np.all(present == np.round(present))
-            or np.any(np.diff(present) <= 0)
-            or present[0] < 0
-            or present[-1] >= n_classes
-        ):
-            raise ModelFileError(
-                f"'present_classes' must be increasing mode indices in 0..{n_classes - 1}"
-            )
-        mean = decode_array(d, "mean", (n_features,))
-        scale = decode_array(d, "scale", (n_features,))
-        if np.any(scale <= 0):
-            raise ModelFileError("'scale' must be positive")
-        n_phi = obj._kind_from_dict(d, n_features)
-        weights = decode_array(d, "score_weights", (n_phi, n_classes))
-        bias = decode_array(d, "score_bias", (n_classes,))
-        empty = np.setdiff1d(np.arange(n_classes), present.astype(np.int64))
-        if np.any(weights[:, empty] != 0):
-            raise ModelFileError("modes without training samples must have zero score weights")
-
-        return obj._set_fitted(n_classes, present.astype(np.int64), mean, scale, weights, bias, None)
-
-
-# ------------------------------------------------------------ weights
-def _check_sample_weight(sample_weight: Any, n: int) -> np.ndarray | None:
-    """``sample_weight`` as a checked float array of length ``n`` (or ``None``)."""
-    if sample_weight is None:
-        return None
-    w = as_array(sample_weight, "sample_weight", ndim=1)
-    if w.shape[0] != n:
-        raise DataError(
-            f"sample_weight must have one entry per sample ({n},), got shape {w.shape}"
+        n_classes, present, mean, scale, weights, bias = decode_fitted(
+            d, lambda n_features: obj._kind_from_dict(d, n_features)
         )
-    if np.any(w < 0):
-        raise DataError(
-            f"sample_weight must be non-negative (a misclassification cost), got minimum {w.min():g}"
-        )
-    if not np.any(w > 0):
-        raise DataError("sample_weight must have at least one positive entry")
-    return w
+        return obj._set_fitted(n_classes, present, mean, scale, weights, bias, None)

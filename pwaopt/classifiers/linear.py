@@ -19,7 +19,9 @@ import numpy as np
 from sklearn.linear_model import LogisticRegression
 from sklearn.svm import LinearSVC
 
-from pwaopt.classifiers.base import Classifier, sklearn_seed
+from pwaopt.classifiers._inputs import sklearn_seed
+from pwaopt.classifiers._lp import finish_piece
+from pwaopt.classifiers.base import Classifier
 
 __all__ = ["DEFAULT_C", "LinearClassifier", "LinearSVMClassifier", "LogisticClassifier"]
 
@@ -65,6 +67,20 @@ class LinearClassifier(Classifier):
             random_state=sklearn_seed(self.random_state),
         ).fit(Z, y, sample_weight=sample_weight)
         return est, np.asarray(est.coef_, dtype=np.float64).T, est.intercept_
+
+
+    def _regions(self, box: tuple[np.ndarray, np.ndarray], reduce: bool) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """One piece per trained mode: ``s_i(x) >= s_j(x)`` for every other trained mode ``j``."""
+        W, b = self.linear_scores()
+        present = [int(k) for k in self.present_classes_]
+        out: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(self.n_classes_)]
+        for i in present:
+            others = [j for j in present if j != i]
+            H = np.vstack([(W[others] - W[i]).reshape(len(others), W.shape[1]), box[0]])
+            h = np.concatenate([(b[i] - b[others]).reshape(len(others)), box[1]])
+            piece = finish_piece(H, h, self.mean_, self.scale_, reduce)
+            out[i] = [] if piece is None else [piece]
+        return out
 
 
 class LinearSVMClassifier(LinearClassifier):

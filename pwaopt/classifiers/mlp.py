@@ -37,7 +37,8 @@ from sklearn.neural_network import MLPClassifier as _SkMLPClassifier
 
 from pwaopt._validation import check_choice
 from pwaopt.classifiers._decode import decode_array
-from pwaopt.classifiers.base import Classifier, sklearn_seed
+from pwaopt.classifiers._inputs import sklearn_seed
+from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import ModelFileError
 
 __all__ = [

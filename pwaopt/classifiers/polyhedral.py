@@ -92,11 +92,16 @@ import casadi as ca
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
-from pwaopt.classifiers._lp import multicategory_rlp, sample_costs
-from pwaopt.classifiers._pieces import PieceFitter, cmax, cmin, dag_leaves, piece_pairs
 from pwaopt.classifiers._decode import decode_array
-from pwaopt.classifiers._lp import finish_piece
-from pwaopt.classifiers.base import Classifier, sklearn_seed
+from pwaopt.classifiers._inputs import sklearn_seed
+from pwaopt.classifiers._lp import (
+    box_rows,
+    finish_piece,
+    multicategory_rlp,
+    sample_costs,
+)
+from pwaopt.classifiers._pieces import PieceFitter, cmax, cmin, dag_leaves, piece_pairs
+from pwaopt.classifiers.base import Classifier
 from pwaopt.classifiers.linear import LinearClassifier
 from pwaopt.exceptions import ModelFileError
 
@@ -525,7 +530,7 @@ class PairwiseClassifier(Classifier):
         """
         self._check_fitted()
         n = self.n_features_in_
-        box_x = self._box_rows(bounds)
+        box_x = box_rows(bounds, n)
         out: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(self.n_classes_)]
         if self.piece_modes_.size == 0:
             out[int(self.present_classes_[0])] = [(box_x[0].copy(), box_x[1].copy())]

@@ -31,7 +31,8 @@ from sklearn.svm import SVC
 
 from pwaopt._validation import check_real
 from pwaopt.classifiers._decode import decode_array, decode_real
-from pwaopt.classifiers.base import Classifier, sklearn_seed
+from pwaopt.classifiers._inputs import sklearn_seed
+from pwaopt.classifiers.base import Classifier
 
 __all__ = ["DEFAULT_C", "DEFAULT_GAMMA", "SVMClassifier"]
 
