@@ -168,6 +168,8 @@ def check_names(names: Sequence[str]) -> None:
 #: Solvers of the tracking studies; Bonmin ("miqp") only up to this horizon (its time grows fastest).
 TRACKING_SOLVERS: tuple[str, ...] = ("enumerate", "milp", "miqp", "fatrop", "sqp", "ipopt")
 MIQP_MAX_HORIZON = 5
+#: Seconds per step allowed to the mixed-integer solvers (a time-out without incumbent falls back, flagged).
+MI_TIME_LIMIT = 2.0
 
 
 def tracking_study(
@@ -211,7 +213,8 @@ def tracking_study(
         for solver in solvers:
             if solver == "miqp" and H > MIQP_MAX_HORIZON:
                 continue
-            ctrl = PredictiveControl(model, horizon=H, solver=solver, preview=reference, **bounds)
+            limit = {"time_limit": MI_TIME_LIMIT} if solver in ("milp", "miqp") else {}
+            ctrl = PredictiveControl(model, horizon=H, solver=solver, preview=reference, **limit, **bounds)
             row, res = run_row(plant, ctrl, reference, st.u_init, controller="PredictiveControl", solver=solver, H=H)
             rows.append(row)
             summary["var"][(solver, H)] = row["tracking error variance"]

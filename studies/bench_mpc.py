@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 from pwaopt.studies._framework import StudyContext, StudyResult, check, study
-from pwaopt.studies._mpc import PLANTS, Shadow, identify, load_note
+from pwaopt.studies._mpc import MI_TIME_LIMIT, PLANTS, Shadow, identify, load_note
 
 import pwaopt as po
 from pwaopt import signals
@@ -42,7 +42,9 @@ def _bench(ctx: StudyContext, n: int, H: int, T: int) -> list[dict[str, Any]]:
     names = [s for s in SHADOWS if not (s == "miqp" and (H > MIQP_LIMIT["H"] or n > MIQP_LIMIT["N"]))]
     if ctx.quick:
         names = [s for s in names if s != "ipopt" or H <= 5]
-    shadows = {s: PredictiveControl(model, horizon=H, solver=s, **kw) for s in names}
+    shadows = {s: PredictiveControl(model, horizon=H, solver=s, **kw,
+                                    **({"time_limit": MI_TIME_LIMIT} if s in ("milp", "miqp") else {}))
+               for s in names}
     sh = Shadow(lead, shadows)
     res = closed_loop(po.models.get("nl2"), sh, ref)
     best = []
@@ -119,7 +121,8 @@ def run(ctx: StudyContext) -> StudyResult:
             if "ipopt" in nlp:
                 txt += f", {nlp['ipopt']['ms per step'] / ms:.1f}x faster than IPOPT on the same problems"
         notes.append("H = 5, N = 4, smooth-model NLP (same run, same problems): " + txt + ".")
-    notes.append("Bonmin (miqp) runs for H <= 5 and N <= 4 only. " + load_note())
+    notes.append(f"Bonmin (miqp) runs for H <= 5 and N <= 4 only; milp and miqp have {MI_TIME_LIMIT:g} s per step "
+                 "(a time-out without an incumbent falls back, counted in 'fallback steps'). " + load_note())
     fig = Figure(figsize=(6.5, 4.0))
     ax = fig.add_subplot()
     for s in ("enumerate",) + SHADOWS:

@@ -18,12 +18,25 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from pwaopt.control._scores import FastScores
 from pwaopt.control.controller import _check_model
+from pwaopt.exceptions import DataError, SolverError
 
-__all__ = ["HardModel", "Solution", "StepData", "interval_affine"]
+__all__ = [
+    "HardModel",
+    "Solution",
+    "StepData",
+    "check_plugin",
+    "check_preview",
+    "check_rate",
+    "check_y_bounds",
+    "interval_affine",
+    "objective",
+    "polyhedral_pieces",
+]
 
 
 @dataclass(frozen=True)
@@ -178,3 +191,83 @@ class HardModel:
             else:
                 xl[sl] = xh[sl] = data.u_lags[-j - 1]
         return xl, xh
+
+
+def polyhedral_pieces(classifier: Any, solver: str) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """``[(mode, G, g), ...]``: the polyhedral pieces of the classifier's regions.
+
+    Raises
+    ------
+    TypeError
+        If the classifier has no polyhedral regions; the message names what to use.
+    """
+    is_poly = getattr(classifier, "is_polyhedral", getattr(classifier, "is_linear", False))
+    if not is_poly or not callable(getattr(classifier, "regions", None)):
+        kind = getattr(classifier, "kind", type(classifier).__name__)
+        raise TypeError(
+            f"solver={solver!r} needs a model whose classifier has polyhedral regions (classifier.regions()); "
+            f"this model's classifier is {kind!r}, whose regions are not polyhedra. Use solver='ipopt', "
+            "'fatrop' or 'sqp' (smooth NLP on the softmax-gated model), or identify the model with a "
+            "polyhedral classifier (PWARX(classifier='logistic') or 'linear-svm')"
+        )
+    pieces = []
+    for s, plist in enumerate(classifier.regions()):
+        for G, g in plist:
+            G = np.atleast_2d(np.asarray(G, dtype=float))
+            g = np.asarray(g, dtype=float).reshape(-1)
+            pieces.append((s, G.reshape(g.size, -1) if g.size else np.zeros((0, classifier.n_features_in_)), g))
+    if not pieces:
+        raise ValueError("the classifier's regions() returned no pieces: the model has no active mode")
+    return pieces
+
+
+def check_plugin(kind: str, name: str) -> None:
+    """Raise SolverError if the CasADi build lacks the plugin ``name`` (``kind`` 'conic' or 'nlpsol')."""
+    ok = ca.has_conic(name) if kind == "conic" else ca.has_nlpsol(name)
+    if not ok:
+        raise SolverError(f"this CasADi build has no {kind} plugin {name!r}; choose another solver")
+
+
+def objective(cost: str, q: float, lam: float, rho: float, y: np.ndarray, ref: np.ndarray, plan: np.ndarray,
+               u_prev: np.ndarray | None) -> float:
+    du = np.diff(plan, axis=0)
+    if u_prev is not None:
+        du = np.vstack((plan[:1] - u_prev, du))
+    e = y - ref
+    if cost == "1-norm":
+        return float(q * np.abs(e).sum() + lam * np.abs(plan).sum() + rho * np.abs(du).sum())
+    return float(q * e @ e + lam * np.sum(plan * plan) + rho * np.sum(du * du))
+
+
+def check_rate(rate_limit: Any, n_u: int) -> np.ndarray | None:
+    if rate_limit is None:
+        return None
+    rate = np.broadcast_to(np.asarray(rate_limit, dtype=float), (n_u,)).copy()
+    if np.any(np.isnan(rate)) or not np.all(rate > 0):
+        raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
+    return rate
+
+
+def check_y_bounds(y_bounds: Any) -> tuple[float, float] | None:
+    if y_bounds is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in y_bounds)
+    except (TypeError, ValueError):
+        raise ValueError(f"y_bounds must be a pair (lower, upper), got {y_bounds!r}") from None
+    if np.isnan(lo) or np.isnan(hi):
+        raise DataError("y_bounds holds NaN")
+    if lo > hi:
+        raise ValueError(f"y_bounds: lower must be <= upper, got {lo} and {hi}")
+    return lo, hi
+
+
+def check_preview(preview: Any) -> np.ndarray:
+    r = np.asarray(preview, dtype=float)
+    if r.ndim == 2 and r.shape[1] == 1:
+        r = r[:, 0]
+    if r.ndim != 1 or r.size < 1:
+        raise DataError(f"preview must be a reference of shape (T,), got shape {np.shape(preview)}")
+    if not np.all(np.isfinite(r)):
+        raise DataError("preview holds NaN or inf")
+    return r.copy()

@@ -32,7 +32,8 @@ Solvers (``solver=``):
                  with qrqp
 ===============  ==================================================================
 
-See :mod:`pwaopt.control.mixed_integer` and :mod:`pwaopt.control.shooting`
+See :mod:`pwaopt.control.mixed_integer`, :mod:`pwaopt.control.enumeration` and
+:mod:`pwaopt.control.shooting`
 for the formulations.  The exact solvers need a classifier with polyhedral
 regions (``classifier.regions()``, e.g. ``"logistic"``, ``"linear-svm"``) and
 finite input bounds (the big-M constants and the enumeration's pruning come
@@ -73,7 +74,15 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
-from pwaopt.control._horizon import HardModel, Solution, StepData
+from pwaopt.control._horizon import (
+    HardModel,
+    Solution,
+    StepData,
+    check_preview,
+    check_rate,
+    check_y_bounds,
+    objective,
+)
 from pwaopt.control.controller import DEFAULT_MARGIN, OneStepAhead, _as_box
 from pwaopt.control.laws import admissible_box
 from pwaopt.exceptions import DataError
@@ -263,10 +272,10 @@ class PredictiveControl:
         else:
             self._u_lo, self._u_hi = _as_box(u_bounds, n_u, "u_bounds")
         self.u_bounds = None if u_bounds is None else (self._u_lo.copy(), self._u_hi.copy())
-        self._rate = _check_rate(rate_limit, n_u)
+        self._rate = check_rate(rate_limit, n_u)
         self.rate_limit = None if self._rate is None else self._rate.copy()
-        self.y_bounds = _check_y_bounds(y_bounds)
-        self._preview = None if preview is None else _check_preview(preview)
+        self.y_bounds = check_y_bounds(y_bounds)
+        self._preview = None if preview is None else check_preview(preview)
         if self.solver in _EXACT and not (np.all(np.isfinite(self._u_lo)) and np.all(np.isfinite(self._u_hi))):
             raise ValueError(
                 f"solver={self.solver!r} needs finite u_bounds: the big-M constants and the pruning bounds "
@@ -291,7 +300,8 @@ class PredictiveControl:
                 self.hm, self.horizon, self.solver, mi, q=self.q, lam=self.lam, rho=self.rho, rate=self._rate,
                 y_bounds=self.y_bounds, margin=self.margin, time_limit=self.time_limit, options=opts)
         elif self.solver == "enumerate":
-            from pwaopt.control.mixed_integer import EnumerateBackend, check_plugin
+            from pwaopt.control._horizon import check_plugin
+            from pwaopt.control.enumeration import EnumerateBackend
 
             check_plugin("conic", qp_solver)
             self.mi_solver = None
@@ -523,7 +533,7 @@ class PredictiveControl:
     def objective(self, data: StepData, plan: np.ndarray) -> float:
         """The objective of a plan on the model the solver uses (hard model for the exact solvers)."""
         yp, _ = self._predict(data, plan)
-        return _objective(self.cost, self.q, self.lam, self.rho, yp, data.ref, plan, data.u_prev)
+        return objective(self.cost, self.q, self.lam, self.rho, yp, data.ref, plan, data.u_prev)
 
     def plan_cost(self, y_history: Any, u_history: Any, plan: Any, reference: Any) -> float:
         """The objective of an input plan (H, n_u) from the given histories, on the hard model.
@@ -539,49 +549,4 @@ class PredictiveControl:
                         u[::-1][: self.nb - 1].copy() if self.nb > 1 else np.zeros((0, self.n_u)),
                         u[-1].copy() if u.shape[0] else None, ref[: self.horizon], self._d)
         yp, _ = self.hm.simulate(data, pl)
-        return _objective(self.cost, self.q, self.lam, self.rho, yp, data.ref, pl, data.u_prev)
-
-
-def _objective(cost: str, q: float, lam: float, rho: float, y: np.ndarray, ref: np.ndarray, plan: np.ndarray,
-               u_prev: np.ndarray | None) -> float:
-    du = np.diff(plan, axis=0)
-    if u_prev is not None:
-        du = np.vstack((plan[:1] - u_prev, du))
-    e = y - ref
-    if cost == "1-norm":
-        return float(q * np.abs(e).sum() + lam * np.abs(plan).sum() + rho * np.abs(du).sum())
-    return float(q * e @ e + lam * np.sum(plan * plan) + rho * np.sum(du * du))
-
-
-def _check_rate(rate_limit: Any, n_u: int) -> np.ndarray | None:
-    if rate_limit is None:
-        return None
-    rate = np.broadcast_to(np.asarray(rate_limit, dtype=float), (n_u,)).copy()
-    if np.any(np.isnan(rate)) or not np.all(rate > 0):
-        raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
-    return rate
-
-
-def _check_y_bounds(y_bounds: Any) -> tuple[float, float] | None:
-    if y_bounds is None:
-        return None
-    try:
-        lo, hi = (float(v) for v in y_bounds)
-    except (TypeError, ValueError):
-        raise ValueError(f"y_bounds must be a pair (lower, upper), got {y_bounds!r}") from None
-    if np.isnan(lo) or np.isnan(hi):
-        raise DataError("y_bounds holds NaN")
-    if lo > hi:
-        raise ValueError(f"y_bounds: lower must be <= upper, got {lo} and {hi}")
-    return lo, hi
-
-
-def _check_preview(preview: Any) -> np.ndarray:
-    r = np.asarray(preview, dtype=float)
-    if r.ndim == 2 and r.shape[1] == 1:
-        r = r[:, 0]
-    if r.ndim != 1 or r.size < 1:
-        raise DataError(f"preview must be a reference of shape (T,), got shape {np.shape(preview)}")
-    if not np.all(np.isfinite(r)):
-        raise DataError("preview holds NaN or inf")
-    return r.copy()
+        return objective(self.cost, self.q, self.lam, self.rho, yp, data.ref, pl, data.u_prev)

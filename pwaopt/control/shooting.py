@@ -46,7 +46,14 @@ import casadi as ca
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
-from pwaopt.control._horizon import HardModel, Solution, StepData
+from pwaopt.control._horizon import (
+    HardModel,
+    Solution,
+    StepData,
+    check_preview,
+    check_rate,
+    check_y_bounds,
+)
 from pwaopt.control.controller import _as_box
 from pwaopt.exceptions import DataError, SolverError
 
@@ -347,11 +354,6 @@ class OracleNMPC:
                  preview: Any = None, time_limit: float | None = None, max_iter: int | None = None,
                  solver_options: dict[str, Any] | None = None, output: ca.Function | None = None,
                  x0: Any = None, u_init: Any = 0.0, fallback: str = "shifted", n_starts: int = 3) -> None:
-        from pwaopt.control.predictive import (
-            _check_preview,
-            _check_rate,
-            _check_y_bounds,
-        )
 
         for attr in ("f", "h", "n_u", "n_x", "initial_state"):
             if not hasattr(plant, attr):
@@ -372,9 +374,9 @@ class OracleNMPC:
             self._u_lo, self._u_hi = np.full(n_u, -np.inf), np.full(n_u, np.inf)
         else:
             self._u_lo, self._u_hi = _as_box(u_bounds, n_u, "u_bounds")
-        self._rate = _check_rate(rate_limit, n_u)
-        self.y_bounds = _check_y_bounds(y_bounds)
-        self._preview = None if preview is None else _check_preview(preview)
+        self._rate = check_rate(rate_limit, n_u)
+        self.y_bounds = check_y_bounds(y_bounds)
+        self._preview = None if preview is None else check_preview(preview)
         self._arx = hasattr(plant, "state_na") and getattr(plant, "state_nb", None) is not None
         self._x0 = plant.initial_state() if x0 is None else np.asarray(x0, dtype=float).reshape(n_x)
         u0 = np.asarray(u_init, dtype=float).reshape(-1)
