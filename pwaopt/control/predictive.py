@@ -205,6 +205,12 @@ class PredictiveControl:
         Iteration limit of the NLP solvers.
     solver_options : dict, optional
         Extra options of the CasADi solver object.
+    disturbance : {"none", "constant"}, default "none"
+        ``"constant"``: offset-free prediction, ``y(t+k+1) = theta^T phi(t+k) + d(t)``
+        with ``d(t)`` the model's last one-step error ``y(t) - yhat(t|t-1)``
+        (filtered by ``disturbance_gain``), held over the horizon.
+    disturbance_gain : float, default 1.0
+        ``a`` in ``d(t) = (1 - a) d(t-1) + a (y(t) - yhat(t|t-1))``, ``0 < a <= 1``.
 
     Raises
     ------
