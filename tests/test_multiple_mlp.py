@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from pwaopt.identification import multiple_mlp as mm
+from pwaopt.identification import _mlp_kernels as mk
 from pwaopt.exceptions import ConvergenceWarning, DataError, NotFittedError
 from pwaopt.identification.multiple_mlp import MultipleMLP
 
@@ -85,13 +85,13 @@ def test_weighted_backprop_matches_finite_differences(weighting, hidden):
     weights, biases = _random_params(rng, sizes, 3)
     X = rng.normal(size=(15, 2))
     y = rng.normal(size=15)
-    _, gw, gb, log_p2 = mm._weighted_loss_grad(weights, biases, X, y, weighting)
-    theta = mm._pack(weights, biases)
-    grad = mm._pack(gw, gb)
+    _, gw, gb, log_p2 = mk.weighted_loss_grad(weights, biases, X, y, weighting)
+    theta = mk.pack(weights, biases)
+    grad = mk.pack(gw, gb)
 
     def loss(th):  # the weighted cost (2.64) with the weights p_m^2 held fixed
-        w, b = mm._unpack(th, sizes, 3)
-        return mm._weighted_loss_grad(w, b, X, y, weighting, log_p2=log_p2)[0]
+        w, b = mk.unpack(th, sizes, 3)
+        return mk.weighted_loss_grad(w, b, X, y, weighting, log_p2=log_p2)[0]
 
     h = 1e-6
     fd = np.array(
@@ -108,13 +108,13 @@ def test_product_weighting_is_exact_gradient_of_geometric_cost():
     weights, biases = _random_params(rng, sizes, 3)
     X = rng.normal(size=(12, 2))
     y = rng.normal(size=12)
-    _, gw, gb, _ = mm._weighted_loss_grad(weights, biases, X, y, "product")
-    theta = mm._pack(weights, biases)
-    grad = mm._pack(gw, gb)
+    _, gw, gb, _ = mk.weighted_loss_grad(weights, biases, X, y, "product")
+    theta = mk.pack(weights, biases)
+    grad = mk.pack(gw, gb)
 
     def cost(th):
-        w, b = mm._unpack(th, sizes, 3)
-        E = y[None, :] - mm._forward(w, b, X)[0]
+        w, b = mk.unpack(th, sizes, 3)
+        E = y[None, :] - mk.forward(w, b, X)[0]
         return np.mean(0.5 * np.prod(E**2, axis=0))
 
     h = 1e-6
@@ -133,15 +133,15 @@ def test_sequential_casadi_step_equals_numpy_per_sample_update(weighting, hidden
     X = rng.normal(size=(6, 2))
     y = rng.normal(size=6)
     eta = 0.05 if weighting == "normalized" else 1e-3  # (2.66) steps scale with prod e^2
-    theta = mm._pack(weights, biases)
+    theta = mk.pack(weights, biases)
     for i in range(6):  # sample by sample in numpy: theta -= eta * grad of sample i
-        w, b = mm._unpack(theta, sizes, 3)
-        _, gw, gb, _ = mm._weighted_loss_grad(w, b, X[i : i + 1], y[i : i + 1], weighting)
-        theta = theta - eta * mm._pack(gw, gb)
-    step = mm._casadi_step(sizes, 3, weighting)
+        w, b = mk.unpack(theta, sizes, 3)
+        _, gw, gb, _ = mk.weighted_loss_grad(w, b, X[i : i + 1], y[i : i + 1], weighting)
+        theta = theta - eta * mk.pack(gw, gb)
+    step = mk.casadi_step(sizes, 3, weighting)
     folded = step.fold(6)
     out = np.asarray(
-        folded(mm._pack(weights, biases), X.T, y[None, :], np.full((1, 6), eta))
+        folded(mk.pack(weights, biases), X.T, y[None, :], np.full((1, 6), eta))
     ).ravel()
     np.testing.assert_allclose(out, theta, rtol=1e-10, atol=1e-12)
 
@@ -152,8 +152,8 @@ def test_log_domain_weights_never_under_or_overflow():
     E[7] = 3.0
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        lw = mm._log_weights(E, "normalized")
-        lp = mm._log_weights(E, "product")
+        lw = mk.log_weights(E, "normalized")
+        lp = mk.log_weights(E, "product")
     assert np.all(np.isfinite(lw)) and np.all(np.isfinite(lp))
     np.testing.assert_allclose(np.exp(lw).sum(axis=0), 1.0)
     assert np.all(lp <= np.log(1e300) + 1e-9)
@@ -167,9 +167,9 @@ def test_normalized_weights_match_direct_formula_for_moderate_errors():
     rng = np.random.default_rng(4)
     E = rng.normal(size=(3, 50))
     w2 = np.stack([np.prod(np.delete(E, m, axis=0) ** 2, axis=0) for m in range(3)])
-    np.testing.assert_allclose(np.exp(mm._log_weights(E, "product")), w2, rtol=1e-12)
+    np.testing.assert_allclose(np.exp(mk.log_weights(E, "product")), w2, rtol=1e-12)
     np.testing.assert_allclose(
-        np.exp(mm._log_weights(E, "normalized")), w2 / w2.sum(axis=0), rtol=1e-12
+        np.exp(mk.log_weights(E, "normalized")), w2 / w2.sum(axis=0), rtol=1e-12
     )
 
 

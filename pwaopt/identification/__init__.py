@@ -7,11 +7,16 @@ Importing this package registers every method under its name (see
 """
 
 from pwaopt.identification.algebraic import algebraic
-from pwaopt.identification.base import SwitchedFit, get_method, method_names, register_method
+from pwaopt.identification.assignment import assignment_cost
+from pwaopt.identification.base import (
+    SwitchedFit,
+    get_method,
+    method_names,
+    register_method,
+)
 from pwaopt.identification.bayesian import bayesian
 from pwaopt.identification.clustering import clustering
 from pwaopt.identification.hmm_em import fit_hmm, hmm_em, hmm_viterbi
-from pwaopt.identification.assignment import assignment_cost
 from pwaopt.identification.klinreg import klinreg
 from pwaopt.identification.mip import mip
 from pwaopt.identification.multiple_mlp import MultipleMLP

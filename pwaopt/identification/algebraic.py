@@ -48,8 +48,12 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, RankDeficientError
+from pwaopt.identification.assignment import (
+    check_switched_data,
+    checked_assignment_cost,
+    one_solution_fit,
+)
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.assignment import checked_assignment_cost, check_switched_data, one_solution_fit
 
 __all__ = [
     "MAX_EMBEDDED_ENTRIES",

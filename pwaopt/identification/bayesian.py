@@ -74,16 +74,16 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import as_generator, check_choice, check_int, check_real
-from pwaopt.identification.base import SwitchedFit, register_method
 from pwaopt.identification.assignment import (
-    checked_assignment_cost,
-    data_scale,
     alternate_assignments,
     check_switched_data,
+    checked_assignment_cost,
+    data_scale,
     lstsq_per_mode,
     one_solution_fit,
     regressor_positions,
 )
+from pwaopt.identification.base import SwitchedFit, register_method
 
 __all__ = ["bayesian", "data_order"]
 

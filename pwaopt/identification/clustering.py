@@ -63,13 +63,13 @@ from sklearn.neighbors import NearestNeighbors
 
 from pwaopt._validation import as_generator, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError
-from pwaopt.identification.base import SwitchedFit, register_method
 from pwaopt.identification.assignment import (
-    lstsq_with_rank,
     alternate_assignments,
     check_switched_data,
+    lstsq_with_rank,
     regressor_positions,
 )
+from pwaopt.identification.base import SwitchedFit, register_method
 
 __all__ = ["LocalFeatures", "clustering", "local_features"]
 

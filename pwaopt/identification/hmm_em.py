@@ -60,10 +60,20 @@ from typing import Any
 import numpy as np
 from scipy.special import logsumexp
 
-from pwaopt._validation import as_array, as_generator, check_choice, check_int, check_real
+from pwaopt._validation import (
+    as_array,
+    as_generator,
+    check_choice,
+    check_int,
+    check_real,
+)
 from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.identification.assignment import (
+    check_switched_data,
+    lstsq_with_rank,
+    random_parameters,
+)
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.identification.assignment import lstsq_with_rank, check_switched_data, random_parameters
 
 __all__ = ["HMMFit", "fit_hmm", "forward_backward", "hmm_em", "hmm_log_emissions", "hmm_viterbi"]
 

@@ -33,7 +33,12 @@ import numpy as np
 
 from pwaopt._validation import as_array, as_generator, check_choice, check_int
 from pwaopt.exceptions import ConvergenceWarning, DataError
-from pwaopt.identification.assignment import alternate_assignments, check_switched_data, lstsq_per_mode, random_parameters
+from pwaopt.identification.assignment import (
+    alternate_assignments,
+    check_switched_data,
+    lstsq_per_mode,
+    random_parameters,
+)
 from pwaopt.identification.base import SwitchedFit, register_method
 
 __all__ = ["DEFAULT_N_INIT", "klinreg"]

@@ -52,13 +52,13 @@ import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, SolverError
-from pwaopt.identification.base import SwitchedFit, register_method
 from pwaopt.identification.assignment import (
-    lstsq_with_rank,
     assignment_cost,
     check_switched_data,
+    lstsq_with_rank,
     one_solution_fit,
 )
+from pwaopt.identification.base import SwitchedFit, register_method
 
 __all__ = ["MAX_BINARIES", "mip"]
 

@@ -40,8 +40,6 @@ from __future__ import annotations
 import logging
 import math
 import numbers
-import os
-import tempfile
 import time
 import warnings
 from typing import Any, Sequence
@@ -51,272 +49,26 @@ from sklearn.base import BaseEstimator
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError, NotFittedError
-from pwaopt.identification.weights import ABS_E_FLOOR, log_e2, log_weights, logsumexp, normalized_log_weights
+from pwaopt.identification._mlp_kernels import (
+    forward,
+    safe_exp,
+)
+from pwaopt.identification._mlp_training import (
+    Monitor,
+    sequential_step,
+    train_batch,
+    train_sequential,
+)
+from pwaopt.identification.weights import log_e2, logsumexp
 
 __all__ = ["MultipleMLP"]
 
 logger = logging.getLogger(__name__)
 
-#: Product weights (2.66) are capped at ``exp(_LOG_W_CAP)`` = 1e300.
-_LOG_W_CAP = math.log(1e300)
-#: Largest argument of ``exp`` that does not overflow.
-_LOG_MAX = math.log(np.finfo(np.float64).max)
 
 _WEIGHTINGS = ("normalized", "product")
 _MODES = ("batch", "sequential")
 _SCHEDULES = ("constant", "inverse")
-
-
-# --------------------------------------------------------------------------
-# numerical kernels (private; used by the estimator and by the tests)
-# --------------------------------------------------------------------------
-
-
-def _safe_exp(log_value: float) -> float:
-    """``exp(log_value)``, returning ``inf`` instead of overflowing."""
-    if log_value > _LOG_MAX:
-        return math.inf
-    return math.exp(log_value)
-
-
-def _sigmoid(v: np.ndarray) -> np.ndarray:
-    """Sigmoid (A.1), ``1 / (1 + exp(-v))``, as ``(1 + tanh(v/2)) / 2`` (no overflow)."""
-    return 0.5 + 0.5 * np.tanh(0.5 * v)
-
-
-def _log_weights(E: np.ndarray, weighting: str) -> np.ndarray:
-    """Log of the squared weights of (2.66) or (2.67).
-
-    Parameters
-    ----------
-    E : ndarray of shape (N, ...)
-        Errors ``e_m = y - y_hat_m``, networks along axis 0.
-    weighting : {"product", "normalized"}
-        ``"product"`` gives ``log w_m^2 = sum_{j != m} log e_j^2`` (2.65),
-        capped at ``log(1e300)``; ``"normalized"`` gives
-        ``log(w_m^2 / sum_j w_j^2)`` (2.67) through ``logsumexp``.
-
-    Returns
-    -------
-    ndarray, same shape as ``E``
-    """
-    L = log_e2(E)
-    if weighting == "normalized":
-        return normalized_log_weights(L)
-    return np.minimum(log_weights(L), _LOG_W_CAP)
-
-
-def _forward(
-    weights: Sequence[np.ndarray], biases: Sequence[np.ndarray], X: np.ndarray
-) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Outputs of all N networks (A.3)-(A.8) and the hidden activations.
-
-    ``weights[l]`` has shape ``(N, n_in, n_out)``, ``biases[l]`` ``(N, n_out)``;
-    the last layer is linear with one output.  Returns ``(Y_hat, acts)`` with
-    ``Y_hat`` of shape ``(N, n)`` and ``acts[l]`` of shape ``(N, n, n_l)``.
-    """
-    acts: list[np.ndarray] = []
-    A: np.ndarray = X
-    for W, b in zip(weights[:-1], biases[:-1]):
-        A = _sigmoid(np.matmul(A, W) + b[:, None, :])
-        acts.append(A)
-    out = np.matmul(A, weights[-1])[..., 0] + biases[-1]
-    return out, acts
-
-
-def _weighted_loss(
-    weights: Sequence[np.ndarray],
-    biases: Sequence[np.ndarray],
-    X: np.ndarray,
-    y: np.ndarray,
-    weighting: str,
-) -> float:
-    """Mean over samples of ``1/2 sum_m p_m^2 e_m^2`` (2.64), in the log domain."""
-    E = y[None, :] - _forward(weights, biases, X)[0]
-    log_terms = _log_weights(E, weighting) + log_e2(E)
-    return _safe_exp(math.log(0.5) + logsumexp(log_terms).item() - math.log(X.shape[0]))
-
-
-def _weighted_loss_grad(
-    weights: Sequence[np.ndarray],
-    biases: Sequence[np.ndarray],
-    X: np.ndarray,
-    y: np.ndarray,
-    weighting: str,
-    log_p2: np.ndarray | None = None,
-) -> tuple[float, list[np.ndarray], list[np.ndarray], np.ndarray]:
-    """Weighted loss and its gradient by weighted back-propagation.
-
-    The loss is the mean over the ``n`` samples of
-    ``1/2 sum_m p_m^2 e_m^2`` (2.64), where the weights ``p_m^2`` are held fixed
-    (they are computed from the current errors unless ``log_p2`` is given), so
-    the gradient is the back-propagation of Appendix A with the output local
-    gradient (A.28) ``delta_m = p_m^2 e_m``, (2.66) or (2.67), and hidden local
-    gradients (A.29).
-
-    Returns
-    -------
-    loss : float
-        The weighted loss (``inf`` if it overflows).
-    grad_w, grad_b : lists of ndarray
-        Gradients with respect to ``weights`` and ``biases``.
-    log_p2 : ndarray of shape (N, n)
-        The log weights used.
-    """
-    n = X.shape[0]
-    out, acts = _forward(weights, biases, X)
-    E = y[None, :] - out
-    if log_p2 is None:
-        log_p2 = _log_weights(E, weighting)
-    log_terms = log_p2 + log_e2(E)
-    loss = _safe_exp(math.log(0.5) + logsumexp(log_terms).item() - math.log(n))
-    delta = np.exp(log_p2) * E  # output local gradient (A.28)
-    G = (-delta / n)[:, :, None]  # dLoss / d(output), shape (N, n, 1)
-    n_layers = len(weights)
-    grad_w: list[np.ndarray] = [np.empty(0)] * n_layers
-    grad_b: list[np.ndarray] = [np.empty(0)] * n_layers
-    for layer in range(n_layers - 1, -1, -1):
-        A_prev = acts[layer - 1] if layer > 0 else X
-        grad_w[layer] = np.matmul(np.swapaxes(A_prev, -1, -2), G)
-        grad_b[layer] = G.sum(axis=1)
-        if layer > 0:
-            # hidden local gradient (A.29): back through W, times phi'(v)
-            G = np.matmul(G, weights[layer].transpose(0, 2, 1)) * A_prev * (1.0 - A_prev)
-    return loss, grad_w, grad_b, log_p2
-
-
-def _pack(weights: Sequence[np.ndarray], biases: Sequence[np.ndarray]) -> np.ndarray:
-    """Flatten the parameters network by network, layer by layer (C order)."""
-    n_networks = weights[0].shape[0]
-    parts = []
-    for m in range(n_networks):
-        for W, b in zip(weights, biases):
-            parts.append(W[m].ravel())
-            parts.append(b[m].ravel())
-    return np.concatenate(parts)
-
-
-def _unpack(
-    theta: np.ndarray, sizes: Sequence[int], n_networks: int
-) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Inverse of :func:`_pack`; ``sizes`` = (n_inputs, n_1, ..., 1)."""
-    weights = [np.empty((n_networks, a, b)) for a, b in zip(sizes[:-1], sizes[1:])]
-    biases = [np.empty((n_networks, b)) for b in sizes[1:]]
-    k = 0
-    for m in range(n_networks):
-        for W, b in zip(weights, biases):
-            size = W.shape[1] * W.shape[2]
-            W[m] = theta[k : k + size].reshape(W.shape[1:])
-            k += size
-            b[m] = theta[k : k + b.shape[1]]
-            k += b.shape[1]
-    return weights, biases
-
-
-def _casadi_step(
-    sizes: Sequence[int], n_networks: int, weighting: str, opts: dict | None = None
-) -> Any:
-    """CasADi function ``(theta, x, y, eta) -> theta_next``: one sequential update.
-
-    The update is (A.27) for every layer of every network, with the output
-    local gradient (A.28) weighted by (2.66) or (2.67) and the hidden local
-    gradients (A.29), using the parameter layout of :func:`_pack`.
-    """
-    import casadi as ca
-
-    n_params = n_networks * sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:]))
-    theta = ca.SX.sym("theta", n_params)
-    x = ca.SX.sym("x", sizes[0])
-    y = ca.SX.sym("y")
-    eta = ca.SX.sym("eta")
-
-    nets = []
-    k = 0
-    for _ in range(n_networks):
-        layers = []
-        for a, b in zip(sizes[:-1], sizes[1:]):
-            Wt = ca.reshape(theta[k : k + a * b], b, a)  # W^T, (n_out, n_in)
-            k += a * b
-            bias = theta[k : k + b]
-            k += b
-            layers.append((Wt, bias))
-        inputs = [x]
-        for Wt, bias in layers[:-1]:
-            inputs.append(1.0 / (1.0 + ca.exp(-(ca.mtimes(Wt, inputs[-1]) + bias))))
-        Wt, bias = layers[-1]
-        out = ca.mtimes(Wt, inputs[-1]) + bias
-        nets.append((layers, inputs, y - out))
-
-    L = [2.0 * ca.log(ca.fmax(ca.fabs(e), ABS_E_FLOOR)) for _, _, e in nets]
-    total = sum(L[1:], L[0])
-    logw = [total - l_m for l_m in L]
-    if weighting == "normalized":
-        big = logw[0]
-        for v in logw[1:]:
-            big = ca.fmax(big, v)
-        lse = big + ca.log(sum((ca.exp(v - big) for v in logw[1:]), ca.exp(logw[0] - big)))
-        logw = [v - lse for v in logw]
-    else:
-        logw = [ca.fmin(v, _LOG_W_CAP) for v in logw]
-
-    new = []
-    for (layers, inputs, e), lw in zip(nets, logw):
-        delta = ca.exp(lw) * e  # (A.28)
-        updates = []
-        for layer in range(len(layers) - 1, -1, -1):
-            Wt, bias = layers[layer]
-            a_in = inputs[layer]
-            updates.append((Wt + eta * ca.mtimes(delta, a_in.T), bias + eta * delta))  # (A.27)
-            if layer > 0:
-                delta = ca.mtimes(Wt.T, delta) * a_in * (1.0 - a_in)  # (A.29)
-        for Wt_new, b_new in reversed(updates):
-            new.append(ca.vec(Wt_new))
-            new.append(b_new)
-    return ca.Function("wbp_step", [theta, x, y, eta], [ca.vertcat(*new)], opts or {})
-
-
-class _Monitor:
-    """Early stopping on held-out training samples (inactive when ``val`` is None).
-
-    After every epoch :meth:`stop` evaluates the weighted loss (2.64) on the
-    held-out samples, remembers the weights of its best value, and asks to
-    stop once ``patience`` epochs have passed without the loss falling below
-    ``(1 - tol)`` times the best.  :meth:`final` returns the best weights (the
-    last ones when inactive).
-    """
-
-    def __init__(
-        self, val: tuple[np.ndarray, np.ndarray] | None, weighting: str, patience: int, tol: float
-    ) -> None:
-        self.val, self.weighting, self.patience, self.tol = val, weighting, patience, tol
-        self.curve: list[float] = []
-        self.best_loss = math.inf
-        self.best_epoch = 0
-        self.best_params: tuple[list[np.ndarray], list[np.ndarray]] | None = None
-        self._since_reset = 0
-        self._reset_level = math.inf
-
-    def stop(self, weights: list[np.ndarray], biases: list[np.ndarray], epoch: int) -> bool:
-        if self.val is None:
-            return False
-        loss = _weighted_loss(weights, biases, self.val[0], self.val[1], self.weighting)
-        self.curve.append(loss)
-        if loss < self.best_loss:
-            self.best_loss, self.best_epoch = loss, epoch
-            self.best_params = ([W.copy() for W in weights], [b.copy() for b in biases])
-        if loss < (1.0 - self.tol) * self._reset_level:
-            self._reset_level = loss
-            self._since_reset = 0
-        else:
-            self._since_reset += 1
-        return self._since_reset >= self.patience
-
-    def final(
-        self, weights: list[np.ndarray], biases: list[np.ndarray]
-    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        if self.best_params is None:
-            return weights, biases
-        return self.best_params
 
 
 # --------------------------------------------------------------------------
@@ -614,8 +366,8 @@ class MultipleMLP(BaseEstimator):
             val = (Xs[perm[:n_val]], ys[perm[:n_val]])
             Xs, ys = Xs[perm[n_val:]], ys[perm[n_val:]]
 
-        step = self._sequential_step(sizes, n_networks) if self.mode == "sequential" else None
-        runs: list[tuple[tuple, _Monitor]] = []
+        step = sequential_step(sizes, n_networks, self.weighting, self.jit) if self.mode == "sequential" else None
+        runs: list[tuple[tuple, Monitor]] = []
         scores: list[float] = []
         for _ in range(int(self.n_init)):
             weights, biases = [], []
@@ -623,12 +375,12 @@ class MultipleMLP(BaseEstimator):
                 limit = math.sqrt(6.0 / (a + b))
                 weights.append(rng.uniform(-limit, limit, size=(n_networks, a, b)))
                 biases.append(rng.uniform(-limit, limit, size=(n_networks, b)))
-            monitor = _Monitor(val, self.weighting, int(self.n_iter_no_change), float(self.tol))
+            monitor = Monitor(val, self.weighting, int(self.n_iter_no_change), float(self.tol))
             if step is None:
-                result = self._train_batch(weights, biases, Xs, ys, rates, monitor)
+                result = train_batch(weights, biases, Xs, ys, rates, self.weighting, monitor)
             else:
-                result = self._train_sequential(
-                    weights, biases, Xs, ys, rates, sizes, n_networks, rng, step, monitor
+                result = train_sequential(
+                    weights, biases, Xs, ys, rates, sizes, n_networks, rng, step, self.weighting, monitor
                 )
             score = monitor.best_loss if val is not None else (result[2][-1] if result[2] else math.inf)
             scores.append(score)
@@ -675,97 +427,6 @@ class MultipleMLP(BaseEstimator):
         )
         return self
 
-    def _train_batch(
-        self,
-        weights: list[np.ndarray],
-        biases: list[np.ndarray],
-        Xs: np.ndarray,
-        ys: np.ndarray,
-        rates: np.ndarray,
-        monitor: _Monitor,
-    ) -> tuple[list[np.ndarray], list[np.ndarray], list[float], bool]:
-        """Full-batch gradient descent on the mean weighted loss."""
-        losses: list[float] = []
-        log_every = max(1, len(rates) // 10)
-        with np.errstate(over="ignore", invalid="ignore"):
-            for k, eta in enumerate(rates):
-                loss, gw, gb, _ = _weighted_loss_grad(weights, biases, Xs, ys, self.weighting)
-                if not math.isfinite(loss):
-                    return (*monitor.final(weights, biases), losses, True)
-                new_w = [W - eta * g for W, g in zip(weights, gw)]
-                new_b = [b - eta * g for b, g in zip(biases, gb)]
-                if not all(np.all(np.isfinite(a)) for a in (*new_w, *new_b)):
-                    losses.append(loss)
-                    return (*monitor.final(weights, biases), losses, True)
-                weights, biases = new_w, new_b
-                losses.append(loss)
-                if (k + 1) % log_every == 0:
-                    logger.debug("epoch %d: weighted loss %.6g", k + 1, loss)
-                if monitor.stop(weights, biases, k + 1):
-                    break
-        return (*monitor.final(weights, biases), losses, False)
-
-    def _sequential_step(self, sizes: tuple[int, ...], n_networks: int) -> Any:
-        """The CasADi per-sample update, JIT-compiled if ``jit`` (see :func:`_casadi_step`)."""
-        if self.jit:
-            # Generated C and shared objects go to a private temporary folder
-            # (CasADi's default is the working directory), removed with it once
-            # the compiled step is loaded (a loaded shared object needs no file).
-            with tempfile.TemporaryDirectory(prefix="pwaopt-jit-") as jit_dir:
-                jit_opts = {
-                    "jit": True, "compiler": "shell", "jit_name": "mlp_step", "jit_temp_suffix": True,
-                    "jit_cleanup": False, "jit_options": {"flags": ["-O2"], "directory": jit_dir + os.sep},
-                }
-                try:
-                    return _casadi_step(sizes, n_networks, self.weighting, jit_opts)
-                except RuntimeError as exc:  # no C compiler
-                    warnings.warn(
-                        f"CasADi JIT compilation failed ({exc}); using the virtual machine",
-                        UserWarning,
-                        stacklevel=4,
-                    )
-        return _casadi_step(sizes, n_networks, self.weighting)
-
-    def _train_sequential(
-        self,
-        weights: list[np.ndarray],
-        biases: list[np.ndarray],
-        Xs: np.ndarray,
-        ys: np.ndarray,
-        rates: np.ndarray,
-        sizes: tuple[int, ...],
-        n_networks: int,
-        rng: np.random.Generator,
-        step: Any,
-        monitor: _Monitor,
-    ) -> tuple[list[np.ndarray], list[np.ndarray], list[float], bool]:
-        """Per-sample updates, shuffled every epoch, folded by CasADi."""
-        n = Xs.shape[0]
-        epoch_fn = step.fold(n)
-        theta = _pack(weights, biases)
-        losses: list[float] = []
-        log_every = max(1, len(rates) // 10)
-        XT = np.ascontiguousarray(Xs.T)
-        with np.errstate(over="ignore", invalid="ignore"):
-            for k, eta in enumerate(rates):
-                order = rng.permutation(n)
-                new_theta = np.asarray(
-                    epoch_fn(theta, XT[:, order], ys[None, order], np.full((1, n), eta))
-                ).ravel()
-                if not np.all(np.isfinite(new_theta)):
-                    return (*monitor.final(*_unpack(theta, sizes, n_networks)), losses, True)
-                w, b = _unpack(new_theta, sizes, n_networks)
-                loss = _weighted_loss(w, b, Xs, ys, self.weighting)
-                if not math.isfinite(loss):
-                    return (*monitor.final(*_unpack(theta, sizes, n_networks)), losses, True)
-                theta = new_theta
-                losses.append(loss)
-                if (k + 1) % log_every == 0:
-                    logger.debug("epoch %d: weighted loss %.6g", k + 1, loss)
-                if monitor.stop(w, b, k + 1):
-                    break
-        return (*monitor.final(*_unpack(theta, sizes, n_networks)), losses, False)
-
     # ------------------------------------------------------------- prediction
 
     def predict(self, X: Any) -> np.ndarray:
@@ -782,7 +443,7 @@ class MultipleMLP(BaseEstimator):
         """
         self._check_fitted()
         X = self._check_X(X)
-        out, _ = _forward(self.weights_, self.biases_, (X - self.x_mean_) / self.x_scale_)
+        out, _ = forward(self.weights_, self.biases_, (X - self.x_mean_) / self.x_scale_)
         return out.T * self.y_scale_ + self.y_mean_
 
     def predict_network(self, X: Any, m: int) -> np.ndarray:
@@ -842,7 +503,7 @@ class MultipleMLP(BaseEstimator):
         """
         L = log_e2(self._errors(X, y)).sum(axis=1)
         log_j = math.log(0.5) + logsumexp(L).item()
-        return log_j if log else _safe_exp(log_j)
+        return log_j if log else safe_exp(log_j)
 
     def to_casadi(self, name: str = "multiple_mlp") -> Any:
         """The N networks as a CasADi function ``x -> y_hat`` for control code.
