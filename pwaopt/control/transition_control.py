@@ -57,7 +57,9 @@ import numpy as np
 from pwaopt._validation import as_array, as_generator, check_int, check_real
 from pwaopt.exceptions import DataError
 from pwaopt.metrics import match_models
-from pwaopt.transition.linear import TransitionModel, _numeric_system, transition_models
+from pwaopt.transition.linear import transition_models
+from pwaopt.transition.model import TransitionModel
+from pwaopt.transition.simulate import numeric_system
 
 __all__ = [
     "NpModelMatch",
@@ -401,7 +403,7 @@ def simulate_transition_control(
     if models is None:
         models = transition_models(As, Bs, C)
     ctrl = TransitionController(models, use_transitions=use_transitions)
-    A, B, Cs, per_mode = _numeric_system(As, Bs, C)
+    A, B, Cs, per_mode = numeric_system(As, Bs, C)
     if per_mode:
         raise DataError("C must be one output matrix common to the subsystems, (5.32)")
     n, q, r = A[0].shape[0], B[0].shape[1], Cs[0].shape[0]

@@ -1,7 +1,9 @@
 """N^p input-output transition models of switched state-space systems (thesis chapter 5).
 
+* :mod:`~.model`: :class:`TransitionModel`, one model (5.39).
 * :mod:`~.linear`: the exact models (5.39) of a switched linear system, numeric
-  or symbolic (CasADi SX), their check and the switched simulation.
+  or symbolic (CasADi SX).
+* :mod:`~.simulate`: the switched simulation and the check of the models against it.
 * :mod:`~.nonlinear`: local models of switched nonlinear systems by
   linearisation at the origin (section 5.6) and their simulation.
 
@@ -10,13 +12,11 @@ Control with these models (section 5.4) is :mod:`pwaopt.control.transition_contr
 
 from pwaopt.transition.linear import (
     DEFAULT_TOL,
-    TransitionModel,
     observability_matrix,
-    simulate_switched,
     symbolic_observable_canonical,
     transition_models,
-    verify_transition_models,
 )
+from pwaopt.transition.model import TransitionModel
 from pwaopt.transition.nonlinear import (
     NonlinearTransitionModel,
     linearize_switched,
@@ -24,6 +24,7 @@ from pwaopt.transition.nonlinear import (
     nonlinear_transition_models,
     simulate_switched_nonlinear,
 )
+from pwaopt.transition.simulate import simulate_switched, verify_transition_models
 
 __all__ = [
     "DEFAULT_TOL",

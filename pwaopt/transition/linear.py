@@ -45,226 +45,28 @@ The same derivation code runs on CasADi ``DM`` (numeric coefficients) and
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import as_array, as_signal, check_int, check_limit, check_real
+from pwaopt._validation import as_array, check_int, check_limit, check_real
 from pwaopt.exceptions import DataError, UnobservableError
 from pwaopt.limits import MAX_SEQUENCES
+from pwaopt.transition.model import Matrix, TransitionModel, is_casadi
 
 __all__ = [
-    "TransitionModel",
+    "DEFAULT_TOL",
     "observability_matrix",
-    "simulate_switched",
+    "parse_system",
     "symbolic_observable_canonical",
     "transition_models",
-    "verify_transition_models",
 ]
-
-Matrix = Union[np.ndarray, ca.SX]
 
 #: Default relative tolerance of the rank test of Assumption 5.1.
 DEFAULT_TOL = 1e-10
-
-
-# ---------------------------------------------------------------------------
-# Result type
-# ---------------------------------------------------------------------------
-
-
-def _is_casadi(value: Any) -> bool:
-    return isinstance(value, (ca.SX, ca.DM, ca.MX))
-
-
-def _coefficient(value: Any, name: str, symbolic: bool) -> Matrix:
-    """Return a read-only 2-D float array, or an SX matrix when ``symbolic``."""
-    if isinstance(value, ca.MX):
-        raise TypeError(f"{name} must be numeric or casadi.SX, got casadi.MX")
-    if symbolic:
-        return ca.SX(value) if not isinstance(value, ca.SX) else value
-    arr = as_array(np.array(value) if isinstance(value, ca.DM) else value, name, ndim=2)
-    arr.setflags(write=False)
-    return arr
-
-
-@dataclass(frozen=True)
-class TransitionModel:
-    """One input-output model (5.39) of a switched linear system.
-
-    .. math::
-
-        y(t+p) = \\sum_{i=0}^{p-1} \\alpha_i y(t+i) + \\sum_{i=0}^{p-1} \\beta_i u(t+i)
-
-    Parameters
-    ----------
-    sequence : tuple of int
-        Switching sequence ``(sigma(t), ..., sigma(t+p-1))``, modes numbered from
-        0. With one output matrix per subsystem it also holds ``sigma(t+p)``.
-    alpha : list of p arrays, each (r, r)
-        Coefficients of ``y(t), ..., y(t+p-1)``.
-    beta : list of p arrays, each (r, q)
-        Coefficients of ``u(t), ..., u(t+p-1)``.
-
-    Notes
-    -----
-    Numeric coefficients are stored as read-only float arrays. Symbolic ones
-    (from ``transition_models(..., symbolic=True)``) are ``casadi.SX``
-    matrices; :meth:`numeric` substitutes values for their symbols.
-    """
-
-    sequence: tuple[int, ...]
-    alpha: list
-    beta: list
-
-    def __post_init__(self) -> None:
-        seq = self.sequence
-        if isinstance(seq, (str, bytes)) or not isinstance(seq, Sequence):
-            raise TypeError(f"sequence must be a tuple of mode indices, got {type(seq).__name__}")
-        seq = tuple(check_int(s, "sequence entry", minimum=0) for s in seq)
-        alpha, beta = list(self.alpha), list(self.beta)
-        p = len(alpha)
-        if p < 1 or len(beta) != p:
-            raise DataError(
-                f"alpha and beta must hold the same number p >= 1 of matrices, "
-                f"got {len(alpha)} and {len(beta)}"
-            )
-        if len(seq) not in (p, p + 1):
-            raise DataError(f"sequence must have p={p} (or p+1) entries, got {len(seq)}")
-        symbolic = any(isinstance(m, ca.SX) for m in alpha + beta)
-        alpha = [_coefficient(a, f"alpha[{i}]", symbolic) for i, a in enumerate(alpha)]
-        beta = [_coefficient(b, f"beta[{i}]", symbolic) for i, b in enumerate(beta)]
-        r = alpha[0].shape[0]
-        q = beta[0].shape[1]
-        for i, a in enumerate(alpha):
-            if tuple(a.shape) != (r, r):
-                raise DataError(f"alpha[{i}] must have shape ({r}, {r}), got {tuple(a.shape)}")
-        for i, b in enumerate(beta):
-            if tuple(b.shape) != (r, q):
-                raise DataError(f"beta[{i}] must have shape ({r}, {q}), got {tuple(b.shape)}")
-        object.__setattr__(self, "sequence", seq)
-        object.__setattr__(self, "alpha", alpha)
-        object.__setattr__(self, "beta", beta)
-
-    # -- sizes --------------------------------------------------------------
-    @property
-    def order(self) -> int:
-        """Number ``p`` of past outputs and inputs (the state dimension)."""
-        return len(self.alpha)
-
-    @property
-    def n_outputs(self) -> int:
-        """Number ``r`` of outputs."""
-        return int(self.alpha[0].shape[0])
-
-    @property
-    def n_inputs(self) -> int:
-        """Number ``q`` of inputs."""
-        return int(self.beta[0].shape[1])
-
-    @property
-    def is_symbolic(self) -> bool:
-        """Whether the coefficients are ``casadi.SX`` expressions."""
-        return isinstance(self.alpha[0], ca.SX)
-
-    # -- use ----------------------------------------------------------------
-    def _window(self, value: Any, name: str, width: int) -> np.ndarray:
-        arr = as_array(value, name, ndim=(1, 2))
-        if arr.ndim == 1 and width == 1:
-            arr = arr.reshape(-1, 1)
-        if arr.shape != (self.order, width):
-            raise DataError(
-                f"{name} must have shape ({self.order}, {width})"
-                f"{' or (' + str(self.order) + ',)' if width == 1 else ''}, got {arr.shape}"
-            )
-        return arr
-
-    def predict(self, Y: Any, U: Any) -> Any:
-        """Predict ``y(t+p)`` with (5.39).
-
-        Parameters
-        ----------
-        Y : array_like, shape (p, r)
-            Outputs ``y(t), ..., y(t+p-1)`` (shape ``(p,)`` allowed when r = 1).
-        U : array_like, shape (p, q)
-            Inputs ``u(t), ..., u(t+p-1)`` (shape ``(p,)`` allowed when q = 1).
-
-        Returns
-        -------
-        numpy.ndarray, shape (r,)
-            ``y(t+p)``. For a symbolic model, a ``casadi.SX`` column of length r
-            (``Y`` and ``U`` may then be ``casadi.SX`` too).
-        """
-        if self.is_symbolic:
-            Ys, Us = ca.SX(Y), ca.SX(U)
-            if Ys.shape == (self.order * self.n_outputs, 1) and self.n_outputs == 1:
-                Ys = Ys.reshape((self.order, 1))
-            if Us.shape == (self.order * self.n_inputs, 1) and self.n_inputs == 1:
-                Us = Us.reshape((self.order, 1))
-            if Ys.shape != (self.order, self.n_outputs) or Us.shape != (self.order, self.n_inputs):
-                raise DataError(
-                    f"Y must be ({self.order}, {self.n_outputs}) and U ({self.order}, "
-                    f"{self.n_inputs}), got {Ys.shape} and {Us.shape}"
-                )
-            out = ca.SX.zeros(self.n_outputs, 1)
-            for i in range(self.order):
-                out += ca.mtimes(self.alpha[i], Ys[i, :].T) + ca.mtimes(self.beta[i], Us[i, :].T)
-            return out
-        Yw = self._window(Y, "Y", self.n_outputs)
-        Uw = self._window(U, "U", self.n_inputs)
-        out = np.zeros(self.n_outputs)
-        for i in range(self.order):
-            out += self.alpha[i] @ Yw[i] + self.beta[i] @ Uw[i]
-        return out
-
-    def arx_coefficients(self) -> np.ndarray:
-        """Coefficients in the regressor order of :mod:`pwaopt.regressors`.
-
-        Returns
-        -------
-        numpy.ndarray, shape (r, p*r + p*q)
-            ``[alpha_{p-1}, ..., alpha_0, beta_{p-1}, ..., beta_0]``, i.e. the
-            coefficients of ``x(t+p-1) = [y(t+p-1), ..., y(t), u(t+p-1), ..., u(t)]``
-            (``na = nb = p``) that predicts ``y(t+p)``.
-        """
-        if self.is_symbolic:
-            raise TypeError("arx_coefficients needs a numeric model; call numeric() first")
-        return np.hstack(list(reversed(self.alpha)) + list(reversed(self.beta)))
-
-    def numeric(self, values: Mapping[Any, float]) -> TransitionModel:
-        """Substitute values for the symbols of a symbolic model.
-
-        Parameters
-        ----------
-        values : mapping
-            Keys are ``casadi.SX`` symbols or their names (e.g. ``"a11"``);
-            values are floats. Every symbol must be given.
-
-        Returns
-        -------
-        TransitionModel
-            The same model with numeric coefficients.
-        """
-        if not self.is_symbolic:
-            return self
-        names = {}
-        for key, val in values.items():
-            nm = key.name() if isinstance(key, ca.SX) else str(key)
-            names[nm] = check_real(val, f"values[{nm!r}]")
-        mats = self.alpha + self.beta
-        syms = ca.symvar(ca.vertcat(*[ca.vec(m) for m in mats]))
-        missing = [s.name() for s in syms if s.name() not in names]
-        if missing:
-            raise DataError(f"values misses symbol(s) {', '.join(missing)}")
-        fun = ca.Function("coeffs", [ca.vertcat(*syms)] if syms else [ca.SX(0, 1)], mats)
-        out = fun(ca.DM([names[s.name()] for s in syms]) if syms else ca.DM(0, 1))
-        out = out if isinstance(out, (list, tuple)) else [out]
-        arrs = [np.array(o) for o in out]
-        p = self.order
-        return TransitionModel(self.sequence, arrs[:p], arrs[p:])
 
 
 # ---------------------------------------------------------------------------
@@ -306,7 +108,7 @@ class _System:
 def _is_statespace(obj: Any) -> bool:
     return (
         not isinstance(obj, np.ndarray)
-        and not _is_casadi(obj)
+        and not is_casadi(obj)
         and all(hasattr(obj, k) for k in ("A", "B", "C"))
     )
 
@@ -345,7 +147,7 @@ def _as_matrix_list(value: Any, name: str, role: str) -> list:
         items = list(value)
     elif isinstance(value, (list, tuple)):
         items = list(value)
-        if role == "A" and items and not any(_is_casadi(v) or np.ndim(v) == 2 for v in items):
+        if role == "A" and items and not any(is_casadi(v) or np.ndim(v) == 2 for v in items):
             raise DataError(
                 f"{name} must be a sequence of N square matrices, got something of shape "
                 f"{np.shape(value)}; wrap a single matrix in a list"
@@ -362,7 +164,7 @@ def _is_per_mode_C(C: Any) -> bool:
     if isinstance(C, np.ndarray):
         return C.ndim == 3
     if isinstance(C, (list, tuple)):
-        if any(_is_casadi(c) for c in C):
+        if any(is_casadi(c) for c in C):
             return True
         try:
             return np.ndim(np.asarray(C, dtype=float)) == 3
@@ -384,7 +186,7 @@ def _to_casadi(m: Matrix, name: str, symbolic: bool) -> Any:
     return ca.SX(m) if symbolic else ca.DM(m)
 
 
-def _parse_system(As: Any, Bs: Any, C: Any, symbolic: bool) -> _System:
+def parse_system(As: Any, Bs: Any, C: Any, symbolic: bool) -> _System:
     """Check and convert ``As``, ``Bs``, ``C`` (or a list of state-space objects)."""
     if isinstance(As, (list, tuple)) and As and all(_is_statespace(s) for s in As):
         if Bs is not None:
@@ -630,7 +432,7 @@ def transition_models(
         raise TypeError(f"symbolic must be a bool, got {type(symbolic).__name__}")
     tol = check_real(tol, "tol", minimum=0.0)
     max_sequences = check_int(max_sequences, "max_sequences", minimum=1)
-    sys = _parse_system(As, Bs, C, symbolic)
+    sys = parse_system(As, Bs, C, symbolic)
     length = sys.n_states + (1 if sys.per_mode_output else 0)
     check_limit(sys.n_modes**length, max_sequences,
                 f"{sys.n_modes} modes and switching sequences of length {length} give {sys.n_modes}**{length} "
@@ -662,7 +464,7 @@ def observability_matrix(As: Any, C: Any, sequence: Sequence[int]) -> np.ndarray
     A_list = _as_matrix_list(As, "As", "A")
     n = int(A_list[0].shape[0])
     Bs = [np.zeros((n, 1)) for _ in A_list]
-    sys = _parse_system(A_list, Bs, C, False)
+    sys = parse_system(A_list, Bs, C, False)
     seq = tuple(check_int(s, "sequence entry", minimum=0) for s in sequence)
     if len(seq) < max(n - 1, 0) or any(s >= sys.n_modes for s in seq):
         raise DataError(
@@ -730,143 +532,3 @@ def symbolic_observable_canonical(
     C = ca.SX.zeros(1, p)
     C[0, 0] = 1
     return As, Bs, C, symbols
-
-
-# ---------------------------------------------------------------------------
-# Verification by simulation
-# ---------------------------------------------------------------------------
-
-
-def _numeric_system(As: Any, Bs: Any, C: Any) -> tuple[list, list, list, bool]:
-    sys = _parse_system(As, Bs, C, False)
-    A = [np.array(m, dtype=float) for m in sys.As]
-    B = [np.array(m, dtype=float) for m in sys.Bs]
-    Cs = [np.array(m, dtype=float) for m in sys.Cs]
-    return A, B, Cs, sys.per_mode_output
-
-
-def _simulate(A: list, B: list, Cs: list, per_mode: bool, u: np.ndarray, sigma: np.ndarray,
-              x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    T = u.shape[0]
-    x = np.empty((T + 1, A[0].shape[0]))
-    y = np.empty((T, Cs[0].shape[0]))
-    x[0] = x0
-    for t in range(T):
-        s = int(sigma[t])
-        y[t] = (Cs[s] if per_mode else Cs[0]) @ x[t]
-        x[t + 1] = A[s] @ x[t] + B[s] @ u[t]
-    return y, x
-
-
-def simulate_switched(
-    As: Any,
-    Bs: Any,
-    C: Any,
-    u: Any,
-    sigma: Any,
-    x0: Any = None,
-    *,
-    return_state: bool = False,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-    """Simulate the switched linear system (5.31)-(5.32).
-
-    ``y(t) = C xi(t)`` (or ``C_{sigma(t)} xi(t)``) and
-    ``xi(t+1) = A_{sigma(t)} xi(t) + B_{sigma(t)} u(t)`` for t = 0..T-1.
-
-    Parameters
-    ----------
-    As, Bs, C
-        As for :func:`transition_models` (numeric).
-    u : array_like, shape (T,) or (T, q)
-        Inputs.
-    sigma : array_like of int, shape (T,)
-        Active mode at each time, numbered from 0.
-    x0 : array_like, shape (p,), optional
-        Initial state; zero by default.
-    return_state : bool, default False
-        Also return the states.
-
-    Returns
-    -------
-    y : numpy.ndarray, shape (T, r)
-        Outputs on the time axis of ``u`` (``y[0]`` from ``x0``).
-    x : numpy.ndarray, shape (T + 1, p)
-        States ``xi(0), ..., xi(T)``, only if ``return_state``.
-    """
-    A, B, Cs, per_mode = _numeric_system(As, Bs, C)
-    n, q = A[0].shape[0], B[0].shape[1]
-    uu = as_signal(u, "u")
-    if uu.shape[1] != q:
-        raise DataError(f"u must have shape (T, {q}) to match Bs, got {np.shape(u)}")
-    sig = as_array(sigma, "sigma", ndim=1)
-    if sig.shape[0] != uu.shape[0]:
-        raise DataError(f"sigma must have shape ({uu.shape[0]},) like u, got {sig.shape}")
-    if np.any(sig != np.round(sig)) or np.any(sig < 0) or np.any(sig >= len(A)):
-        raise DataError(f"sigma must hold integer modes in 0..{len(A) - 1}")
-    x_init = np.zeros(n) if x0 is None else as_array(x0, "x0", ndim=1)
-    if x_init.shape != (n,):
-        raise DataError(f"x0 must have shape ({n},), got {x_init.shape}")
-    y, x = _simulate(A, B, Cs, per_mode, uu, sig.astype(int), x_init)
-    return (y, x) if return_state else y
-
-
-def verify_transition_models(
-    models: Mapping[tuple[int, ...], TransitionModel],
-    As: Any,
-    Bs: Any,
-    C: Any,
-    *,
-    n_trials: int = 10,
-    random_state: Any = None,
-) -> float:
-    """Largest relative prediction error of transition models on simulated data.
-
-    For every model and each of ``n_trials`` trials, a random initial state and
-    random inputs (standard normal) are simulated with the model's switching
-    sequence, and (5.39) predicts ``y(t+p)`` from the window ``y(t..t+p-1)``,
-    ``u(t..t+p-1)``.
-
-    Parameters
-    ----------
-    models : mapping
-        Output of :func:`transition_models` (numeric).
-    As, Bs, C
-        The switched system, as for :func:`transition_models`.
-    n_trials : int, default 10
-        Random windows per switching sequence.
-    random_state : None, int or numpy.random.Generator
-        Seed of the random windows.
-
-    Returns
-    -------
-    float
-        ``max |y_hat(t+p) - y(t+p)|_inf / max(|y(t..t+p)|_inf)`` over all
-        sequences and trials.
-    """
-    n_trials = check_int(n_trials, "n_trials", minimum=1)
-    A, B, Cs, per_mode = _numeric_system(As, Bs, C)
-    N, n, q = len(A), A[0].shape[0], B[0].shape[1]
-    rng = np.random.default_rng(random_state)
-    if not models:
-        raise DataError("models is empty")
-    worst = 0.0
-    for key, model in models.items():
-        if not isinstance(model, TransitionModel):
-            raise TypeError(f"models[{key}] must be a TransitionModel, got {type(model).__name__}")
-        if model.is_symbolic:
-            raise TypeError(f"models[{key}] is symbolic; substitute values with numeric() first")
-        seq = tuple(model.sequence)
-        if model.order != n or any(s >= N for s in seq):
-            raise DataError(
-                f"models[{key}] (order {model.order}, sequence {seq}) does not fit a system "
-                f"of order {n} with {N} modes"
-            )
-        sigma = np.array(seq + (seq[-1],) * (n + 1 - len(seq)), dtype=int)
-        for _ in range(n_trials):
-            x0 = rng.standard_normal(n)
-            u = rng.standard_normal((n + 1, q))
-            y, _x = _simulate(A, B, Cs, per_mode, u, sigma, x0)
-            y_hat = model.predict(y[:n], u[:n])
-            scale = max(float(np.max(np.abs(y))), np.finfo(float).tiny)
-            worst = max(worst, float(np.max(np.abs(y_hat - y[n]))) / scale)
-    return worst

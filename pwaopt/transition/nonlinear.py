@@ -40,7 +40,8 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, SolverError
-from pwaopt.transition.linear import DEFAULT_TOL, TransitionModel, transition_models
+from pwaopt.transition.linear import DEFAULT_TOL, transition_models
+from pwaopt.transition.model import TransitionModel
 
 __all__ = [
     "NonlinearTransitionModel",
