@@ -96,7 +96,8 @@ def _probe_folder(folder: Path, label: str, target: Path) -> None:
         raise OutputPathError(f"{label} {target}: {folder} is not a folder")
     mode = folder.stat().st_mode
     if not mode & 0o222:
-        raise OutputPathError(f"{label} {target}: the folder {folder} is read-only ({stat.filemode(mode)})")
+        raise OutputPathError(f"{label} {target}: the folder {folder} is read-only ({stat.filemode(mode)}): "
+                              "write the output elsewhere")
     probe = folder / f".pwaopt-probe-{secrets.token_hex(6)}"
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
