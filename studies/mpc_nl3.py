@@ -20,11 +20,11 @@ from pwaopt import signals
 @study("mpc-nl3", title="Predictive control of NL3 on its PWARX model (N = 4, |u| <= 2, |du| <= 0.4): "
                         "horizons, solvers, oracle NMPC")
 def run(ctx: StudyContext) -> StudyResult:
-    """Tracking error variance and ms/step per horizon and solver (quick: H = 5, three solvers, 40 steps)."""
-    T = 40 if ctx.quick else 200
+    """Tracking error variance and ms/step per horizon and solver (quick: H = 5, two solvers, 30 steps)."""
+    T = 30 if ctx.quick else 200
     ref = signals.reference_4_27(T)
     rows, summary, runs = tracking_study(ctx, "nl3", reference=ref, horizons=(2, 5, 10), quick_horizons=(5,),
-                                         quick_solvers=("enumerate", "fatrop", "sqp"))
+                                         quick_solvers=("enumerate", "fatrop"))
     verdicts, notes = tracking_verdicts(summary, 5)
     notes.append("Solvers: enumerate, miqp (Bonmin), the NLPs: quadratic cost; milp (HiGHS): 1-norm cost. "
                  f"miqp only up to H = 5. {load_note()}")
