@@ -28,9 +28,8 @@ __version__ = "0.1.0"
 #: module -> the public names it gives ``pwaopt``
 _PUBLIC: dict[str, tuple[str, ...]] = {
     "pwaopt.control": (
-        "PID", "ClosedLoopResult", "NpModelMatch", "NpModelSetup", "OneStepAhead",
-        "TransitionControlResult", "TransitionController", "closed_loop", "np_model_setup",
-        "simulate_transition_control", "tune_pid",
+        "PID", "ClosedLoopResult", "OneStepAhead", "TransitionControlResult", "TransitionController",
+        "closed_loop", "simulate_transition_control", "tune_pid",
     ),
     "pwaopt.datasets": ("CascadedTanks", "load_cascaded_tanks"),
     "pwaopt.identification": (
@@ -46,8 +45,9 @@ _PUBLIC: dict[str, tuple[str, ...]] = {
     ),
     "pwaopt.regressors": ("add_constant", "arx_regressors"),
     "pwaopt.transition": (
-        "NonlinearTransitionModel", "TransitionModel", "linearize_switched", "local_transition_models",
-        "nonlinear_transition_models", "observability_matrix", "simulate_switched",
+        "NonlinearTransitionModel", "NpModelMatch", "NpModelSetup", "TransitionModel", "linearize_switched",
+        "local_transition_models", "nonlinear_transition_models", "np_model_setup", "observability_matrix",
+        "simulate_switched",
         "simulate_switched_nonlinear", "symbolic_observable_canonical", "transition_models",
         "verify_transition_models",
     ),

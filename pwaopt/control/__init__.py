@@ -25,11 +25,8 @@ from pwaopt.control.laws import (
 )
 from pwaopt.control.pid import PID, tune_pid
 from pwaopt.control.transition_control import (
-    NpModelMatch,
-    NpModelSetup,
     TransitionControlResult,
     TransitionController,
-    np_model_setup,
     simulate_transition_control,
 )
 
@@ -38,8 +35,6 @@ __all__ = [
     "DEFAULT_MARGIN",
     "FALLBACKS",
     "METHODS",
-    "NpModelMatch",
-    "NpModelSetup",
     "PID",
     "SOLVERS",
     "OneStepAhead",
@@ -47,7 +42,6 @@ __all__ = [
     "TransitionControlResult",
     "TransitionController",
     "closed_loop",
-    "np_model_setup",
     "one_step_ahead",
     "one_step_cost",
     "simulate_transition_control",

@@ -7,9 +7,12 @@
 * :mod:`~.nonlinear`: local models of switched nonlinear systems by
   linearisation at the origin (section 5.6) and their simulation.
 
-Control with these models (section 5.4) is :mod:`pwaopt.control.transition_control`.
+* :mod:`~.identification`: the N^p-model identification set-up (section 5.5.2).
+
+Control with these models (section 5.5.1) is :mod:`pwaopt.control.transition_control`.
 """
 
+from pwaopt.transition.identification import NpModelMatch, NpModelSetup, np_model_setup
 from pwaopt.transition.linear import (
     DEFAULT_TOL,
     observability_matrix,
@@ -29,10 +32,13 @@ from pwaopt.transition.simulate import simulate_switched, verify_transition_mode
 __all__ = [
     "DEFAULT_TOL",
     "NonlinearTransitionModel",
+    "NpModelMatch",
+    "NpModelSetup",
     "TransitionModel",
     "linearize_switched",
     "local_transition_models",
     "nonlinear_transition_models",
+    "np_model_setup",
     "observability_matrix",
     "simulate_switched",
     "simulate_switched_nonlinear",
