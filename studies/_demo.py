@@ -24,25 +24,28 @@ from matplotlib.figure import Figure
 import pwaopt as po
 from pwaopt.control.closed_loop import closed_loop
 from pwaopt.control import OneStepAhead
-from pwaopt.studies._framework import markdown_table
+from pwaopt.studies._framework import compare, markdown_table
 
 N_MODELS = 4
 N_TRAIN = 2000
 MLP_ITER = 300
 N_REF = 200
+#: Method I "very poor" against IV and V: a tracking-error variance larger by more than a factor of 2 (log10).
+TOL_POOR = float(np.log10(2.0))
 
 
 def _verdict(rows: list[dict]) -> str:
+    """Thesis section 4.4.2 (Method I tracks far worse than IV and V), decided on this one run."""
     var = {r["method"]: r["tracking error variance"] for r in rows}
     worse = max(var["IV"], var["V"])
-    if var["I"] > worse:
-        ratio = var["I"] / worse if worse > 0 else float("inf")
-        return (
-            f"\nMethod I (assumes the mode does not switch) has {ratio:.0f} times the error variance of the "
-            "worse of Methods IV (classifier inside the optimisation) and V (classifier without u(t)), "
-            "as in thesis section 4.4.2.\n"
-        )
-    return "\nUnlike thesis section 4.4.2, Method I did not track worse than Methods IV and V in this run.\n"
+    v = compare("I worse than IV and V", "Method I (assumes the mode does not switch) tracks far worse than the "
+                "worse of Methods IV and V (thesis section 4.4.2)", [np.log10(worse)], [np.log10(var["I"])],
+                better="lower", tolerance=TOL_POOR, labels=("IV/V", "I"),
+                how="log10 tracking-error variance of this one run; 'far worse': by more than a factor of 2")
+    ratio = var["I"] / worse if worse > 0 else float("inf")
+    return (f"\nMethod I has {ratio:.3g} times the error variance of the worse of Methods IV (classifier inside "
+            f"the optimisation) and V (classifier without u(t)). Thesis section 4.4.2, Method I far worse "
+            f"(a factor of 2 or more): {v.outcome} in this run (one seed).\n")
 
 
 def run_demo(out: Path | str, *, seed: int = 0) -> str:
