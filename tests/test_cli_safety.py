@@ -50,6 +50,10 @@ def snapshot(folder: Path) -> dict[str, str]:
             for p in sorted(folder.rglob("*")) if p.is_file() and not p.is_symlink()}
 
 
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def one_line_error(code: int, err: str, message: str) -> None:
     assert code == 2, err
     assert message in err, err
@@ -202,6 +206,24 @@ def test_a_full_disk_leaves_inputs_and_the_old_output_untouched(d, full_disk, co
            f"{old.name} is unchanged" in proc.stderr
     assert snapshot(d) == before and snapshot(full_disk) == before_full
     assert sorted(p.name for p in full_disk.iterdir()) == ["filler", old.name]
+
+
+def test_an_output_set_on_a_real_full_disk(full_disk, tmp_path):
+    from pwaopt.output import OutputSet
+
+    tmpfs = full_disk
+    data = tmp_path / "data.csv"
+    data.write_text("u,y\n1,2\n")
+    old = tmpfs / "m.json"
+    old.write_text('{"good": true}')
+    _fill(tmpfs)
+    sums = {p: _digest(p) for p in (data, old)}
+    with pytest.raises(OSError, match=f"could not write {old}: No space left on device"):
+        with OutputSet({"-o": old, "--log": tmpfs / "log.txt"}, {"DATA.csv": data}) as out:
+            out.stage_bytes("--log", b"")  # an empty file still fits
+            out.stage_bytes("-o", b"x" * 100_000)
+    assert {p: _digest(p) for p in (data, old)} == sums
+    assert sorted(p.name for p in tmpfs.iterdir()) == ["filler", "m.json"]  # nothing left behind
 
 
 def test_an_fsync_failure_in_process_is_reported_the_same_way(capsys, d, tmp_path, monkeypatch):

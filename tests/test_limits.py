@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 import pwaopt as po
-from pwaopt._validation import check_limit, check_samples_per_model, divergence_bound, first_divergence
+from pwaopt._validation import (
+    check_limit,
+    check_samples_per_model,
+    divergence_bound,
+    first_divergence,
+)
 from pwaopt.control.closed_loop import closed_loop
 from pwaopt.exceptions import DataError, DivergenceWarning, SizeLimitError
 from pwaopt.identification.switched_ls import memory_estimate

@@ -6,7 +6,6 @@ import errno
 import hashlib
 import os
 import stat
-import subprocess
 import uuid
 from pathlib import Path
 
@@ -21,29 +20,6 @@ from pwaopt.output import OutputSet, check_output, save_figure, write_bytes, wri
 
 def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-@pytest.fixture()
-def tmpfs(tmp_path):
-    """A 64 kB tmpfs filled to the last byte (a real full disk), or skip where mounting is not permitted."""
-    mnt = tmp_path / "full"
-    mnt.mkdir()
-    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)], capture_output=True)
-    if proc.returncode != 0:
-        pytest.skip("cannot mount a tmpfs here (needs privileges)")
-    try:
-        yield mnt
-    finally:
-        subprocess.run(["umount", str(mnt)], check=False)
-
-
-def fill(folder: Path) -> None:
-    with (folder / "filler").open("wb", buffering=0) as fh:
-        try:
-            while True:
-                fh.write(b"\0" * 4096)
-        except OSError as exc:
-            assert exc.errno == errno.ENOSPC
 
 
 # --------------------------------------------------------------------------- the path checks
@@ -202,21 +178,6 @@ def test_enospc_leaves_an_existing_file_untouched(tmp_path, monkeypatch, where):
     monkeypatch.undo()
     write_bytes(target, b"new content")  # and a later write works
     assert target.read_bytes() == b"new content"
-
-
-def test_a_real_full_disk(tmpfs, tmp_path):
-    data = tmp_path / "data.csv"
-    data.write_text("u,y\n1,2\n")
-    old = tmpfs / "m.json"
-    old.write_text('{"good": true}')
-    fill(tmpfs)
-    sums = {p: digest(p) for p in (data, old)}
-    with pytest.raises(OSError, match=f"could not write {old}: No space left on device"):
-        with OutputSet({"-o": old, "--log": tmpfs / "log.txt"}, {"DATA.csv": data}) as out:
-            out.stage_bytes("--log", b"")  # an empty file still fits
-            out.stage_bytes("-o", b"x" * 100_000)
-    assert {p: digest(p) for p in (data, old)} == sums
-    assert sorted(p.name for p in tmpfs.iterdir()) == ["filler", "m.json"]  # nothing left behind
 
 
 def test_outputset_is_all_or_nothing(tmp_path):
