@@ -8,19 +8,31 @@ import warnings
 import casadi as ca
 import numpy as np
 import pytest
-from threadpoolctl import threadpool_limits
 from sklearn.base import clone
+from threadpoolctl import threadpool_limits
 
 import pwaopt as po
 from pwaopt import classifiers
-from pwaopt.exceptions import ConvergenceWarning, DataError, ModelFileError, NotFittedError
-from pwaopt.pwarx import PWARX, SimulationDivergedWarning, regressor_layout
+from pwaopt.exceptions import (
+    ConvergenceWarning,
+    DataError,
+    DivergenceWarning,
+    ModelFileError,
+    NotFittedError,
+)
+from pwaopt.pwarx import PWARX, regressor_layout
 from pwaopt.pwarx.model_file import checksum
 from pwaopt.signals import input_3_23
 
-
 #: A shorter MLP training than the default (2000 lbfgs iterations) keeps the tests fast.
 FAST_MLP = {"max_iter": 300}
+#: The thesis's pipeline (pwaopt 0.1's defaults): MLP partition, two steps only.
+THESIS = {"classifier": "mlp", "refinement": "none"}
+#: Table 3.6, nonlinear system 2, N = 4: one-step Fit (%) of Classifier I and Classifier II.
+TABLE_3_6_N4 = {"standard": 85.9, "modified": 85.3}
+#: How close (Fit points) a reproduction must come to a thesis number (the spread over seeds
+#: of the table-3-6 study is of this size).
+THESIS_TOL = 3.0
 
 
 
@@ -46,7 +58,7 @@ def pwa2_data() -> tuple:
 def pwa2_model(pwa2_data) -> PWARX:
     _, u, y, _, _ = pwa2_data
     return PWARX(n_models=2, na=4, nb=4, method="lhm", classifier="mlp", regressor="standard",
-                 random_state=0).fit(u, y)
+                 refinement="none", random_state=0).fit(u, y)
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +79,7 @@ def nl2_models(nl2_data) -> dict:
         warnings.simplefilter("ignore", ConvergenceWarning)
         return {
             reg: PWARX(n_models=4, na=2, nb=2, regressor=reg, classifier_options=FAST_MLP,
-                       random_state=3).fit(u, y)
+                       random_state=3, **THESIS).fit(u, y)
             for reg in ("standard", "modified")
         }
 
@@ -169,7 +181,9 @@ def test_classifier_one_and_two(nl2_data, nl2_models):
         m = nl2_models[reg]
         assert m.classifier_.n_features_in_ == n_feat
         assert m.regressor_layout.n_classifier == n_feat
-        assert m.score(u_test, y_test) > 75.0
+        # Table 3.6 (N = 4): 85.9 % (Classifier I), 85.3 % (Classifier II), from 4000 training
+        # samples; here 1500 and a shorter MLP training, within THESIS_TOL points of the thesis
+        assert abs(m.score(u_test, y_test) - TABLE_3_6_N4[reg]) <= THESIS_TOL
         assert np.isfinite(m.score(u_test, y_test, kind="simulation"))
         reg_rows = po.arx_regressors(u_test, y_test, 2, 2)
         Xc = m.classifier_input(reg_rows.X)
@@ -221,7 +235,7 @@ def test_mimo_fit_recovers_parameters():
     true, u, y = _two_input_system()
     # the regions are separable but a regularised linear classifier misplaces the boundary
     # slightly (about 0.7 % of samples with "logistic"); the MLP classifies all of them
-    m = PWARX(n_models=2, na=1, nb=2, regressor="modified", classifier="mlp",
+    m = PWARX(n_models=2, na=1, nb=2, regressor="modified", classifier="mlp", refinement="none",
               random_state=0).fit(u, y)
     assert m.n_u_ == 2 and m.theta_.shape == (2, 6)
     assert po.max_parameter_error(m.theta_, true.theta_) < 1e-6
@@ -247,13 +261,37 @@ def test_from_parts_checks():
 
 
 def test_divergence_is_reported():
+    # no training data: the bound is 1e3 x max(1, |y_init|) = 1e3; y = 1, 11, 111, 1111 (t = 3)
     m = PWARX.from_parts(np.array([[10.0, 1.0, 0.0]]), None, na=1, nb=1, regressor="standard")
     u = np.ones(400)
-    with pytest.warns(SimulationDivergedWarning):
+    with pytest.warns(DivergenceWarning, match=r"sample t=3\b"):
         sim = m.simulate(u, [1.0])
-    assert np.isnan(sim[-1]) and np.isfinite(sim[1])
+    np.testing.assert_array_equal(sim[:3], [1.0, 11.0, 111.0])
+    assert np.all(np.isnan(sim[3:]))
     y = np.sin(np.arange(400.0))
     assert m.score(u, y, kind="simulation") == -np.inf
+    # a stated bound: nothing returned beyond it, ever
+    m2 = PWARX.from_parts(np.array([[10.0, 1.0, 0.0]]), None, na=1, nb=1, regressor="standard",
+                          divergence_bound=50.0)
+    with pytest.warns(DivergenceWarning, match=r"sample t=2\b.*bound 50"):
+        sim = m2.simulate(u, [1.0])
+    assert np.nanmax(np.abs(sim)) <= 50.0
+    with pytest.raises(ValueError, match="divergence_bound"):
+        PWARX.from_parts(np.array([[1.0, 1.0, 0.0]]), None, na=1, nb=1, divergence_bound=-1.0)
+
+
+def test_fitted_model_states_its_divergence_bound(pwa2_data, pwa2_model, tmp_path):
+    # 1e3 x the largest training |y| (pwaopt's divergence rule), kept in the model file
+    _, u, y, u_test, y_test = pwa2_data
+    assert pwa2_model.divergence_bound_ == pytest.approx(1e3 * np.max(np.abs(y[4:])))
+    path = tmp_path / "m.json"
+    pwa2_model.save(path)
+    assert PWARX.load(path).divergence_bound_ == pwa2_model.divergence_bound_
+    unstable = PWARX.from_parts(pwa2_model.theta_ * np.r_[1.5 * np.ones(4), np.ones(5)], pwa2_model.classifier_,
+                                4, 4, "standard", divergence_bound=pwa2_model.divergence_bound_)
+    with pytest.warns(DivergenceWarning, match="diverged at sample"):
+        sim = unstable.simulate(u_test, y_test[:4])
+    assert np.nanmax(np.abs(sim)) <= pwa2_model.divergence_bound_
 
 
 # ---------------------------------------------------------------- persistence
@@ -419,6 +457,15 @@ def test_bad_data_rejected_after_fit(pwa2_data, pwa2_model):
         ({"classifier_options": {"n_classes": 3}}, ValueError),
         ({"na": 1, "nb": 1, "regressor": "modified"}, None),  # fine
         ({"na": 0, "nb": 1, "regressor": "modified"}, ValueError),  # empty x~
+        ({"refinement": "simulation"}, ValueError),
+        ({"refinement_options": [1]}, TypeError),
+        ({"refinement_options": {"iterations": 3}}, ValueError),
+        ({"refinement_options": {"loss": "l1"}}, ValueError),
+        ({"refinement": "none", "refinement_options": {"max_iter": 3}}, ValueError),
+        ({"stable_margin": 1.0}, ValueError),
+        ({"stable_margin": -0.1}, ValueError),
+        ({"stable_margin": "0.1"}, TypeError),
+        ({"refinement": "none", "stable_margin": 0.05}, ValueError),
     ],
 )
 def test_bad_params_rejected(nl2_data, params, exc):
@@ -453,7 +500,7 @@ def test_not_fitted():
 def test_same_seed_same_result(nl2_data):
     u, y, u_test, y_test = nl2_data
     u, y = u[:600], y[:600]
-    opts = {"n_models": 3, "classifier_options": {"max_iter": 100}, "method_options": {"max_iter": 20}}
+    opts = {"n_models": 3, "classifier_options": {"max_iter": 100}, "method_options": {"max_iter": 20}, **THESIS}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         a = PWARX(**opts, random_state=11).fit(u, y)

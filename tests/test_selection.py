@@ -14,7 +14,6 @@ from pwaopt.pwarx import PWARX
 from pwaopt.pwarx.selection import OrderSelection, select_order
 
 
-
 @pytest.fixture(autouse=True, scope="module")
 def _one_blas_thread():
     """Small problems: multithreaded BLAS only slows the MLP training (about 10x on a loaded machine)."""
@@ -58,8 +57,8 @@ def test_finds_the_true_structure(data):
 def test_simulation_criterion_and_columns(data):
     _, u, y, u_val, y_val = data
     res = select_order(u, y, u_val, y_val, n_models=2, na=1, nb=(1, 2), classifier="logistic",
-                       kind="simulation", random_state=0)
-    assert res.criterion == "fit_simulation"
+                       criterion="simulation", random_state=0)
+    assert res.criterion == "fit_simulation" and res.kind == "simulation"
     assert res.best["nb"] == 2
     for row in res.table:
         assert set(row) >= {"n_models", "na", "nb", "n_params", "fit_estimation", "fit_one_step",
@@ -91,7 +90,7 @@ def test_failed_cases_are_reported(data):
     _, u, y, u_val, y_val = data
     # na = 0, nb = 1 has an empty modified regressor: that case fails, the others run
     res = select_order(u, y, u_val, y_val, n_models=2, na=(0, 1), nb=1, classifier="logistic",
-                       random_state=0)
+                       regressor="modified", random_state=0)
     failed = [r for r in res.table if r["error"] is not None]
     assert len(failed) == 1 and failed[0]["na"] == 0 and np.isnan(failed[0]["fit_one_step"])
     assert res.best["na"] == 1
@@ -104,8 +103,8 @@ def test_bad_input_rejected(data):
         select_order(u[:-1], y)
     with pytest.raises(ValueError):
         select_order(u, y, u_val)
-    with pytest.raises(ValueError, match="kind"):
-        select_order(u, y, kind="free")
+    with pytest.raises(ValueError, match="criterion"):
+        select_order(u, y, criterion="free")
     with pytest.raises(ValueError):
         select_order(u, y, n_models=())
     with pytest.raises(ValueError):
@@ -113,7 +112,7 @@ def test_bad_input_rejected(data):
     with pytest.raises(DataError):
         select_order(u[:3], y[:3])
     with pytest.raises(DataError, match="no case"):
-        select_order(u, y, u_val, y_val, n_models=1, na=0, nb=1, random_state=0)
+        select_order(u, y, u_val, y_val, n_models=1, na=0, nb=1, regressor="modified", random_state=0)
     y_nan = y.copy()
     y_nan[5] = np.nan
     with pytest.raises(DataError):
@@ -126,6 +125,36 @@ def test_output_limits_reach_every_candidate(data):
     res = select_order(u, np.minimum(y, hi), u_val, np.minimum(y_val, hi), n_models=2, na=1, nb=(1, 2),
                        classifier="logistic", output_limits=(None, hi), random_state=0)
     assert res.model.output_limits == (None, hi)
-    assert np.nanmax(res.model.simulate(u_val, [0.0, 0.0])) <= hi
+    assert np.nanmax(res.model.simulate(u_val, y_val[: res.model.n_start])) <= hi
     with pytest.raises(ValueError):
         select_order(u, y, n_models=1, na=1, nb=1, output_limits=(1.0, 0.0))
+
+
+def test_kind_is_a_deprecated_name_of_criterion(data):
+    _, u, y, u_val, y_val = data
+    kw = dict(n_models=2, na=1, nb=2, classifier="logistic", random_state=0)
+    with pytest.warns(DeprecationWarning, match="criterion"):
+        old = select_order(u, y, u_val, y_val, kind="simulation", **kw)
+    new = select_order(u, y, u_val, y_val, criterion="simulation", **kw)
+    assert old.kind == new.kind == "simulation" and old.best == {**new.best, "seconds": old.best["seconds"]}
+
+
+def test_simulation_criterion_chooses_by_free_run_and_skips_diverged(data, monkeypatch):
+    _, u, y, u_val, y_val = data
+    res = select_order(u, y, u_val, y_val, n_models=(1, 2), na=1, nb=(1, 2), classifier="logistic",
+                       criterion="simulation", random_state=0)
+    finite = [r["fit_simulation"] for r in res.table if np.isfinite(r["fit_simulation"])]
+    assert res.best["fit_simulation"] == max(finite)
+    # a candidate whose free run diverges scores -inf and is never chosen, however good its one-step Fit
+    real = PWARX.score
+
+    def diverging_if_two(self, u, y, kind="one-step"):
+        if kind == "simulation" and self.n_models == 2:
+            return -np.inf
+        return real(self, u, y, kind)
+
+    monkeypatch.setattr(PWARX, "score", diverging_if_two)
+    res = select_order(u, y, u_val, y_val, n_models=(1, 2), na=1, nb=2, classifier="logistic",
+                       criterion="simulation", random_state=0)
+    assert res.best["n_models"] == 1
+    assert max(r["fit_one_step"] for r in res.table) > res.best["fit_one_step"]

@@ -9,12 +9,15 @@ module                       job
 :mod:`~.model_file`          the versioned, checksummed JSON model file
 :mod:`~.smooth`              :class:`SmoothPWARX`, the softmax-gated model
 :mod:`~.refine`              :func:`refine`, simulation-error refinement (IPOPT)
+:mod:`~.joint`               :func:`joint_identify`, joint refinement of partition and submodels
+:mod:`~.stability`           Schur-stable autoregressive parts with a margin (reflection coefficients)
 :mod:`~.selection`           :func:`select_order`, choice of N, na, nb
 ===========================  ===================================================
 """
 
-from pwaopt.exceptions import SimulationDivergedWarning
-from pwaopt.pwarx.estimator import PWARX, SCORE_KINDS
+from pwaopt.exceptions import DivergenceWarning, SimulationDivergedWarning
+from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, REFINEMENTS, SCORE_KINDS
+from pwaopt.pwarx.joint import JointResult, joint_fit, joint_identify
 from pwaopt.pwarx.kernels import saturate
 from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
 from pwaopt.pwarx.model_file import FILE_FORMAT, FORMAT_VERSION
@@ -23,16 +26,22 @@ from pwaopt.pwarx.selection import OrderSelection, select_order
 from pwaopt.pwarx.smooth import SmoothPWARX
 
 __all__ = [
+    "DEFAULT_CLASSIFIER",
     "FILE_FORMAT",
     "FORMAT_VERSION",
     "PWARX",
+    "REFINEMENTS",
     "REGRESSORS",
     "SCORE_KINDS",
+    "DivergenceWarning",
+    "JointResult",
     "OrderSelection",
     "RefineResult",
     "RegressorLayout",
     "SimulationDivergedWarning",
     "SmoothPWARX",
+    "joint_fit",
+    "joint_identify",
     "refine",
     "regressor_layout",
     "saturate",

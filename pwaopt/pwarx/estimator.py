@@ -16,7 +16,11 @@ n_a, n_b are one less) and the modified regressor x~(t), which drops u(t)
    :func:`pwaopt.identification.get_method`), section 3.3;
 2. the partition: every training sample is labelled by the model with the
    smallest ``|e_j(t)|`` and a classifier (:mod:`pwaopt.classifiers`) is
-   trained on x(t) or x~(t), section 3.4.
+   trained on x(t) or x~(t), section 3.4;
+
+and then (beyond the thesis, the default ``refinement="joint"``) refines the
+partition and the submodels together for the hard model's one-step cost
+(:mod:`pwaopt.pwarx.joint`).
 
 Output limits (beyond the thesis): with ``output_limits=(lo, hi)`` every
 prediction is saturated, ``y(t+1) = min(hi, max(lo, phi(t)^T theta_sigma(t)))``,
@@ -37,7 +41,6 @@ from __future__ import annotations
 
 import logging
 import os
-import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -46,61 +49,57 @@ import numpy as np
 from sklearn.base import BaseEstimator, clone
 
 from pwaopt import classifiers as _classifiers
-from pwaopt._validation import as_array, as_generator, as_signal, check_choice, check_int, check_limits
+from pwaopt._validation import (
+    as_array,
+    as_generator,
+    as_signal,
+    check_limits,
+    check_real,
+    divergence_bound,
+)
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError, NotFittedError, SimulationDivergedWarning
+from pwaopt.exceptions import DataError, NotFittedError
 from pwaopt.identification import get_method
-from pwaopt.metrics import fit_percent
+from pwaopt.pwarx.joint import JointResult, joint_identify
 from pwaopt.pwarx.kernels import (
-    argmax_select,
+    SCORE_KINDS,
     check_free_run,
     check_regressors,
     check_theta,
     free_run,
+    hard_predictor_casadi,
+    partition_from_parts,
     predict_record,
     saturate,
+    score_record,
+    scores_casadi,
 )
 from pwaopt.pwarx.layout import RegressorLayout, regressor_layout
-from pwaopt.pwarx.model_file import pwarx_from_dict, pwarx_to_dict, read_json, write_json
+from pwaopt.pwarx.model_file import (
+    pwarx_from_dict,
+    pwarx_to_dict,
+    read_json,
+    write_json,
+)
+from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
-__all__ = ["PWARX", "SCORE_KINDS"]
+__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SCORE_KINDS"]
 
 logger = logging.getLogger(__name__)
 
-#: Score kinds of :meth:`PWARX.score`.
-SCORE_KINDS: tuple[str, ...] = ("one-step", "simulation")
-
-
-def _linear_classifier(W: Any, b: Any, n_models: int, n_features: int) -> Classifier:
-    """A ``"logistic"`` classifier with the given affine scores ``x @ W.T + b`` (no fit)."""
-    W = as_array(W, "classifier W", ndim=2)
-    b = as_array(b, "classifier b", ndim=1)
-    if W.shape != (n_models, n_features) or b.shape != (n_models,):
-        raise DataError(
-            f"linear classifier scores need W of shape ({n_models}, {n_features}) and b of shape "
-            f"({n_models},), got {W.shape} and {b.shape}"
-        )
-    # centre the scores over the modes (changes neither argmax nor score differences)
-    W = W - W.mean(axis=0, keepdims=True)
-    b = b - b.mean()
-    d = {
-        "kind": "logistic",
-        "format_version": _classifiers.FORMAT_VERSION,
-        "params": {},
-        "n_classes": n_models,
-        "n_features": n_features,
-        "present_classes": list(range(n_models)),
-        "mean": [0.0] * n_features,
-        "scale": [1.0] * n_features,
-        "score_weights": W.T.tolist(),
-        "score_bias": b.tolist(),
-    }
-    return _classifiers.from_dict(d)
-
 
 class PWARX(BaseEstimator):
-    """Piecewise-affine ARX model identified in two steps (thesis chapter 3).
+    """Piecewise-affine ARX model identified in two steps (thesis chapter 3), then jointly refined.
+
+    Defaults (pwaopt 0.2, chosen for free-run accuracy of the hard model,
+    measured in the ``pwa-regions`` and ``bench-regions`` studies): the
+    partition is estimated on the full regressor x(t) (Classifier I) by
+    pairwise robust linear programs (``"pairwise"``, polyhedral regions),
+    and the two-step model is refined jointly (``refinement="joint"``,
+    :func:`pwaopt.pwarx.joint.joint_identify`).  The thesis's own pipeline is
+    ``PWARX(classifier="mlp", regressor=..., refinement="none")``;
+    Classifier II (``regressor="modified"``) is needed by Method V only.
 
     Parameters
     ----------
@@ -113,27 +112,45 @@ class PWARX(BaseEstimator):
         First-step method (section 3.3): ``"lhm"`` (least harmonic mean,
         the least noise-sensitive), ``"lgm"`` or any name of
         :func:`pwaopt.identification.method_names`.
-    classifier : str or Classifier, default "mlp"
-        Second-step classifier (section 3.4): ``"mlp"``, ``"svm"``,
-        ``"linear-svm"`` or ``"logistic"`` (see :mod:`pwaopt.classifiers`),
-        or an unfitted :class:`~pwaopt.classifiers.Classifier` (cloned).
-    regressor : {"modified", "standard"}, default "modified"
-        Classifier input: the modified regressor x~(t) without u(t)
-        (Classifier II, (3.13), which keeps one-step-ahead control cheap) or
-        the standard x(t) (Classifier I, (3.11)).  The parameters always use
-        the full phi(t) (Remark 3.1).
+    classifier : str or Classifier, default "pairwise"
+        Second-step classifier (section 3.4): any name of
+        :func:`pwaopt.classifiers.names` (``"mlp"``, ``"svm"``,
+        ``"linear-svm"``, ``"logistic"``, ``"rlp"``, ``"pairwise"``,
+        ``"polyhedral"``), or an unfitted
+        :class:`~pwaopt.classifiers.Classifier` (cloned).
+    regressor : {"standard", "modified"}, default "standard"
+        Classifier input: the standard x(t) (Classifier I, (3.11)) or the
+        modified regressor x~(t) without u(t) (Classifier II, (3.13), which
+        keeps one-step-ahead control cheap and is what Method V needs).  The
+        parameters always use the full phi(t) (Remark 3.1).
     method_options : dict, optional
         Keyword options of the first-step method (e.g. ``n_init``,
         ``max_iter``); unset options keep the method's defaults.
     classifier_options : dict, optional
         Hyperparameters of the classifier (e.g. ``hidden_layer_sizes``).
     random_state : int, numpy Generator or None
-        Seed of both steps (random starts and classifier initialisation):
-        same seed, same model.
+        Seed of every step (random starts, classifier initialisation,
+        clustering start): same seed, same model.
     output_limits : (lo, hi), optional
         Known saturation of the output: predictions and free runs are
         clipped to ``[lo, hi]`` (either side ``None`` for no limit), and
         ``fit`` leaves the targets at or beyond a limit out (module docstring).
+    refinement : {"joint", "none"}, default "joint"
+        ``"none"``: the thesis's two steps (the partition fitted to the
+        labels, unweighted).  ``"joint"``: the partition fitted to
+        cost-weighted labels, then partition and submodels refined together
+        to lower the hard model's one-step cost, from the two-step model and
+        from a clustering start (:func:`~pwaopt.pwarx.joint.joint_identify`).
+    refinement_options : dict, optional
+        Options of the joint refinement: ``loss`` (``"huber"`` default, or
+        ``"squared"``), ``max_iter`` (20), ``tol`` (1e-4), ``cluster_gammas``
+        (``(1.0,)``; ``()`` for the two-step start alone).
+    stable_margin : float, optional
+        With ``refinement="joint"``: every refitted submodel's
+        autoregressive part has spectral radius at most ``1 - stable_margin``
+        (:mod:`pwaopt.pwarx.stability`).  ``None`` (default) leaves them free:
+        a PWA system may have unstable modes (subsystem 1 of (3.22) has a
+        root of modulus 1.03).
 
     Attributes
     ----------
@@ -144,8 +161,17 @@ class PWARX(BaseEstimator):
     classifier_ : Classifier
         The fitted mode classifier ``sigma = h(x)`` or ``h(x~)``.
     labels_ : ndarray of int or None
-        Mode of every training regressor, ``argmin_j |e_j(t)|`` (section 3.4)
-        (of those whose target is within ``output_limits``).
+        Mode of every training regressor (of those whose target is within
+        ``output_limits``): ``argmin_j |e_j(t)|`` (section 3.4) with
+        ``refinement="none"``, the refined partition's region otherwise.
+    joint_ : JointResult or None
+        The kept run of the joint refinement (``None`` without it, after
+        :meth:`from_parts` or :meth:`load`).
+    divergence_bound_ : float or None
+        A free run is declared diverged beyond this ``|y|``: 1e3 times the
+        largest ``|y|`` of the training outputs (pwaopt's divergence rule,
+        :func:`pwaopt._validation.divergence_bound`); ``None`` when unknown
+        (then 1e3 times the largest of 1 and the free run's initial ``|y|`` is used).
     n_u_ : int
         Number of inputs seen in ``fit``.
     n_iter_ : int
@@ -157,7 +183,7 @@ class PWARX(BaseEstimator):
     >>> u = po.signals.uniform(4001, -2.2, 2.2, random_state=0)
     >>> m = po.PWARX(n_models=4, na=2, nb=2, random_state=0).fit(u, plant.simulate(u))
     >>> u_test = po.signals.input_3_26(300)
-    >>> m.score(u_test, plant.simulate(u_test))           # one-step Fit (3.34), in %
+    >>> m.score(u_test, plant.simulate(u_test), kind="simulation")   # free-run Fit (3.34), in %
     """
 
     def __init__(
@@ -166,12 +192,15 @@ class PWARX(BaseEstimator):
         na: int = 2,
         nb: int = 2,
         method: str = "lhm",
-        classifier: str | Classifier = "mlp",
-        regressor: str = "modified",
+        classifier: str | Classifier = DEFAULT_CLASSIFIER,
+        regressor: str = "standard",
         method_options: Mapping[str, Any] | None = None,
         classifier_options: Mapping[str, Any] | None = None,
         random_state: Any = None,
         output_limits: tuple[float | None, float | None] | None = None,
+        refinement: str = "joint",
+        refinement_options: Mapping[str, Any] | None = None,
+        stable_margin: float | None = None,
     ) -> None:
         self.n_models = n_models
         self.na = na
@@ -183,37 +212,13 @@ class PWARX(BaseEstimator):
         self.classifier_options = classifier_options
         self.random_state = random_state
         self.output_limits = output_limits
+        self.refinement = refinement
+        self.refinement_options = refinement_options
+        self.stable_margin = stable_margin
 
     # ------------------------------------------------------------------ checks
     def _check_params(self) -> None:
-        check_int(self.n_models, "n_models", minimum=1)
-        regressor_layout(self.na, self.nb, 1, self.regressor)
-        if not isinstance(self.method, str):
-            raise TypeError(f"method must be a method name (str), got {type(self.method).__name__}")
-        get_method(self.method)  # ValueError listing the known names
-        if isinstance(self.classifier, str):
-            if self.classifier not in _classifiers.names():
-                raise ValueError(
-                    f"classifier must be one of {', '.join(map(repr, _classifiers.names()))} "
-                    f"or a Classifier, got {self.classifier!r}"
-                )
-        elif not isinstance(self.classifier, Classifier):
-            raise TypeError(
-                f"classifier must be a name or a Classifier, got {type(self.classifier).__name__}"
-            )
-        for name in ("method_options", "classifier_options"):
-            opts = getattr(self, name)
-            if opts is not None and not isinstance(opts, Mapping):
-                raise TypeError(f"{name} must be a dict or None, got {type(opts).__name__}")
-            if opts and "random_state" in opts:
-                raise ValueError(
-                    f"{name} must not set random_state: PWARX(random_state=...) seeds both steps"
-                )
-        if self.method_options and "n_models" in self.method_options:
-            raise ValueError("method_options must not set n_models: use PWARX(n_models=...)")
-        if self.classifier_options and "n_classes" in self.classifier_options:
-            raise ValueError("classifier_options must not set n_classes: it is n_models")
-        check_limits(self.output_limits, "output_limits")
+        check_pwarx_params(self)
 
     @property
     def limits(self) -> tuple[float, float]:
@@ -299,16 +304,28 @@ class PWARX(BaseEstimator):
         fit = get_method(self.method)(
             Phi, Y, self.n_models, random_state=seed_method, **dict(self.method_options or {})
         )
-        labels = fit.labels(Phi, Y)
-        clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models)
+        joint: JointResult | None = None
+        if self.refinement == "none":
+            theta = np.array(fit.theta, dtype=float)
+            labels = fit.labels(Phi, Y)
+            clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models)
+        else:
+            joint, _ = joint_identify(
+                Phi, Y, Xc, fit.theta, lambda: self._make_classifier(seed_clf), na=layout.na,
+                stable_margin=self.stable_margin, random_state=seed_clf, **dict(self.refinement_options or {}),
+            )
+            theta, labels, clf = joint.theta, joint.labels, joint.classifier
         logger.debug(
-            "PWARX fit: %s (%d sweeps, %.3g s), %s classifier on %d samples",
+            "PWARX fit: %s (%d sweeps, %.3g s), %s classifier on %d samples%s",
             self.method, fit.n_iter, fit.seconds, clf.kind, n_rows,
+            "" if joint is None else f", joint refinement from {joint.start!r} ({joint.seconds:.3g} s)",
         )
         self.fit_ = fit
-        self.theta_ = np.array(fit.theta, dtype=float)
+        self.theta_ = theta
         self.labels_ = np.asarray(labels, dtype=np.int64)
         self.classifier_ = clf
+        self.joint_ = joint
+        self.divergence_bound_ = divergence_bound(reg.Y)
         self.n_u_ = int(n_u)
         self.n_iter_ = int(fit.n_iter)
         return self
@@ -326,6 +343,7 @@ class PWARX(BaseEstimator):
         method: str = "lhm",
         random_state: Any = None,
         output_limits: tuple[float | None, float | None] | None = None,
+        divergence_bound: float | None = None,
     ) -> PWARX:
         """A fitted model from known parameters and a known partition.
 
@@ -350,11 +368,15 @@ class PWARX(BaseEstimator):
             Recorded as the model's ``random_state``.
         output_limits : (lo, hi), optional
             Output saturation (see :class:`PWARX`).
+        divergence_bound : float, optional
+            ``|y|`` beyond which a free run counts as diverged (see
+            :attr:`divergence_bound_`); default: unknown, so each free run
+            takes 1e3 times the largest of 1 and the ``|y|`` of its initial outputs.
 
         Returns
         -------
         PWARX
-            With ``fit_ = None`` and ``labels_ = None``.
+            With ``fit_ = None``, ``labels_ = None`` and ``joint_ = None``.
 
         Raises
         ------
@@ -366,36 +388,21 @@ class PWARX(BaseEstimator):
         layout = regressor_layout(na, nb, n_u, regressor)
         th = check_theta(theta, layout)
         n_models = th.shape[0]
-        if classifier is None:
-            if n_models != 1:
-                raise TypeError("classifier may be None only for a single model (N = 1)")
-            clf = _linear_classifier(
-                np.zeros((1, layout.n_classifier)), np.zeros(1), 1, layout.n_classifier
-            )
-        elif isinstance(classifier, tuple) and len(classifier) == 2:
-            clf = _linear_classifier(classifier[0], classifier[1], n_models, layout.n_classifier)
-        elif isinstance(classifier, Classifier):
-            if not hasattr(classifier, "score_weights_"):
-                raise NotFittedError("from_parts needs a fitted classifier")
-            clf = classifier
-        else:
-            raise TypeError(
-                f"classifier must be a fitted Classifier, a (W, b) pair or None, got {type(classifier).__name__}"
-            )
-        if clf.n_classes_ != n_models or clf.n_features_in_ != layout.n_classifier:
-            raise DataError(
-                f"the classifier must have {n_models} classes and {layout.n_classifier} input features "
-                f"({regressor} regressor), got {clf.n_classes_} and {clf.n_features_in_}"
-            )
+        clf = partition_from_parts(classifier, n_models, layout)
         model = cls(
             n_models=n_models, na=layout.na, nb=layout.nb, method=method, classifier=clf.kind,
-            regressor=regressor, random_state=random_state, output_limits=output_limits,
+            regressor=regressor, random_state=random_state, output_limits=output_limits, refinement="none",
         )
         model._check_params()
         model.theta_ = th
         model.classifier_ = clf
         model.fit_ = None
         model.labels_ = None
+        model.joint_ = None
+        model.divergence_bound_ = (
+            None if divergence_bound is None
+            else check_real(divergence_bound, "divergence_bound", minimum=0.0, strict=True)
+        )
         model.n_u_ = layout.n_u
         model.n_iter_ = 0
         return model
@@ -519,9 +526,11 @@ class PWARX(BaseEstimator):
 
         Warns
         -----
-        SimulationDivergedWarning
-            If the run exceeds ``DIVERGENCE_LIMIT`` in magnitude; the rest
-            of the output is NaN.
+        DivergenceWarning
+            At the first sample whose output is not finite or exceeds
+            :attr:`divergence_bound_` (1e3 times the largest training
+            ``|y|``) in magnitude, naming that sample; it and the rest of the
+            output are NaN (never a huge number returned silently).
         """
         self._check_fitted()
         U, y0 = check_free_run(self, u, y_init)
@@ -552,33 +561,10 @@ class PWARX(BaseEstimator):
             ``100 (1 - ||y - y_hat|| / ||y - mean(y)||)``; ``-inf`` when the
             free run diverged.
         """
-        check_choice(kind, "kind", SCORE_KINDS)
         self._check_fitted()
-        y_arr = as_array(y, "y", ndim=(1, 2))
-        if y_arr.ndim == 2 and y_arr.shape[1] != 1:
-            raise DataError(f"y must have one output column, got shape {y_arr.shape}")
-        yv = y_arr.reshape(-1)
-        n0 = self.n_start
-        if kind == "one-step":
-            return float(fit_percent(yv, self.predict(u, yv)))
-        U = as_signal(u, "u")
-        if U.shape[0] != yv.shape[0]:
-            raise DataError(f"u and y must have the same number of rows: u has {U.shape[0]}, y has {yv.shape[0]}")
-        if yv.shape[0] < n0 + 1:
-            raise DataError(f"y needs at least {n0 + 1} samples for a free run, got {yv.shape[0]}")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", SimulationDivergedWarning)
-            sim = self.simulate(U, yv[:n0])
-        if not np.all(np.isfinite(sim)):
-            return -np.inf
-        return float(fit_percent(yv[n0:], sim[n0:]))
+        return score_record(self, u, y, kind)
 
     # ------------------------------------------------------------------ CasADi
-    def _symbol(self, symbol: str) -> Any:
-        if symbol not in ("SX", "MX"):
-            raise ValueError(f"symbol must be 'SX' or 'MX', got {symbol!r}")
-        return ca.SX if symbol == "SX" else ca.MX
-
     def to_casadi(self, symbol: str = "SX") -> ca.Function:
         """The whole one-step predictor as ``casadi.Function('pwarx', [x], [y_next, s])``.
 
@@ -599,30 +585,12 @@ class PWARX(BaseEstimator):
             (1, 1) and ``s`` (n_models, 1).
         """
         self._check_fitted()
-        sym = self._symbol(symbol)
-        layout = self.regressor_layout
-        x = sym.sym("x", layout.n_x)
-        s = self.classifier_.to_casadi(self._classifier_part(x, layout))
-        phi = ca.vertcat(x, 1)
-        preds = [ca.dot(ca.DM(row), phi) for row in self.theta_]
-        y_next = saturate(argmax_select(s, preds), self.limits)
-        return ca.Function("pwarx", [x], [y_next, s], ["x"], ["y_next", "s"])
-
-    @staticmethod
-    def _classifier_part(x: Any, layout: RegressorLayout) -> Any:
-        idx = [int(i) for i in layout.classifier_index]
-        if len(idx) == layout.n_x:
-            return x
-        return ca.vertcat(*[x[i] for i in idx])
+        return hard_predictor_casadi(self, symbol)
 
     def classifier_casadi(self, symbol: str = "SX") -> ca.Function:
         """The score vector alone, ``casadi.Function('scores', [x], [s])``, x the standard regressor."""
         self._check_fitted()
-        sym = self._symbol(symbol)
-        layout = self.regressor_layout
-        x = sym.sym("x", layout.n_x)
-        s = self.classifier_.to_casadi(self._classifier_part(x, layout))
-        return ca.Function("scores", [x], [s], ["x"], ["s"])
+        return scores_casadi(self, symbol)
 
     # --------------------------------------------------------------- persistence
     def to_dict(self) -> dict[str, Any]:

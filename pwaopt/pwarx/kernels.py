@@ -15,24 +15,116 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import as_array, as_signal
-from pwaopt.exceptions import DataError, SimulationDivergedWarning
+from pwaopt import classifiers as _classifiers
+from pwaopt._validation import as_array, as_signal, check_choice, divergence_bound
+from pwaopt.classifiers.base import Classifier
+from pwaopt.exceptions import DataError, DivergenceWarning, NotFittedError
+from pwaopt.metrics import fit_percent
 from pwaopt.pwarx.layout import RegressorLayout
 from pwaopt.regressors import arx_regressors
 
 __all__ = [
-    "DIVERGENCE_LIMIT",
+    "SCORE_KINDS",
+    "affine_classifier",
     "argmax_select",
     "check_free_run",
     "check_regressors",
     "check_theta",
+    "classifier_part",
     "free_run",
+    "free_run_bound",
+    "hard_predictor_casadi",
+    "partition_from_parts",
     "predict_record",
     "saturate",
+    "score_record",
+    "scores_casadi",
 ]
 
-#: A free run is declared diverged when ``|y|`` exceeds this (before float overflow).
-DIVERGENCE_LIMIT = 1e150
+
+#: Score kinds of :meth:`PWARX.score`.
+SCORE_KINDS: tuple[str, ...] = ("one-step", "simulation")
+
+
+def affine_classifier(W: Any, b: Any, n_models: int, n_features: int) -> Classifier:
+    """A ``"logistic"`` classifier with the given affine scores ``x @ W.T + b`` (no fit; for ``PWARX.from_parts``)."""
+    W = as_array(W, "classifier W", ndim=2)
+    b = as_array(b, "classifier b", ndim=1)
+    if W.shape != (n_models, n_features) or b.shape != (n_models,):
+        raise DataError(
+            f"linear classifier scores need W of shape ({n_models}, {n_features}) and b of shape "
+            f"({n_models},), got {W.shape} and {b.shape}"
+        )
+    # centre the scores over the modes (changes neither argmax nor score differences)
+    W = W - W.mean(axis=0, keepdims=True)
+    b = b - b.mean()
+    d = {
+        "kind": "logistic",
+        "format_version": _classifiers.FORMAT_VERSION,
+        "params": {},
+        "n_classes": n_models,
+        "n_features": n_features,
+        "present_classes": list(range(n_models)),
+        "mean": [0.0] * n_features,
+        "scale": [1.0] * n_features,
+        "score_weights": W.T.tolist(),
+        "score_bias": b.tolist(),
+    }
+    return _classifiers.from_dict(d)
+
+
+def partition_from_parts(classifier: Any, n_models: int, layout: RegressorLayout) -> Classifier:
+    """The fitted classifier of ``PWARX.from_parts``: a Classifier, affine scores ``(W, b)``, or None (N = 1)."""
+    if classifier is None:
+        if n_models != 1:
+            raise TypeError("classifier may be None only for a single model (N = 1)")
+        clf = affine_classifier(
+            np.zeros((1, layout.n_classifier)), np.zeros(1), 1, layout.n_classifier
+        )
+    elif isinstance(classifier, tuple) and len(classifier) == 2:
+        clf = affine_classifier(classifier[0], classifier[1], n_models, layout.n_classifier)
+    elif isinstance(classifier, Classifier):
+        if not hasattr(classifier, "score_weights_"):
+            raise NotFittedError("from_parts needs a fitted classifier")
+        clf = classifier
+    else:
+        raise TypeError(
+            f"classifier must be a fitted Classifier, a (W, b) pair or None, got {type(classifier).__name__}"
+        )
+    if clf.n_classes_ != n_models or clf.n_features_in_ != layout.n_classifier:
+        raise DataError(
+            f"the classifier must have {n_models} classes and {layout.n_classifier} input features "
+            f"({layout.regressor} regressor), got {clf.n_classes_} and {clf.n_features_in_}"
+        )
+    return clf
+
+
+def score_record(model: Any, u: Any, y: Any, kind: str = "one-step") -> float:
+    """Fit (3.27) in percent of a fitted PWARX or SmoothPWARX on a record (see :meth:`PWARX.score`).
+
+    ``kind="one-step"`` scores the one-step predictions, ``"simulation"`` a
+    free run started from the first ``max(na, nb)`` measured outputs, both
+    over the samples ``t >= max(na, nb)``; ``-inf`` when the free run diverged.
+    """
+    check_choice(kind, "kind", SCORE_KINDS)
+    y_arr = as_array(y, "y", ndim=(1, 2))
+    if y_arr.ndim == 2 and y_arr.shape[1] != 1:
+        raise DataError(f"y must have one output column, got shape {y_arr.shape}")
+    yv = y_arr.reshape(-1)
+    n0 = model.n_start
+    if kind == "one-step":
+        return float(fit_percent(yv, model.predict(u, yv)))
+    U = as_signal(u, "u")
+    if U.shape[0] != yv.shape[0]:
+        raise DataError(f"u and y must have the same number of rows: u has {U.shape[0]}, y has {yv.shape[0]}")
+    if yv.shape[0] < n0 + 1:
+        raise DataError(f"y needs at least {n0 + 1} samples for a free run, got {yv.shape[0]}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DivergenceWarning)
+        sim = model.simulate(U, yv[:n0])
+    if not np.all(np.isfinite(sim)):
+        return -np.inf
+    return float(fit_percent(yv[n0:], sim[n0:]))
 
 
 def argmax_select(scores: Any, values: Sequence[Any]) -> Any:
@@ -106,6 +198,21 @@ def check_free_run(model: Any, u: Any, y_init: Any) -> tuple[np.ndarray, np.ndar
     return U, y0
 
 
+def free_run_bound(model: Any, y0: np.ndarray) -> float:
+    """The divergence bound of a free run of ``model`` started from ``y0``.
+
+    pwaopt's one divergence rule (:func:`pwaopt._validation.divergence_bound`):
+    ``DIVERGENCE_FACTOR`` (1e3) times the largest ``|y|`` of the data the run
+    is compared with.  A fitted model stores that bound for its training
+    outputs (``divergence_bound_``, kept in its file); a model that never saw
+    data (``from_parts`` without ``divergence_bound``, files written before
+    pwaopt 0.2) uses the initial outputs ``y0`` instead, with a scale of at
+    least 1 (initial outputs near zero say nothing about the scale).
+    """
+    stored = getattr(model, "divergence_bound_", None)
+    return float(stored) if stored is not None else divergence_bound(y0, 1.0)
+
+
 def free_run(
     model: Any, U: np.ndarray, y0: np.ndarray, output: Callable[[np.ndarray, np.ndarray], float]
 ) -> np.ndarray:
@@ -114,12 +221,15 @@ def free_run(
     At each step the regressor ``x`` is built from the simulated outputs, the
     classifier's scores ``s`` of its input (x or x~) are computed, and
     ``output(s, x)`` gives y(t+1): the argmax submodel for the hard model,
-    the softmax-weighted mixture for the smooth one.  Stops with a
-    :class:`SimulationDivergedWarning` (attributed to the caller of the
-    model's ``simulate``) once ``|y|`` exceeds ``DIVERGENCE_LIMIT``.
+    the softmax-weighted mixture for the smooth one.  The run stops at the
+    first sample whose output is not finite or exceeds :func:`free_run_bound`
+    in magnitude: that sample and the rest are NaN, and a
+    :class:`~pwaopt.exceptions.DivergenceWarning` (attributed to the caller
+    of the model's ``simulate``) names the sample and the bound.
     """
     T, n0 = U.shape[0], model.n_start
     na, nb = int(model.na), int(model.nb)
+    bound = free_run_bound(model, y0)
     y = np.full(T, np.nan)
     y[:n0] = y0
     clf = model.classifier_
@@ -135,14 +245,51 @@ def free_run(
             x[na:] = Uf[r : r + nb].ravel()
         z = (x[idx] - mean) / scale
         s = clf._features(z[None, :])[0] @ W + b
-        y_next = output(s, x)
-        if not abs(y_next) < DIVERGENCE_LIMIT:
+        with np.errstate(over="ignore", invalid="ignore"):
+            y_next = output(s, x)
+        if not abs(y_next) <= bound:
             warnings.warn(
-                f"free-run simulation diverged at t={t + 1} (|y| > {DIVERGENCE_LIMIT:g}); "
-                "the remaining outputs are NaN",
-                SimulationDivergedWarning,
+                f"free-run simulation diverged at sample t={t + 1}: |y| = {abs(y_next):.3g} exceeds the bound "
+                f"{bound:.3g} (1e3 x the largest |y| of the training data, or of y_init and 1 for a model "
+                "without it); y[t:] is NaN",
+                DivergenceWarning,
                 stacklevel=3,
             )
             break
         y[t + 1] = y_next
     return y
+
+
+def _symbol(symbol: str) -> Any:
+    if symbol not in ("SX", "MX"):
+        raise ValueError(f"symbol must be 'SX' or 'MX', got {symbol!r}")
+    return ca.SX if symbol == "SX" else ca.MX
+
+
+def classifier_part(x: Any, layout: RegressorLayout) -> Any:
+    """The classifier's input (x, or x~ without u(t)) of a CasADi regressor column ``x``."""
+    idx = [int(i) for i in layout.classifier_index]
+    if len(idx) == layout.n_x:
+        return x
+    return ca.vertcat(*[x[i] for i in idx])
+
+
+def scores_casadi(model: Any, symbol: str = "SX") -> ca.Function:
+    """``casadi.Function('scores', [x], [s])`` of a fitted PWARX, ``x`` the standard regressor."""
+    sym = _symbol(symbol)
+    layout = model.regressor_layout
+    x = sym.sym("x", layout.n_x)
+    s = model.classifier_.to_casadi(classifier_part(x, layout))
+    return ca.Function("scores", [x], [s], ["x"], ["s"])
+
+
+def hard_predictor_casadi(model: Any, symbol: str = "SX") -> ca.Function:
+    """``casadi.Function('pwarx', [x], [y_next, s])`` of a fitted PWARX (see :meth:`PWARX.to_casadi`)."""
+    sym = _symbol(symbol)
+    layout = model.regressor_layout
+    x = sym.sym("x", layout.n_x)
+    s = model.classifier_.to_casadi(classifier_part(x, layout))
+    phi = ca.vertcat(x, 1)
+    preds = [ca.dot(ca.DM(row), phi) for row in model.theta_]
+    y_next = saturate(argmax_select(s, preds), model.limits)
+    return ca.Function("pwarx", [x], [y_next, s], ["x"], ["y_next", "s"])

@@ -56,10 +56,17 @@ FORMAT_VERSION = 1
 
 _TOP_KEYS = ("format", "format_version", "params", "n_u", "theta", "classifier", "fit", "labels",
              "written_by", "sha256")
+#: Top-level entries a file may lack (written only when known, so that files without them stay
+#: readable by the pwaopt versions before them).
+_OPTIONAL_TOP_KEYS = ("divergence_bound",)
 _PARAM_KEYS = ("n_models", "na", "nb", "method", "classifier", "regressor", "method_options",
-               "classifier_options", "random_state", "output_limits")
-#: Entries of ``params`` a file may lack (files written before they existed): their defaults.
-_OPTIONAL_PARAMS = {"output_limits": None}
+               "classifier_options", "random_state", "output_limits", "refinement", "refinement_options",
+               "stable_margin")
+#: Entries of ``params`` a file may lack (files written before they existed, or the value of those
+#: files, which is then not written): the value they stand for.  Files of pwaopt 0.1 hold models of
+#: the thesis's two steps, so a missing ``refinement`` is ``"none"``, not today's default.
+_OPTIONAL_PARAMS: dict[str, Any] = {"output_limits": None, "refinement": "none", "refinement_options": None,
+                                    "stable_margin": None}
 _FIT_KEYS = ("method", "cost", "cost_history", "n_iter", "converged", "start_costs", "seconds")
 
 
@@ -216,6 +223,12 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
     }
     if model.output_limits is not None:  # written only when set: files without limits stay readable by
         params["output_limits"] = limits_to_json(model.output_limits)  # pwaopt versions before it
+    if model.refinement != _OPTIONAL_PARAMS["refinement"]:
+        params["refinement"] = str(model.refinement)
+    if model.refinement_options:
+        params["refinement_options"] = options_to_json(model.refinement_options, "refinement_options")
+    if model.stable_margin is not None:
+        params["stable_margin"] = float(model.stable_margin)
     fit = None
     if model.fit_ is not None:
         f = model.fit_
@@ -241,6 +254,9 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
         "labels": None if model.labels_ is None else [int(v) for v in model.labels_],
         "written_by": f"pwaopt {__version__}",
     }
+    bound = getattr(model, "divergence_bound_", None)
+    if bound is not None:
+        doc["divergence_bound"] = float(bound)
     doc["sha256"] = checksum(doc)
     return doc
 
@@ -259,7 +275,7 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     missing = [k for k in _TOP_KEYS if k not in doc]
     if missing:
         raise ModelFileError(f"PWARX model file lacks entries {missing}")
-    unknown = sorted(set(doc) - set(_TOP_KEYS))
+    unknown = sorted(set(doc) - set(_TOP_KEYS) - set(_OPTIONAL_TOP_KEYS))
     if unknown:
         raise ModelFileError(f"PWARX model file has unknown entries {unknown}")
     verify_checksum(doc, "PWARX model file")
@@ -271,13 +287,16 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     unknown = sorted(set(params) - set(_PARAM_KEYS))
     if missing or unknown:
         raise ModelFileError(f"'params' lacks {missing} / has unknown {unknown}")
+    params = {**_OPTIONAL_PARAMS, **params}
     for key in ("method_options", "classifier_options"):
         if not isinstance(params[key], dict):
             raise ModelFileError(f"params[{key!r}] must be a JSON object")
+    if params["refinement_options"] is not None and not isinstance(params["refinement_options"], dict):
+        raise ModelFileError("params['refinement_options'] must be a JSON object or absent")
     rs = params["random_state"]
     if rs is not None and (isinstance(rs, bool) or not isinstance(rs, int)):
         raise ModelFileError(f"params['random_state'] must be an integer or null, got {rs!r}")
-    limits = params.get("output_limits", _OPTIONAL_PARAMS["output_limits"])
+    limits = params["output_limits"]
     if limits is not None:
         if not isinstance(limits, list) or len(limits) != 2:
             raise ModelFileError(f"params['output_limits'] must be null or a [lo, hi] list, got {limits!r}")
@@ -310,10 +329,16 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
         ):
             raise ModelFileError(f"'labels' must be a list of mode indices in 0..{model.n_models - 1}")
         labels = np.asarray(labels, dtype=np.int64)
+    bound = doc.get("divergence_bound")
+    if bound is not None and (isinstance(bound, bool) or not isinstance(bound, numbers.Real)
+                              or not np.isfinite(bound) or bound <= 0):
+        raise ModelFileError(f"'divergence_bound' must be a positive number, got {bound!r}")
     model.theta_ = theta
     model.classifier_ = clf
     model.fit_ = fit
     model.labels_ = labels
+    model.joint_ = None
+    model.divergence_bound_ = None if bound is None else float(bound)
     model.n_u_ = n_u
     model.n_iter_ = 0 if fit is None else fit.n_iter
     return model

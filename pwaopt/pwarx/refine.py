@@ -67,10 +67,12 @@ from pwaopt._validation import (
     check_real,
 )
 from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.pwarx.early_stopping import Monitor, finite, heldout_cost_function
 from pwaopt.pwarx.estimator import PWARX
 from pwaopt.pwarx.smooth import SmoothPWARX
+from pwaopt.pwarx.stability import StableParameters
 
-__all__ = ["HESSIANS", "RefineResult", "refine", "simulation_cost"]
+__all__ = ["HESSIANS", "RefineResult", "check_record", "refine", "simulation_cost"]
 
 logger = logging.getLogger(__name__)
 
@@ -160,7 +162,8 @@ class RefineResult:
         return self.model.to_pwarx()
 
 
-def _check_record(model: SmoothPWARX, u: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+def check_record(model: SmoothPWARX, u: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(U, Y)`` of a training or held-out record of ``model``, or a DataError naming the problem."""
     U = as_signal(u, "u")
     Y = as_array(y, "y", ndim=(1, 2))
     if Y.ndim == 2:
@@ -213,84 +216,6 @@ def _segment_bounds(n_targets: int, segments: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
-class _Monitor(ca.Callback):
-    """IPOPT iteration callback: scores every iterate on the held-out record (early stopping).
-
-    ``score(x)`` returns ``(training cost, held-out cost)`` of the iterate ``x``;
-    the best admissible iterate (training cost not above ``train_limit``) is kept.
-    Returns 1 (IPOPT stops, ``User_Requested_Stop``) after ``patience``
-    iterations without a held-out improvement.
-    """
-
-    def __init__(self, n_x: int, n_g: int, score: Any, train_limit: float, val_start: float,
-                 patience: int | None) -> None:
-        ca.Callback.__init__(self)
-        self._n_x, self._n_g = n_x, n_g
-        self._score = score
-        self.train_limit = train_limit
-        self.patience = patience
-        self.reset(val_start)
-        self.construct("refine_monitor", {})
-
-    def reset(self, val_start: float) -> None:
-        self.history: list[float] = []
-        self.best_val = val_start
-        self.best_x: np.ndarray | None = None
-        self.best_iter = -1
-        self.since_best = 0
-        self.stopped = False
-
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        name = ca.nlpsol_out(i)
-        if name == "f":
-            return ca.Sparsity.scalar()
-        if name in ("x", "lam_x"):
-            return ca.Sparsity.dense(self._n_x)
-        if name in ("g", "lam_g"):
-            return ca.Sparsity.dense(self._n_g)
-        return ca.Sparsity(0, 0)
-
-    def eval(self, arg: list[Any]) -> list[Any]:
-        x = np.asarray(arg[0], dtype=float).ravel()
-        train, val = self._score(x)
-        self.history.append(val)
-        if train <= self.train_limit and val < self.best_val:
-            self.best_val, self.best_x, self.best_iter = val, x.copy(), len(self.history) - 1
-            self.since_best = 0
-        else:
-            self.since_best += 1
-        if self.patience is not None and self.since_best >= self.patience:
-            self.stopped = True
-            return [1]
-        return [0]
-
-
-def _heldout_cost_function(smooth: SmoothPWARX, u: np.ndarray, y: np.ndarray) -> ca.Function:
-    """``Function([p], [mean squared free-run error over t >= n0])`` of a record, run from its measured start."""
-    n0 = smooth.n_start
-    F = smooth.simulator(y.shape[0] - n0)
-    p = ca.MX.sym("p", smooth.n_parameters)
-    _, Ys = F(ca.DM(smooth.initial_state(y[:n0])), ca.DM(smooth.u_lag_matrix(u)), p)
-    return ca.Function("heldout", [p], [ca.sumsqr(Ys.T - ca.DM(y[n0:])) / (y.shape[0] - n0)])
-
-
-def _finite(value: Any) -> float:
-    v = float(np.asarray(value, dtype=float).reshape(-1)[0])
-    return v if np.isfinite(v) else float("inf")
-
-
 def refine(
     model: PWARX | SmoothPWARX,
     u: Any,
@@ -310,6 +235,7 @@ def refine(
     random_state: Any = None,
     validation: tuple[Any, Any] | None = None,
     patience: int | None = None,
+    stable_margin: float | None = None,
 ) -> RefineResult:
     """Refine a PWARX model by minimising its free-run simulation error (module docstring).
 
@@ -365,6 +291,13 @@ def refine(
         With ``validation``: stop IPOPT after this many iterations without a
         held-out improvement (early stopping).  Default: run to ``max_iter``
         and still return the best iterate.
+    stable_margin : float, optional
+        Keep every submodel's autoregressive part Schur-stable with this
+        margin (spectral radius at most ``1 - stable_margin``) throughout:
+        its coefficients are optimised as reflection coefficients in
+        [-1, 1] (:class:`pwaopt.pwarx.stability.StableParameters`).  A start
+        outside that set is first projected onto it (roots moved onto the
+        radius), and that projected model is the ``start`` of the result.
 
     Returns
     -------
@@ -395,7 +328,7 @@ def refine(
         smooth = model if temperature is None else model.with_temperature(temperature)
     else:
         raise TypeError(f"model must be a PWARX or a SmoothPWARX, got {type(model).__name__}")
-    U, Y = _check_record(smooth, u, y)
+    U, Y = check_record(smooth, u, y)
     reg = check_real(reg, "reg", minimum=0.0)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
     tol = check_real(tol, "tol", minimum=0.0, strict=True)
@@ -411,7 +344,7 @@ def refine(
     if validation is not None:
         if not isinstance(validation, (tuple, list)) or len(validation) != 2:
             raise TypeError(f"validation must be a (u, y) pair or None, got {type(validation).__name__}")
-        U_val, Y_val = _check_record(smooth, validation[0], validation[1])
+        U_val, Y_val = check_record(smooth, validation[0], validation[1])
     elif patience is not None:
         raise ValueError("patience needs a validation record (early stopping is on held-out data)")
 
@@ -425,17 +358,28 @@ def refine(
     if na == 0:
         segments = 1  # no output state to shoot: every segment would be independent anyway
 
+    stab = None
+    if stable_margin is not None:
+        stab = StableParameters(smooth.n_models, smooth.regressor_layout.n_phi, na, smooth.n_parameters,
+                                stable_margin)
+        smooth = smooth.with_parameters(stab.to_p(stab.to_q(smooth.parameters())))
+
+    def to_p(q: np.ndarray) -> np.ndarray:
+        return q if stab is None else stab.to_p(q)
+
     p_start = smooth.parameters()
+    q_start = p_start if stab is None else stab.to_q(p_start)
     n_p = p_start.size
     ns = max(na, 1)
     ulag = smooth.u_lag_matrix(U)  # (n_ul, n_tg): column j drives step t = n0 - 1 + j
     bounds = _segment_bounds(n_tg, segments)
 
-    # ---- decision variables: p, y0, states of segments 1..K-1
-    p = ca.MX.sym("p", n_p)
+    # ---- decision variables: q (= p, or p with reflection coefficients), y0, states of segments 1..K-1
+    q = ca.MX.sym("q", n_p)
+    p = q if stab is None else stab.to_p(q)
     y0 = ca.MX.sym("y0", n0)
     S = [ca.MX.sym(f"s{k}", ns) for k in range(1, segments)]
-    w = ca.vertcat(p, y0, *S)
+    w = ca.vertcat(q, y0, *S)
     step = smooth.step_function()
     sims: dict[int, ca.Function] = {}
     cost = ca.sumsqr(y0 - ca.DM(Y[:n0]))
@@ -476,9 +420,9 @@ def refine(
         "ipopt.tol": tol,
         "ipopt.hessian_approximation": hessian,
     }
-    monitor: _Monitor | None = None
+    monitor: Monitor | None = None
     if validation is not None:
-        heldout = _heldout_cost_function(smooth, U_val, Y_val)
+        heldout = heldout_cost_function(smooth, U_val, Y_val)
         # single-shooting training cost J(p, y0) of an iterate, for the admissibility test
         p_s, y0_s = ca.MX.sym("p", n_p), ca.MX.sym("y0", n0)
         F_tr = smooth.simulator(n_tg)
@@ -489,9 +433,10 @@ def refine(
         train_cost = ca.Function("train_cost", [p_s, y0_s], [J_ss])
 
         def score(x: np.ndarray) -> tuple[float, float]:
-            return (_finite(train_cost(x[:n_p], x[n_p : n_p + n0])), _finite(heldout(x[:n_p])))
+            px = to_p(x[:n_p])
+            return (finite(train_cost(px, x[n_p : n_p + n0])), finite(heldout(px)))
 
-        monitor = _Monitor(w.shape[0], g.shape[0], score, np.inf, np.inf, patience)
+        monitor = Monitor(w.shape[0], g.shape[0], score, np.inf, np.inf, patience)
         opts["iteration_callback"] = monitor
     solver = ca.nlpsol("refine", "ipopt", nlp, opts)
 
@@ -499,6 +444,8 @@ def refine(
     n_free_gate = n_p - smooth.n_theta
     lbx = np.full(w.shape[0], -np.inf)
     ubx = np.full(w.shape[0], np.inf)
+    if stab is not None:
+        lbx[:n_p], ubx[:n_p] = stab.bounds()
     if not refine_gate and n_free_gate:
         lbx[smooth.n_theta : n_p] = ubx[smooth.n_theta : n_p] = p_start[smooth.n_theta :]
     y0_start = np.clip(Y[:n0], lo, hi)
@@ -522,17 +469,18 @@ def refine(
     ubg_a = np.concatenate(ubg) if ubg else np.zeros(0)
 
     initial_cost = simulation_cost(smooth, U, Y)
-    val_start = _finite(heldout(p_start)) if validation is not None else float("nan")
+    val_start = finite(heldout(p_start)) if validation is not None else float("nan")
     gap_f = ca.Function("gap", [w], [g_gap]) if gaps else None
     # best: (selection key, cost J, x, stats, held-out history, chosen iterate, stopped early)
     best: tuple[float, float, np.ndarray | None, dict[str, Any], np.ndarray, int, bool] | None = None
     for run in range(n_starts):
-        p_run = p_start.copy()
+        q_run = q_start.copy()
         if run > 0:
-            p_run = p_run + start_scale * (np.abs(p_run) + 1e-3) * rng.standard_normal(n_p)
+            p_run = p_start + start_scale * (np.abs(p_start) + 1e-3) * rng.standard_normal(n_p)
             if not refine_gate:
                 p_run[smooth.n_theta :] = p_start[smooth.n_theta :]
-        x0 = np.concatenate([p_run, y0_start if refine_initial else Y[:n0], *s_start])
+            q_run = p_run if stab is None else stab.to_q(p_run)
+        x0 = np.concatenate([q_run, y0_start if refine_initial else Y[:n0], *s_start])
         if monitor is not None:
             monitor.train_limit = initial_cost * (1.0 - 1e-9)  # margin for numpy vs CasADi rounding
             monitor.reset(val_start)
@@ -548,8 +496,9 @@ def refine(
             c, key = initial_cost, val_start
             stats["max_gap"] = 0.0
         else:
-            cand = smooth.with_parameters(x_opt[:n_p])
-            c = simulation_cost(cand, U, Y, x_opt[n_p : n_p + n0]) + reg * float(np.sum((x_opt[:n_p] - p_start) ** 2))
+            p_opt = to_p(x_opt[:n_p])
+            cand = smooth.with_parameters(p_opt)
+            c = simulation_cost(cand, U, Y, x_opt[n_p : n_p + n0]) + reg * float(np.sum((p_opt - p_start) ** 2))
             key = monitor.best_val if monitor is not None else c
             stats["max_gap"] = float(np.max(np.abs(np.asarray(gap_f(x_opt))))) if gap_f is not None else 0.0
         logger.info("refine run %d: %s, %d iterations, cost %.6g -> %.6g, held-out %.6g -> %.6g",
@@ -571,9 +520,9 @@ def refine(
         )
     accepted = bool(x_opt is not None and np.isfinite(final_cost) and final_cost <= initial_cost)
     if accepted:
-        refined = smooth.with_parameters(x_opt[:n_p])  # type: ignore[index]
+        refined = smooth.with_parameters(to_p(x_opt[:n_p]))  # type: ignore[index]
         y_init = x_opt[n_p : n_p + n0].copy()  # type: ignore[index]
-        val_final = _finite(heldout(x_opt[:n_p])) if validation is not None else float("nan")  # type: ignore[index]
+        val_final = finite(heldout(to_p(x_opt[:n_p]))) if validation is not None else float("nan")  # type: ignore[index]
     else:
         what = (f"held-out cost (start: {val_start:.6g})" if validation is not None
                 else f"simulation cost (start: {initial_cost:.6g})")

@@ -8,6 +8,12 @@ for every combination of N, na, nb (and, optionally, classifier sizes) on
 estimation data, score every model by its Fit (3.27) on separate
 validation data, one step ahead or in free run, and keep the best, or the
 most parsimonious model within ``tolerance`` percentage points of the best.
+
+``criterion="simulation"`` scores each candidate by the Fit of its free run
+on the held-out record, started from that record's first ``max(na, nb)``
+measured outputs and scored over the samples after them (the hard model's
+own free run, :meth:`PWARX.score` with ``kind="simulation"``); a candidate
+whose free run diverges scores ``-inf`` and is never chosen.
 """
 
 from __future__ import annotations
@@ -22,9 +28,15 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_generator, as_signal, check_choice, check_int, check_real
+from pwaopt._validation import (
+    as_generator,
+    as_signal,
+    check_choice,
+    check_int,
+    check_real,
+)
 from pwaopt.exceptions import ConvergenceWarning, DataError
-from pwaopt.pwarx.estimator import PWARX, SCORE_KINDS
+from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, SCORE_KINDS
 from pwaopt.pwarx.layout import regressor_layout
 
 __all__ = ["OrderSelection", "select_order"]
@@ -50,7 +62,8 @@ class OrderSelection:
         The chosen model, fitted on the estimation data (refitted with the
         same seed, so it is the model that was scored).
     kind : str
-        The criterion: ``"one-step"`` or ``"simulation"`` validation Fit.
+        The criterion: ``"one-step"`` or ``"simulation"`` validation Fit
+        (the ``criterion`` argument of :func:`select_order`).
     tolerance : float
         Parsimony tolerance used, in percentage points.
     seconds : float
@@ -117,18 +130,21 @@ def select_order(
     na: int | Iterable[int] = (1, 2, 3),
     nb: int | Iterable[int] = (1, 2, 3),
     classifier_grid: Sequence[Mapping[str, Any]] | None = None,
-    kind: str = "one-step",
+    criterion: str = "one-step",
     tolerance: float = 0.0,
     val_fraction: float = 0.3,
     method: str = "lhm",
-    classifier: str = "mlp",
-    regressor: str = "modified",
+    classifier: str = DEFAULT_CLASSIFIER,
+    regressor: str = "standard",
     method_options: Mapping[str, Any] | None = None,
     classifier_options: Mapping[str, Any] | None = None,
     output_limits: tuple[float | None, float | None] | None = None,
+    refinement: str = "joint",
+    refinement_options: Mapping[str, Any] | None = None,
     quiet: bool = True,
     random_state: Any = None,
     n_jobs: int | None = None,
+    kind: str | None = None,
 ) -> OrderSelection:
     """Choose N, na, nb (and classifier sizes) of a PWARX model by validation Fit.
 
@@ -146,17 +162,18 @@ def select_order(
         Classifier hyperparameters to sweep as well, each merged over
         ``classifier_options`` (e.g. ``[{"hidden_layer_sizes": (10,)},
         {"hidden_layer_sizes": (30,)}]``).
-    kind : {"one-step", "simulation"}, default "one-step"
-        Validation criterion: one-step-ahead Fit, or free-run Fit (which
-        rewards models that simulate well; see DESIGN.md on real data).
+    criterion : {"one-step", "simulation"}, default "one-step"
+        Validation criterion: one-step-ahead Fit, or free-run Fit of the hard
+        model on the held-out record (module docstring), which rewards
+        models that simulate well (see DESIGN.md on real data).
     tolerance : float, default 0.0
         Parsimony: among the cases whose criterion is within ``tolerance``
         percentage points of the best, the one with the fewest parameters
         (then the best criterion) is chosen.  0 keeps the best.
     val_fraction : float, default 0.3
         Share of the record held out when no validation record is given.
-    method, classifier, regressor, method_options, classifier_options, output_limits
-        Passed to every :class:`PWARX`.
+    method, classifier, regressor, method_options, classifier_options, output_limits, refinement, refinement_options
+        Passed to every :class:`PWARX` (defaults: those of :class:`PWARX`).
     quiet : bool, default True
         Silence ``ConvergenceWarning`` inside the sweep (approximations of
         nonlinear systems rarely converge exactly; the table shows the Fit).
@@ -166,6 +183,8 @@ def select_order(
         on ``n_jobs``).
     n_jobs : int, optional
         Number of joblib processes for the cases; ``None`` or 1 runs them in turn.
+    kind : {"one-step", "simulation"}, optional
+        Deprecated name of ``criterion`` (pwaopt 0.1); a ``DeprecationWarning``.
 
     Returns
     -------
@@ -179,7 +198,10 @@ def select_order(
         On bad option values.
     """
     start = time.perf_counter()
-    check_choice(kind, "kind", SCORE_KINDS)
+    if kind is not None:
+        warnings.warn("select_order(kind=...) is deprecated: use criterion=...", DeprecationWarning, stacklevel=2)
+        criterion = kind
+    kind = check_choice(criterion, "criterion", SCORE_KINDS)
     tolerance = check_real(tolerance, "tolerance", minimum=0.0)
     U = as_signal(u, "u")
     Y = as_signal(y, "y")
@@ -218,7 +240,8 @@ def select_order(
     seed = int(as_generator(random_state).integers(0, 2**31 - 1))
     params = {"method": method, "classifier": classifier, "regressor": regressor,
               "method_options": None if method_options is None else dict(method_options),
-              "output_limits": output_limits}
+              "output_limits": output_limits, "refinement": refinement,
+              "refinement_options": None if refinement_options is None else dict(refinement_options)}
     PWARX(**params)._check_params()  # fail early on bad shared parameters
     cases = [
         {

@@ -59,9 +59,16 @@ from pwaopt.pwarx.kernels import (
     free_run,
     predict_record,
     saturate,
+    score_record,
 )
 from pwaopt.pwarx.layout import RegressorLayout, regressor_layout
-from pwaopt.pwarx.model_file import checksum, json_seed, read_json, verify_checksum, write_json
+from pwaopt.pwarx.model_file import (
+    checksum,
+    json_seed,
+    read_json,
+    verify_checksum,
+    write_json,
+)
 from pwaopt.regressors import add_constant
 
 __all__ = ["SMOOTH_FILE_FORMAT", "SMOOTH_FORMAT_VERSION", "SmoothPWARX", "softmax_weights"]
@@ -224,11 +231,15 @@ class SmoothPWARX:
     output_limits : (lo, hi), optional
         Output saturation, as :class:`pwaopt.PWARX`: the mixture is clipped,
         ``y(t+1) = min(hi, max(lo, sum_m w_m phi^T theta_m))``.
+    divergence_bound : float, optional
+        ``|y|`` beyond which a free run counts as diverged, as
+        :attr:`pwaopt.PWARX.divergence_bound_` (:meth:`from_pwarx` copies it).
 
     Attributes
     ----------
     theta_ : ndarray of shape (N, n_phi)
     classifier_ : Classifier
+    divergence_bound_ : float or None
     n_models, na, nb, n_u_, regressor, temperature
     """
 
@@ -245,6 +256,7 @@ class SmoothPWARX:
         method: str = "lhm",
         random_state: Any = None,
         output_limits: tuple[float | None, float | None] | None = None,
+        divergence_bound: float | None = None,
     ) -> None:
         layout = regressor_layout(na, nb, n_u, regressor)
         th = check_theta(theta, layout)
@@ -260,6 +272,10 @@ class SmoothPWARX:
         self.random_state = json_seed(random_state)  # only an int seed has a JSON form
         self.limits = check_limits(output_limits, "output_limits")
         self.output_limits = None if output_limits is None else self.limits
+        self.divergence_bound_ = (
+            None if divergence_bound is None
+            else check_real(divergence_bound, "divergence_bound", minimum=0.0, strict=True)
+        )
 
     def __repr__(self) -> str:
         return (
@@ -304,6 +320,7 @@ class SmoothPWARX:
             method=model.method,
             random_state=model.random_state,
             output_limits=model.output_limits,
+            divergence_bound=model.divergence_bound_,
         )
 
     def to_pwarx(self) -> PWARX:
@@ -324,6 +341,7 @@ class SmoothPWARX:
             method=self.method,
             random_state=self.random_state,
             output_limits=self.output_limits,
+            divergence_bound=self.divergence_bound_,
         )
 
     def with_temperature(self, temperature: float) -> SmoothPWARX:
@@ -394,7 +412,7 @@ class SmoothPWARX:
             theta, clf, self.na, self.nb, self.regressor,
             temperature=self.temperature if temperature is None else temperature,
             n_u=self.n_u_, method=self.method, random_state=self.random_state,
-            output_limits=self.output_limits,
+            output_limits=self.output_limits, divergence_bound=self.divergence_bound_,
         )
 
     # ------------------------------------------------------------ numpy evaluation
@@ -453,8 +471,9 @@ class SmoothPWARX:
 
         Warns
         -----
-        SimulationDivergedWarning
-            If ``|y|`` exceeds ``DIVERGENCE_LIMIT``; the rest is NaN.
+        DivergenceWarning
+            At the first sample beyond :attr:`divergence_bound_` (or not
+            finite), named in the message; it and the rest are NaN.
         """
         U, y0 = check_free_run(self, u, y_init)
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
@@ -467,6 +486,10 @@ class SmoothPWARX:
             return min(hi, max(lo, float((e @ (theta_x @ x + theta_c)) / e.sum())))
 
         return free_run(self, U, y0, softmax_mixture)
+
+    def score(self, u: Any, y: Any, kind: str = "one-step") -> float:
+        """Fit (3.27) in percent on a record, one-step or free-run, as :meth:`pwaopt.PWARX.score`."""
+        return score_record(self, u, y, kind)
 
     # ------------------------------------------------------------ CasADi graphs
     def _gate_scores(self, c: Any, p_gate: Any) -> Any:

@@ -1,0 +1,389 @@
+"""Simulation-error refinement of the hard PWARX model: fixed partition, and temperature continuation.
+
+:func:`pwaopt.pwarx.refine.refine` refines the *smooth* (softmax-gated)
+model; a user who needs a piecewise-affine model (Methods I-V, polyhedral
+QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
+
+:func:`refine_hard`
+    The partition ``h`` stays as it is; the submodels are refined for the
+    hard model's free-run error.  That error is piecewise smooth in theta:
+    for a fixed *mode sequence* ``sigma(t)`` of the free run the model is a
+    switched affine system, smooth in theta.  Each round simulates the hard
+    model, fixes its mode sequence, and minimises
+    ``(1/T) sum_t (y_sim(t) - y(t))^2 + reg ||theta - theta_start||^2`` over
+    theta by IPOPT (multiple shooting, exact Hessian) with ``sigma`` fixed;
+    the new theta is kept only if the hard model's own free-run cost (its
+    modes recomputed by the partition) is lower, else the step is halved up
+    to :data:`HALVINGS` times.  The cost of the returned model is therefore
+    never above the start's; with ``validation`` the round of lowest
+    held-out free-run cost is returned (never worse than the start).
+
+:func:`anneal`
+    Temperature continuation of :func:`~pwaopt.pwarx.refine.refine`: the
+    smooth model is refined at each temperature of a decreasing sequence,
+    each run started from the previous one, and the hard limit of every
+    stage is scored; the stage whose *hard* model has the lowest cost
+    (held-out with ``validation``, training otherwise) is returned, with
+    the smooth and hard costs of every stage, which say how close the hard
+    model comes to the smooth one.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pwaopt._validation import check_int, check_real
+from pwaopt.exceptions import DataError
+from pwaopt.pwarx.estimator import PWARX
+from pwaopt.pwarx.kernels import saturate
+from pwaopt.pwarx.refine import (
+    DEFAULT_SEGMENT_LENGTH,
+    RefineResult,
+    check_record,
+    refine,
+    simulation_cost,
+)
+from pwaopt.pwarx.smooth import SmoothPWARX
+from pwaopt.pwarx.stability import StableParameters
+
+__all__ = ["AnnealResult", "HardRefineResult", "anneal", "free_run_modes", "refine_hard"]
+
+logger = logging.getLogger(__name__)
+
+#: Step halvings tried when a round's theta does not lower the hard model's cost.
+HALVINGS = 3
+#: Default temperatures of :func:`anneal`.
+TEMPERATURES: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03)
+
+
+@dataclass(frozen=True)
+class HardRefineResult:
+    """Outcome of :func:`refine_hard`.
+
+    Attributes
+    ----------
+    model : PWARX
+        The refined hard model (same partition as the start).
+    start : PWARX
+        The starting model (after projection when ``stable_margin`` is given).
+    initial_cost, final_cost : float
+        Training free-run mean squared error of the start and of ``model``.
+    cost_history : ndarray
+        Training cost after every round (non-increasing), starting with ``initial_cost``.
+    initial_validation_cost, validation_cost : float
+        Held-out free-run mean squared error (NaN without ``validation``).
+    rounds : int
+        Rounds run.
+    seconds : float
+        Wall time.
+    """
+
+    model: PWARX
+    start: PWARX
+    initial_cost: float
+    final_cost: float
+    cost_history: np.ndarray = field(repr=False)
+    initial_validation_cost: float
+    validation_cost: float
+    rounds: int
+    seconds: float
+
+
+def free_run_modes(model: PWARX, u: np.ndarray, y_init: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Free run of a hard model and the mode of every step: ``(y, sigma)``, ``sigma[j]`` for step ``n0 - 1 + j``.
+
+    ``sigma`` is -1 from the first step whose output is not finite (a diverged run).
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        y = model.simulate(u, y_init)
+    from pwaopt.regressors import arx_regressors
+
+    n0 = model.n_start
+    T = y.shape[0]
+    sigma = np.full(T - n0, -1, dtype=np.int64)
+    ok = np.isfinite(y)
+    if T > n0:
+        yy = np.where(ok, y, 0.0)
+        reg = arx_regressors(u, yy, model.na, model.nb)
+        X = reg.X[reg.t >= n0 - 1]
+        modes = model.mode(model.classifier_input(X))
+        good = ok[n0 - 1 : T - 1] & np.cumprod(ok[n0:]).astype(bool)
+        sigma[: modes.shape[0]] = np.where(good[: modes.shape[0]], modes, -1)
+    return y, sigma
+
+
+def _switched_step(model: PWARX) -> ca.Function:
+    """``Function('step', [state, drive, theta], [state_next, y_next])`` with the mode one-hot in ``drive``."""
+    na, nb, n_u, N = model.na, model.nb, model.n_u_, model.n_models
+    n_phi = model.regressor_layout.n_phi
+    ns, nu = max(na, 1), nb * n_u
+    state = ca.SX.sym("state", ns)
+    drive = ca.SX.sym("drive", nu + N)
+    theta = ca.SX.sym("theta", N * n_phi)
+    parts = ([state] if na else []) + ([drive[:nu]] if nb else [])
+    phi = ca.vertcat(*parts, 1)
+    Th = ca.reshape(theta, n_phi, N)  # column m = theta_m (theta stored row by row)
+    y_next = saturate(ca.dot(drive[nu:], ca.mtimes(Th.T, phi)), model.limits)
+    if na > 1:
+        state_next = ca.vertcat(y_next, *[state[i] for i in range(na - 1)])
+    else:
+        state_next = y_next if na else state
+    return ca.Function("step", [state, drive, theta], [state_next, y_next])
+
+
+def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_start: np.ndarray,
+           reg: float, max_iter: int, stab: StableParameters | None) -> np.ndarray:
+    """One round: theta minimising the simulation cost with the mode sequence ``sigma`` fixed."""
+    n0, na, N = model.n_start, model.na, model.n_models
+    T = Y.shape[0]
+    n_tg = T - n0
+    smooth = SmoothPWARX.from_pwarx(model)
+    ulag = smooth.u_lag_matrix(U)[: model.nb * model.n_u_]
+    drive = np.vstack([ulag, np.eye(N)[np.maximum(sigma, 0)].T]) if N else ulag
+    segments = max(1, int(round(n_tg / DEFAULT_SEGMENT_LENGTH))) if na else 1
+    edges = np.linspace(0, n_tg, segments + 1).round().astype(int)
+    step = _switched_step(model)
+    n_th = theta_start.size
+    q = ca.MX.sym("q", n_th)
+    th = q if stab is None else stab.to_p(q)
+    ns = max(na, 1)
+    S = [ca.MX.sym(f"s{k}", ns) for k in range(1, segments)]
+    state = ca.DM(Y[:n0][::-1][:na]) if na else ca.DM.zeros(1)
+    cost, gaps, sims = 0, [], {}
+    for k in range(segments):
+        a, b = int(edges[k]), int(edges[k + 1])
+        L = b - a
+        if L not in sims:
+            sims[L] = step.mapaccum(f"sim{L}", L)
+        if k > 0:
+            state = S[k - 1]
+        X_acc, Y_seg = sims[L](state, ca.DM(drive[:, a:b]), th)
+        cost += ca.sumsqr(Y_seg.T - ca.DM(Y[n0 + a : n0 + b]))
+        if k + 1 < segments:
+            gaps.append(S[k] - X_acc[:, -1])
+    J = cost / T + reg * ca.sumsqr(th - ca.DM(theta_start))
+    g = ca.vertcat(*gaps) if gaps else ca.MX(0, 1)
+    solver = ca.nlpsol("refine_hard", "ipopt", {"x": ca.vertcat(q, *S), "f": J, "g": g},
+                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                        "ipopt.max_iter": max_iter, "ipopt.hessian_approximation": "exact"})
+    # shooting-node states within the outputs' range widened by its span, as in refine
+    span = float(np.ptp(Y)) or 1.0
+    s_lo, s_hi = float(Y.min()) - span, float(Y.max()) + span
+    lbx = np.full(n_th + ns * (segments - 1), s_lo)
+    ubx = np.full(lbx.shape, s_hi)
+    lbx[:n_th], ubx[:n_th] = (np.full(n_th, -np.inf), np.full(n_th, np.inf)) if stab is None else stab.bounds()
+    q0 = theta_start if stab is None else stab.to_q(theta_start)
+    s0 = [np.clip(Y[n0 + int(a) - na : n0 + int(a)][::-1], s_lo, s_hi) for a in edges[1:-1]]
+    sol = solver(x0=np.concatenate([q0, *s0]), lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+    x = np.asarray(sol["x"]).ravel()[:n_th]
+    return x if stab is None else stab.to_p(x)
+
+
+def _with_theta(model: PWARX, theta: np.ndarray) -> PWARX:
+    return PWARX.from_parts(theta.reshape(model.theta_.shape), model.classifier_, model.na, model.nb,
+                            model.regressor, n_u=model.n_u_, method=model.method,
+                            random_state=model.random_state, output_limits=model.output_limits,
+                            divergence_bound=model.divergence_bound_)
+
+
+def refine_hard(
+    model: PWARX,
+    u: Any,
+    y: Any,
+    *,
+    rounds: int = 5,
+    reg: float = 1e-4,
+    max_iter: int = 100,
+    stable_margin: float | None = None,
+    validation: tuple[Any, Any] | None = None,
+) -> HardRefineResult:
+    """Refine the submodels of a hard model for its free-run error, partition fixed (module docstring).
+
+    Parameters
+    ----------
+    model : PWARX
+        A fitted hard model; not modified.
+    u, y : array_like
+        Training record (one output).
+    rounds : int, default 5
+        Largest number of rounds (mode sequence fixed, IPOPT, acceptance).
+    reg : float, default 1e-4
+        Weight of ``||theta - theta_start||^2``.
+    max_iter : int, default 100
+        IPOPT iterations per round.
+    stable_margin : float, optional
+        Keep every submodel's AR part within spectral radius ``1 - stable_margin``
+        (the start is projected onto that set first).
+    validation : (u_val, y_val), optional
+        Held-out record: the round of lowest held-out free-run cost is
+        returned (the start when none improves it).
+
+    Returns
+    -------
+    HardRefineResult
+
+    Raises
+    ------
+    TypeError
+        If ``model`` is not a fitted PWARX.
+    DataError
+        On bad records.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(model, PWARX):
+        raise TypeError(f"model must be a fitted pwaopt.PWARX, got {type(model).__name__}")
+    model._check_fitted()
+    smooth = SmoothPWARX.from_pwarx(model)
+    U, Y = check_record(smooth, u, y)
+    rounds = check_int(rounds, "rounds", minimum=1)
+    reg = check_real(reg, "reg", minimum=0.0)
+    max_iter = check_int(max_iter, "max_iter", minimum=1)
+    if validation is not None:
+        if not isinstance(validation, (tuple, list)) or len(validation) != 2:
+            raise TypeError(f"validation must be a (u, y) pair or None, got {type(validation).__name__}")
+        Uv, Yv = check_record(smooth, validation[0], validation[1])
+    stab = None
+    theta = model.theta_.ravel().copy()
+    if stable_margin is not None:
+        stab = StableParameters(model.n_models, model.regressor_layout.n_phi, model.na, theta.size, stable_margin)
+        theta = stab.to_p(stab.to_q(theta))
+    start = _with_theta(model, theta)
+    n0 = model.n_start
+
+    def cost(m: PWARX) -> float:
+        return simulation_cost(m, U, Y)
+
+    def held(m: PWARX) -> float:
+        return simulation_cost(m, Uv, Yv) if validation is not None else float("nan")
+
+    current, J = start, cost(start)
+    history = [J]
+    best, best_val = start, held(start)
+    val0 = best_val
+    n_round = 0
+    for n_round in range(1, rounds + 1):
+        _, sigma = free_run_modes(current, U, Y[:n0])
+        if np.any(sigma < 0):
+            logger.info("refine_hard: the free run diverges; modes after it are taken as mode 0")
+        new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
+        step = new - current.theta_.ravel()
+        accepted = None
+        for h in range(HALVINGS + 1):
+            cand = _with_theta(current, current.theta_.ravel() + step / 2**h)
+            Jc = cost(cand)
+            if Jc < J:
+                accepted = (cand, Jc)
+                break
+        if accepted is None:
+            break
+        current, J = accepted
+        history.append(J)
+        if validation is not None:
+            v = held(current)
+            if v < best_val:
+                best, best_val = current, v
+    if validation is None:
+        best, best_val = current, float("nan")
+    return HardRefineResult(
+        model=best, start=start, initial_cost=float(history[0]), final_cost=float(cost(best)),
+        cost_history=np.asarray(history), initial_validation_cost=float(val0), validation_cost=float(best_val),
+        rounds=n_round, seconds=time.perf_counter() - t0,
+    )
+
+
+@dataclass(frozen=True)
+class AnnealResult:
+    """Outcome of :func:`anneal`.
+
+    Attributes
+    ----------
+    model : PWARX
+        The hard limit of the chosen stage.
+    smooth : SmoothPWARX
+        The smooth model of the chosen stage.
+    stages : list of dict
+        One per temperature: ``temperature``, ``smooth_cost``, ``hard_cost``
+        (training free-run mean squared error), ``smooth_validation``,
+        ``hard_validation`` (held-out, NaN without ``validation``), ``iterations``, ``seconds``.
+    chosen : int
+        Index of the chosen stage.
+    results : list of RefineResult
+    seconds : float
+    """
+
+    model: PWARX
+    smooth: SmoothPWARX
+    stages: list[dict[str, Any]]
+    chosen: int
+    results: list[RefineResult] = field(repr=False)
+    seconds: float
+
+
+def anneal(
+    model: PWARX | SmoothPWARX,
+    u: Any,
+    y: Any,
+    *,
+    temperatures: tuple[float, ...] = TEMPERATURES,
+    validation: tuple[Any, Any] | None = None,
+    **refine_options: Any,
+) -> AnnealResult:
+    """Temperature continuation of :func:`refine`, ending in a hard model (module docstring).
+
+    Parameters
+    ----------
+    model : PWARX or SmoothPWARX
+        Start (a hard model is smoothed at the first temperature).
+    u, y : array_like
+        Training record.
+    temperatures : tuple of float, default (1, 0.3, 0.1, 0.03)
+        Decreasing positive temperatures.
+    validation : (u_val, y_val), optional
+        Held-out record: used to choose the stage (its hard model's free-run
+        cost) and, passed on to :func:`refine`, for early stopping.
+    **refine_options
+        Options of :func:`refine` (``reg``, ``max_iter``, ``hessian``, ...).
+
+    Returns
+    -------
+    AnnealResult
+    """
+    t0 = time.perf_counter()
+    temps = tuple(check_real(t, "temperatures", minimum=0.0, strict=True) for t in temperatures)
+    if not temps or any(b >= a for a, b in zip(temps, temps[1:])):
+        raise ValueError(f"temperatures must be a non-empty decreasing sequence, got {temperatures!r}")
+    if "temperature" in refine_options:
+        raise TypeError("anneal takes temperatures=..., not temperature=")
+    current: PWARX | SmoothPWARX = model
+    stages: list[dict[str, Any]] = []
+    results: list[RefineResult] = []
+    if validation is not None:
+        Uv, Yv = validation[0], validation[1]
+    for tau in temps:
+        ts = time.perf_counter()
+        res = refine(current, u, y, temperature=tau, validation=validation, **refine_options)
+        hard = res.pwarx
+        row = {"temperature": tau, "smooth_cost": simulation_cost(res.model, u, y),
+               "hard_cost": simulation_cost(hard, u, y), "smooth_validation": float("nan"),
+               "hard_validation": float("nan"), "iterations": res.iterations, "seconds": time.perf_counter() - ts}
+        if validation is not None:
+            row["smooth_validation"] = simulation_cost(res.model, Uv, Yv)
+            row["hard_validation"] = simulation_cost(hard, Uv, Yv)
+        stages.append(row)
+        results.append(res)
+        current = res.model
+    key = "hard_validation" if validation is not None else "hard_cost"
+    chosen = int(np.argmin([s[key] for s in stages]))
+    if not np.isfinite(stages[chosen][key]):
+        raise DataError("every stage's hard model diverges in free run")
+    return AnnealResult(model=results[chosen].pwarx, smooth=results[chosen].model, stages=stages, chosen=chosen,
+                        results=results, seconds=time.perf_counter() - t0)

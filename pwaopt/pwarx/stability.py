@@ -1,0 +1,255 @@
+"""Schur stability of the submodels' autoregressive parts, with a margin.
+
+Submodel ``m`` of a PWARX model (3.3) is
+``y(t+1) = a_1 y(t) + ... + a_na y(t-na+1) + (input and affine terms)``,
+so its autoregressive part is stable (Schur) when every root of the
+characteristic polynomial ``z^na - a_1 z^(na-1) - ... - a_na`` lies inside
+the unit disc.  With a margin ``delta`` in [0, 1) the roots must lie in the
+disc of radius ``r = 1 - delta``.  Stable submodels do not make a switched
+system stable, but a free run can then only diverge through the switching.
+
+Parameterisation (choice, for any ``na``): the reflection (PARCOR)
+coefficients ``k_1, ..., k_na`` of the Levinson step-up recursion.  Writing
+``c(z) = 1 + c_1 z^-1 + ... + c_na z^-na`` with ``c_i = -a_i / r^i`` (the
+polynomial of the roots divided by ``r``)::
+
+    c^(0) = 1,   c^(m)_i = c^(m-1)_i + k_m c^(m-1)_(m-i)  (0 < i < m),   c^(m)_m = k_m
+
+every root of ``c`` lies in the closed unit disc iff ``|k_m| <= 1`` for every
+``m`` (strictly inside iff ``|k_m| < 1``; Schur-Cohn), so the box
+``-1 <= k_m <= 1`` is exactly the set of autoregressive parts with spectral
+radius ``<= r``.  The map is polynomial, hence a CasADi expression that IPOPT
+differentiates, with simple bounds instead of constraints.
+:func:`reflection_from_ar` inverts it (step-down recursion), after moving any
+root outside the radius onto it (:func:`project_stable`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pwaopt._validation import as_array, check_real
+from pwaopt.exceptions import DataError
+
+__all__ = [
+    "StableParameters",
+    "ar_from_reflection",
+    "check_margin",
+    "project_stable",
+    "reflection_from_ar",
+    "spectral_radius",
+    "stable_weighted_lstsq",
+]
+
+#: Relative shrink of roots projected onto the stability radius, so that the
+#: step-down recursion (which divides by ``1 - k^2``) stays finite.
+_PROJECTION_SHRINK = 1e-6
+
+
+def check_margin(margin: Any, name: str = "stable_margin") -> float:
+    """``margin`` as a float in [0, 1), or a ValueError/TypeError naming ``name``."""
+    value = check_real(margin, name, minimum=0.0)
+    if value >= 1.0:
+        raise ValueError(f"{name} must be < 1 (the roots must lie in the disc of radius 1 - {name}), got {value}")
+    return value
+
+
+def _ar(a: Any) -> np.ndarray:
+    return as_array(a, "a", ndim=1)
+
+
+def spectral_radius(a: Any) -> float:
+    """Largest root modulus of ``z^n - a_1 z^(n-1) - ... - a_n`` (0 for ``n = 0``)."""
+    a = _ar(a)
+    if a.size == 0:
+        return 0.0
+    return float(np.max(np.abs(np.roots(np.concatenate([[1.0], -a])))))
+
+
+def project_stable(a: Any, margin: float) -> np.ndarray:
+    """The autoregressive coefficients with every root of modulus above ``r = 1 - margin`` moved onto ``r``.
+
+    Roots keep their angle (conjugate pairs stay pairs, so the coefficients
+    stay real); roots already inside are unchanged, so a stable ``a`` is
+    returned as it is.
+    """
+    a = _ar(a)
+    r = 1.0 - check_margin(margin)
+    if a.size == 0 or spectral_radius(a) <= r * (1.0 - _PROJECTION_SHRINK):
+        return a.copy()
+    roots = np.roots(np.concatenate([[1.0], -a]))
+    mod = np.abs(roots)
+    cap = r * (1.0 - _PROJECTION_SHRINK)
+    roots = np.where(mod > cap, roots / np.where(mod > 0, mod, 1.0) * cap, roots)
+    return -np.real(np.poly(roots))[1:]
+
+
+def reflection_from_ar(a: Any, margin: float) -> np.ndarray:
+    """Reflection coefficients ``k`` (each in [-1, 1]) of ``a``, after :func:`project_stable`.
+
+    ``ar_from_reflection(reflection_from_ar(a, margin), margin)`` returns
+    ``a`` (to rounding) when its spectral radius is below ``1 - margin``.
+    """
+    a = project_stable(a, margin)
+    n = a.size
+    r = 1.0 - margin
+    c = -a / r ** np.arange(1, n + 1)
+    k = np.zeros(n)
+    for m in range(n, 0, -1):
+        km = float(np.clip(c[m - 1], -1.0, 1.0))
+        k[m - 1] = km
+        if m > 1:
+            prev = c[: m - 1]
+            c = (prev - km * prev[::-1]) / (1.0 - km * km)
+    return k
+
+
+def ar_from_reflection(k: Any, margin: float) -> Any:
+    """Autoregressive coefficients ``a`` from reflection coefficients ``k`` (step-up recursion).
+
+    Works on numpy arrays and on CasADi columns (SX/MX), so the same map
+    builds the NLP of :func:`pwaopt.pwarx.refine.refine` and its numpy
+    evaluation.
+
+    Returns
+    -------
+    ndarray or casadi expression of the length of ``k``
+        ``a_1, ..., a_na``: spectral radius at most ``1 - margin`` whenever
+        every ``|k_m| <= 1``.
+    """
+    r = 1.0 - margin
+    symbolic = isinstance(k, (ca.SX, ca.MX, ca.DM))
+    n = int(k.shape[0]) if symbolic else int(np.asarray(k).size)
+    kk = [k[i] for i in range(n)] if symbolic else list(np.asarray(k, dtype=float).ravel())
+    c: list[Any] = []
+    for m in range(n):
+        c = [c[i] + kk[m] * c[m - 1 - i] for i in range(m)] + [kk[m]]
+    a = [-(r ** (i + 1)) * c[i] for i in range(n)]
+    if symbolic:
+        return ca.vertcat(*a) if a else type(k)(0, 1)
+    return np.array(a, dtype=float)
+
+
+def stable_weighted_lstsq(
+    Phi: np.ndarray, Y: np.ndarray, weight: np.ndarray, na: int, margin: float, theta0: np.ndarray
+) -> np.ndarray:
+    """Weighted least squares with the first ``na`` parameters (the AR part) Schur-stable with ``margin``.
+
+    Minimises ``sum_t w_t (Y_t - Phi_t theta)^2`` over ``theta = [a; rest]``
+    with ``a = ar_from_reflection(k, margin)``, ``-1 <= k <= 1``: the
+    unconstrained solution when it is stable enough, else IPOPT started from
+    the better of ``theta0`` and the unconstrained solution, both projected
+    onto the stable set.
+
+    Parameters
+    ----------
+    Phi : ndarray of shape (n, d)
+        Rows ``phi(t) = [y(t), ..., y(t-na+1), u-lags, 1]``.
+    Y : ndarray of shape (n,)
+    weight : ndarray of shape (n,), non-negative
+    na : int
+        Number of autoregressive parameters (the first ``na`` columns).
+    margin : float
+        Stability margin in [0, 1).
+    theta0 : ndarray of shape (d,)
+        A starting point (e.g. the previous estimate).
+
+    Returns
+    -------
+    ndarray of shape (d,)
+    """
+    if Phi.ndim != 2 or Y.shape != (Phi.shape[0],) or weight.shape != Y.shape or theta0.shape != (Phi.shape[1],):
+        raise DataError(
+            f"Phi (n, d), Y (n,), weight (n,) and theta0 (d,) must agree, got {Phi.shape}, {Y.shape}, "
+            f"{weight.shape} and {theta0.shape}"
+        )
+    sw = np.sqrt(weight)
+    A, b = Phi * sw[:, None], Y * sw
+    theta_ls = np.linalg.lstsq(A, b, rcond=None)[0]
+    if na == 0 or spectral_radius(theta_ls[:na]) <= 1.0 - margin:
+        return theta_ls
+    d = Phi.shape[1]
+    q = ca.MX.sym("q", d)
+    theta = ca.vertcat(ar_from_reflection(q[:na], margin), q[na:])
+    res = ca.mtimes(ca.DM(A), theta) - ca.DM(b)
+    solver = ca.nlpsol("stable_lstsq", "ipopt", {"x": q, "f": ca.sumsqr(res)},
+                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 200})
+    lbx = np.full(d, -np.inf)
+    ubx = np.full(d, np.inf)
+    lbx[:na], ubx[:na] = -1.0, 1.0
+    starts = []
+    for th in (theta0, theta_ls):
+        starts.append(np.concatenate([reflection_from_ar(th[:na], margin), th[na:]]))
+    f = ca.Function("f", [q], [ca.sumsqr(res)])
+    x0 = min(starts, key=lambda s: float(f(s)))
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx)
+    x = np.asarray(sol["x"]).ravel()
+    if float(f(x)) > float(f(x0)):  # a failed solve never makes it worse than its start
+        x = x0
+    return np.concatenate([ar_from_reflection(x[:na], margin), x[na:]])
+
+
+class StableParameters:
+    """The parameter vector of a smooth PWARX model with Schur-stable submodels (for :func:`~pwaopt.pwarx.refine.refine`).
+
+    The free vector ``q`` has the layout of ``p`` (:meth:`SmoothPWARX.parameters`:
+    theta row by row, then the gate), except that the first ``na`` entries
+    of every theta row hold reflection coefficients ``k`` in [-1, 1] instead
+    of the autoregressive coefficients; :meth:`to_p` maps them back with
+    :func:`ar_from_reflection`, so every ``q`` within :meth:`bounds` gives
+    submodels of spectral radius at most ``1 - margin``.
+
+    Parameters
+    ----------
+    n_models, n_phi, na : int
+        Shape of theta and the number of autoregressive parameters per row.
+    n_parameters : int
+        Length of ``p``.
+    margin : float
+        Stability margin in [0, 1).
+    """
+
+    def __init__(self, n_models: int, n_phi: int, na: int, n_parameters: int, margin: float) -> None:
+        self.n_models, self.n_phi, self.na = int(n_models), int(n_phi), int(na)
+        self.n_parameters = int(n_parameters)
+        self.margin = check_margin(margin)
+
+    def _rows(self) -> list[int]:
+        return [m * self.n_phi for m in range(self.n_models)]
+
+    def to_q(self, p: np.ndarray) -> np.ndarray:
+        """``q`` of a numeric ``p`` (unstable AR parts are first projected onto the stable set)."""
+        q = np.array(p, dtype=float)
+        for r in self._rows():
+            q[r : r + self.na] = reflection_from_ar(q[r : r + self.na], self.margin)
+        return q
+
+    def to_p(self, q: Any) -> Any:
+        """``p`` of ``q``: a numpy vector or a CasADi column."""
+        if not isinstance(q, (ca.SX, ca.MX, ca.DM)):
+            p = np.array(q, dtype=float)
+            for r in self._rows():
+                p[r : r + self.na] = ar_from_reflection(p[r : r + self.na], self.margin)
+            return p
+        parts: list[Any] = []
+        pos = 0
+        for r in self._rows():
+            if r > pos:
+                parts.append(q[pos:r])
+            parts.append(ar_from_reflection(q[r : r + self.na], self.margin))
+            pos = r + self.na
+        if pos < self.n_parameters:
+            parts.append(q[pos:])
+        return ca.vertcat(*parts)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of ``q``: [-1, 1] on the reflection coefficients, free elsewhere."""
+        lo = np.full(self.n_parameters, -np.inf)
+        hi = np.full(self.n_parameters, np.inf)
+        for r in self._rows():
+            lo[r : r + self.na] = -1.0
+            hi[r : r + self.na] = 1.0
+        return lo, hi
