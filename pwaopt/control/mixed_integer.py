@@ -43,6 +43,7 @@ The other exact method, one QP per admissible mode sequence, is
 from __future__ import annotations
 
 import logging
+import time
 from typing import Any
 
 import casadi as ca
@@ -150,6 +151,7 @@ class MixedIntegerBackend:
             self.iedu = nv
             nv += H * n_u if rho > 0 else 0
         self.nv = nv
+        self.time_limit = time_limit
         self._build_rows()
         self._build_solver(time_limit, options or {})
 
@@ -389,17 +391,23 @@ class MixedIntegerBackend:
             x0[: self.nU] = np.clip(warm.reshape(-1), lbx[: self.nU], ubx[: self.nU])
         if self.mi_solver == "bonmin":
             pdiag = np.diag(Hq) - np.diag(self.Hq)
+            start = time.perf_counter()
             try:
                 sol = self._solver(x0=x0, p=np.concatenate((a_nz, g, pdiag)), lbx=lbx, ubx=ubx, lbg=lba, ubg=uba)
             except RuntimeError as exc:  # Bonmin raises on some internal failures
                 logger.debug("Bonmin failed: %s", exc)
                 return Solution(np.zeros((H, n_u)), np.inf, False, False, np.inf, "Bonmin error")
+            elapsed = time.perf_counter() - start
             stats = self._solver.stats()
             x = np.asarray(sol["x"], dtype=float).reshape(-1)
             obj = float(sol["f"])
             success = bool(stats.get("success", False))
             status = str(stats.get("return_status", ""))
             gap = 0.0 if success else np.inf
+            if success and self.time_limit is not None and elapsed >= 0.9 * self.time_limit:
+                # near its time limit Bonmin's SUCCESS is not a proof: keep the point, not the claim
+                gap = np.inf
+                status += " (at the time limit: optimality not proven)"
             n_solves = int(stats.get("iter_count", 0) or 0)
             if success:
                 d = np.round(x[self.idelta: self.idelta + H * P])
