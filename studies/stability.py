@@ -185,9 +185,9 @@ def run(ctx: StudyContext) -> StudyResult:
         notes.append("Certificate of the model along the true plant's trajectories (same law): V decreased on "
                      + ", ".join(f"{100 * r['plant steps with V decreasing']:.0f} % ({100 * r['same, where |z|_inf > 0.1']:.0f} % "
                                  "away from the equilibrium)" for r in checked)
-                     + " of the steps: the plant settles near, not at, the model's equilibrium (final |y - y*| "
-                     + ", ".join(f"{r['plant final |y - y*| (mean)']:.2g}" for r in checked) + "), so the model's "
-                     "certificate holds for the plant only away from it.")
+                     + " of the steps; the plant settles at a distance from the model's equilibrium (final |y - y*| "
+                     + ", ".join(f"{r['plant final |y - y*| (mean)']:.2g}" for r in checked) + "), where V > 0 "
+                     "cannot keep decreasing.")
     verdicts = [check("a certificate found and verified", "at least one thesis closed loop has a Lyapunov "
                       "certificate, found and verified independently", len(found), bound=1.0, sense=">=",
                       tolerance=0.0, source="study", how="number of verified certificates in the table")]
