@@ -39,9 +39,11 @@ submodel (measured on a 3-region system at noise std 0.01: parameter error
 0.06-0.17 after squared-loss refinement, 0.004-0.007 with the Huber loss).
 ``"squared"`` gives the plain least-squares cost.
 
-Stability (option): with ``stable_margin`` every refitted submodel's
-autoregressive part has spectral radius at most ``1 - stable_margin``
-(:func:`pwaopt.pwarx.stability.stable_weighted_lstsq`).
+Stability (option): with ``stable_margin`` the start's submodels are first
+projected onto the stable set (:func:`pwaopt.pwarx.stability.project_stable`)
+and every refitted submodel's autoregressive part has spectral radius at
+most ``1 - stable_margin`` (:func:`pwaopt.pwarx.stability.stable_weighted_lstsq`),
+so every iterate, and the model returned, is stable submodel by submodel.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.classifiers import misclassification_costs
 from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import DataError
-from pwaopt.pwarx.stability import check_margin, stable_weighted_lstsq
+from pwaopt.pwarx.stability import check_margin, project_stable, stable_weighted_lstsq
 
 __all__ = ["CLUSTER_GAMMAS", "JOINT_LOSSES", "JointResult", "cluster_start", "huber_threshold", "joint_fit",
            "joint_identify", "loss_values", "partition_weights"]
@@ -330,6 +332,8 @@ def joint_fit(
     else:
         threshold = check_real(threshold, "threshold", minimum=0.0, strict=True)
 
+    if margin is not None and na:  # a stable start, so that every iterate kept is stable
+        theta[:, :na] = np.array([project_stable(row[:na], margin) for row in theta])
     E0 = Y[:, None] - Phi @ theta.T
     c_noise = huber_threshold(E0, Y) if not np.isfinite(threshold) else threshold
     cap = 0.5 * c_noise * c_noise

@@ -118,12 +118,13 @@ def ar_from_reflection(k: Any, margin: float) -> Any:
     -------
     ndarray or casadi expression of the length of ``k``
         ``a_1, ..., a_na``: spectral radius at most ``1 - margin`` whenever
-        every ``|k_m| <= 1``.
+        every ``|k_m| <= 1`` (numeric ``k`` is clipped to [-1, 1] first).
     """
     r = 1.0 - margin
     symbolic = isinstance(k, (ca.SX, ca.MX, ca.DM))
     n = int(k.shape[0]) if symbolic else int(np.asarray(k).size)
-    kk = [k[i] for i in range(n)] if symbolic else list(np.asarray(k, dtype=float).ravel())
+    # numeric k: clipped to [-1, 1] (IPOPT relaxes its bounds by about 1e-8)
+    kk = [k[i] for i in range(n)] if symbolic else list(np.clip(np.asarray(k, dtype=float).ravel(), -1.0, 1.0))
     c: list[Any] = []
     for m in range(n):
         c = [c[i] + kk[m] * c[m - 1 - i] for i in range(m)] + [kk[m]]

@@ -1,0 +1,80 @@
+"""Simulation-error refinement of the hard model (refine_hard) and temperature continuation (anneal)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import pwaopt as po
+from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.pwarx import PWARX
+from pwaopt.pwarx.hard import anneal, free_run_modes, refine_hard
+from pwaopt.pwarx.refine import simulation_cost
+from pwaopt.pwarx.stability import spectral_radius
+
+THETA = np.array([[0.6, 1.0, 0.3], [0.3, 0.7, -0.3]])
+W = np.array([[-3.0], [3.0]])
+
+
+@pytest.fixture(scope="module")
+def record():
+    true = PWARX.from_parts(THETA, (W, np.zeros(2)), 1, 1, "modified")
+    u = po.signals.uniform(400, -1.0, 1.0, random_state=3)
+    y = true.simulate(u, [0.0]) + 0.02 * np.random.default_rng(0).standard_normal(400)
+    start = PWARX.from_parts(THETA + 0.1 * np.random.default_rng(1).standard_normal(THETA.shape), true.classifier_,
+                             1, 1, "modified")
+    return true, start, u, y
+
+
+def test_free_run_modes_follow_the_partition(record):
+    true, _, u, y = record
+    sim, sigma = free_run_modes(true, u, y[:1])
+    np.testing.assert_array_equal(sim, true.simulate(u, y[:1]))
+    # the mode of step t is the partition's at the simulated regressor [y_sim(t)] (x~ drops u(t))
+    np.testing.assert_array_equal(sigma, (sim[:-1] >= 0).astype(int))
+
+
+def test_refine_hard_lowers_the_hard_cost_and_keeps_the_partition(record):
+    _, start, u, y = record
+    res = refine_hard(start, u[:300], y[:300], validation=(u[300:], y[300:]))
+    assert res.final_cost <= res.initial_cost
+    assert np.all(np.diff(res.cost_history) < 0)
+    assert res.validation_cost <= res.initial_validation_cost
+    assert res.model.classifier_ is start.classifier_  # the partition is fixed
+    assert res.final_cost == pytest.approx(simulation_cost(res.model, u[:300], y[:300]))
+    assert po.max_parameter_error(res.model.theta_, THETA) < po.max_parameter_error(start.theta_, THETA)
+
+
+def test_refine_hard_with_stable_margin(record):
+    _, start, u, y = record
+    unstable = PWARX.from_parts(np.array([[1.1, 1.0, 0.3], [0.3, 0.7, -0.3]]), start.classifier_, 1, 1, "modified")
+    res = refine_hard(unstable, u, y, rounds=2, stable_margin=0.1)
+    for m in (res.start, res.model):
+        assert max(spectral_radius(th[:1]) for th in m.theta_) <= 0.9 + 1e-9
+
+
+def test_anneal_stages_and_choice(record):
+    _, start, u, y = record
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        res = anneal(start, u[:300], y[:300], temperatures=(0.3, 0.1), validation=(u[300:], y[300:]), max_iter=30)
+    assert [s["temperature"] for s in res.stages] == [0.3, 0.1]
+    assert res.chosen == int(np.argmin([s["hard_validation"] for s in res.stages]))
+    assert isinstance(res.model, PWARX)
+    assert res.stages[res.chosen]["hard_validation"] == pytest.approx(simulation_cost(res.model, u[300:], y[300:]))
+
+
+def test_bad_input_rejected(record):
+    _, start, u, y = record
+    with pytest.raises(TypeError, match="PWARX"):
+        refine_hard("model", u, y)
+    with pytest.raises(DataError):
+        refine_hard(start, u[:-1], y)
+    with pytest.raises(ValueError, match="rounds"):
+        refine_hard(start, u, y, rounds=0)
+    with pytest.raises(ValueError, match="decreasing"):
+        anneal(start, u, y, temperatures=(0.1, 0.3))
+    with pytest.raises(TypeError, match="temperatures"):
+        anneal(start, u, y, temperature=0.1)

@@ -1,0 +1,185 @@
+"""Joint refinement of partition and submodels (pwaopt.pwarx.joint) and the defaults that use it."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pwaopt as po
+from pwaopt import classifiers
+from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.pwarx import PWARX
+from pwaopt.pwarx.joint import (
+    cluster_start,
+    huber_threshold,
+    joint_fit,
+    joint_identify,
+    loss_values,
+    partition_weights,
+)
+from pwaopt.pwarx.model_file import checksum
+from pwaopt.regressors import add_constant, arx_regressors
+
+
+def _pwa_record(theta: np.ndarray, w: np.ndarray, n: int, noise: float, seed: int):
+    """Regressors x = [y(t), u(t)] of a 2-mode PWARX system switched by the sign of w^T x."""
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(-1.0, 1.0, n)
+    y = np.zeros(n)
+    for t in range(n - 1):
+        x = np.array([y[t], u[t], 1.0])
+        m = int(w @ x[:2] >= 0)
+        y[t + 1] = theta[m] @ x
+    y = y + noise * rng.standard_normal(n)
+    reg = arx_regressors(u, y, 1, 1)
+    return u, y, reg.X, add_constant(reg.X), reg.Y
+
+
+THETA = np.array([[0.5, 1.0, 0.3], [-0.4, 0.6, -0.2]])
+W = np.array([1.0, -0.5])
+
+
+def _logistic():
+    return classifiers.get("logistic", C=1e3, random_state=0)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), noise=st.sampled_from([0.0, 0.01, 0.1]),
+       loss=st.sampled_from(["huber", "squared"]), n_models=st.integers(2, 3))
+def test_the_kept_cost_never_increases(seed, noise, loss, n_models):
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 200, noise, seed)
+    rng = np.random.default_rng(seed)
+    theta0 = rng.normal(size=(n_models, 3))  # a poor start, so that the iteration has work to do
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        res = joint_fit(Phi, Y, X, theta0, None, _logistic, loss=loss, max_iter=8)
+    best = res.best_history
+    assert best[0] == pytest.approx(res.initial_cost) and res.cost_history[0] == res.initial_cost
+    assert np.all(np.diff(best) <= 1e-12 * max(best[0], 1.0))
+    assert res.cost == best[-1] <= res.initial_cost
+    # the returned model has the cost it reports
+    modes = res.classifier.predict(X)
+    e = Y - np.einsum("ij,ij->i", Phi, res.theta[modes])
+    assert np.mean(loss_values(e, res.threshold)) == pytest.approx(res.cost, rel=1e-9, abs=1e-15)
+    np.testing.assert_array_equal(res.labels, modes)
+
+
+def test_recovers_a_separable_system_exactly():
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 600, 0.0, 1)
+    start = THETA + 0.05 * np.random.default_rng(0).standard_normal(THETA.shape)
+    res = joint_fit(Phi, Y, X, start, None, _logistic)
+    assert po.max_parameter_error(res.theta, THETA) < 1e-9
+    truth = (X @ W >= 0).astype(int)
+    agree = max(np.mean(res.labels == truth), np.mean(res.labels == 1 - truth))
+    assert agree == 1.0 and res.converged
+
+
+def test_joint_identify_keeps_the_least_cost_start():
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 400, 0.01, 2)
+    fit = po.lhm(Phi, Y, 2, n_init=3, random_state=0)
+    best, runs = joint_identify(Phi, Y, X, fit.theta, _logistic, random_state=0)
+    assert [r.start for r in runs] == ["first step", "clusters, gamma=1"]
+    assert best.cost == min(r.cost for r in runs)
+    assert len({r.threshold for r in runs}) == 1  # one cost function for every start
+    only, runs1 = joint_identify(Phi, Y, X, fit.theta, _logistic, cluster_gammas=())
+    assert len(runs1) == 1 and only.start == "first step"
+
+
+def test_huber_threshold_and_weights():
+    E = np.array([[0.0, 1.0], [0.1, 0.3], [2.0, 0.0]])
+    Y = np.array([1.0, 2.0, 3.0])
+    # best errors 0, 0.1, 0: median 0, so the floor 1e-6 std(y) applies (noiseless data)
+    assert huber_threshold(E, Y) == pytest.approx(1e-6 * np.std(Y))
+    assert huber_threshold(E + 0.2, Y) == pytest.approx(3 * 1.4826 * 0.2)  # best |e|: 0.2, 0.3, 0.2
+    R = loss_values(E, 0.5)
+    np.testing.assert_allclose(R[1], [0.005, 0.045])
+    np.testing.assert_allclose(R[2, 0], 0.5 * 2.0 - 0.125)
+    np.testing.assert_allclose(loss_values(E, np.inf), 0.5 * E**2)
+    w = partition_weights(R, cap=0.1)
+    assert w.shape == (3,) and np.all((w >= 0) & (w <= 1)) and w[0] == 1.0
+    assert partition_weights(R[:, :1], cap=0.1) is None
+    assert partition_weights(np.zeros((3, 2)), cap=0.1) is None
+
+
+def test_cluster_start_shapes_and_range():
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 300, 0.01, 3)
+    theta, labels = cluster_start(Phi, Y, X, 3, gamma=1.0, random_state=0)
+    assert theta.shape == (3, 3) and labels.shape == (Phi.shape[0],)
+    assert labels.dtype == np.int64 and set(np.unique(labels)) <= {0, 1, 2}
+    again = cluster_start(Phi, Y, X, 3, gamma=1.0, random_state=0)
+    np.testing.assert_array_equal(labels, again[1])
+
+
+def test_bad_input_rejected():
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 100, 0.0, 4)
+    with pytest.raises(DataError, match="same rows"):
+        joint_fit(Phi[:-1], Y, X, THETA, None, _logistic)
+    with pytest.raises(DataError, match="theta"):
+        joint_fit(Phi, Y, X, THETA[:, :2], None, _logistic)
+    with pytest.raises(ValueError, match="loss"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, loss="l1")
+    with pytest.raises(ValueError, match="patience"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, patience=0)
+    with pytest.raises(ValueError, match="stable_margin"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, stable_margin=1.5)
+
+
+# ------------------------------------------------------------------ the defaults
+def test_defaults_are_classifier_one_pairwise_and_joint():
+    u, y, *_ = _pwa_record(THETA, W, 600, 0.01, 5)
+    m = PWARX(n_models=2, na=1, nb=1, random_state=0).fit(u, y)
+    assert m.regressor == "standard" and m.classifier_.kind == "pairwise" and m.refinement == "joint"
+    assert m.joint_ is not None and m.joint_.cost <= m.joint_.initial_cost
+    np.testing.assert_array_equal(m.labels_, m.joint_.labels)
+    assert po.max_parameter_error(m.theta_, THETA) < 0.05
+    regions = m.classifier_.regions()  # the partition is polyhedral: exportable for QP/MILP control
+    assert len(regions) == 2 and all(len(pieces) >= 1 for pieces in regions)
+
+
+def test_same_seed_same_default_model():
+    u, y, *_ = _pwa_record(THETA, W, 400, 0.05, 6)
+    a = PWARX(n_models=2, na=1, nb=1, random_state=3).fit(u, y)
+    b = PWARX(n_models=2, na=1, nb=1, random_state=3).fit(u, y)
+    np.testing.assert_array_equal(a.theta_, b.theta_)
+    np.testing.assert_array_equal(a.labels_, b.labels_)
+
+
+def test_model_files_keep_the_refinement_and_old_files_read_as_two_step(tmp_path):
+    u, y, *_ = _pwa_record(THETA, W, 400, 0.01, 7)
+    m = PWARX(n_models=2, na=1, nb=1, random_state=0, refinement_options={"loss": "squared"},
+              stable_margin=0.05).fit(u, y)
+    path = tmp_path / "m.json"
+    m.save(path)
+    doc = json.loads(path.read_text())
+    assert doc["params"]["refinement"] == "joint" and doc["params"]["stable_margin"] == 0.05
+    back = PWARX.load(path)
+    assert back.refinement == "joint" and back.refinement_options == {"loss": "squared"}
+    assert back.divergence_bound_ == m.divergence_bound_ and back.joint_ is None
+    np.testing.assert_array_equal(back.simulate(u, y[:1]), m.simulate(u, y[:1]))
+    # a file of pwaopt 0.1 (no refinement, stable_margin, divergence_bound entries) is a two-step model
+    for key in ("refinement", "refinement_options", "stable_margin"):
+        doc["params"].pop(key)
+    doc.pop("divergence_bound")
+    doc.pop("sha256")
+    doc["sha256"] = checksum(doc)
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(doc))
+    legacy = PWARX.load(old)
+    assert legacy.refinement == "none" and legacy.divergence_bound_ is None
+
+
+def test_stable_margin_bounds_every_submodel():
+    from pwaopt.pwarx.stability import spectral_radius
+
+    # mode 1 is unstable (pole 1.05); with stable_margin its estimate is held within radius 0.9
+    theta = np.array([[0.5, 1.0, 0.3], [1.05, 0.2, -0.5]])
+    u, y, *_ = _pwa_record(theta, W, 600, 0.01, 8)
+    m = PWARX(n_models=2, na=1, nb=1, random_state=0, stable_margin=0.1).fit(u, y)
+    assert max(spectral_radius(th[:1]) for th in m.theta_) <= 0.9 + 1e-9
+    free = PWARX(n_models=2, na=1, nb=1, random_state=0).fit(u, y)
+    assert max(spectral_radius(th[:1]) for th in free.theta_) > 1.0
