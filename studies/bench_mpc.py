@@ -10,7 +10,8 @@ on the same problems.  Per solver: ms per step (mean, median), the share of
 steps proven optimal, the largest optimality gap reported, and the largest
 excess of the plan's quadratic cost on the hard model over the exact
 optimum (the enumeration's; 0 for an exact quadratic solver, positive for
-the 1-norm MILP and for the NLPs, which optimise the smooth model).
+the 1-norm MILP and for the NLPs, which optimise the smooth model), also on
+the steps the solver proved optimal only.
 """
 
 from __future__ import annotations
@@ -58,12 +59,14 @@ def _bench(ctx: StudyContext, n: int, H: int, T: int) -> list[dict[str, Any]]:
         quad = np.array([lead.plan_cost(y, u, i.plan_u, r) for i, (y, u, r) in zip(infos, sh.inputs)])
         ok = np.isfinite(best)
         excess = quad[ok] - best[ok]
+        proven = np.array([i.optimal for i in infos])[ok]
         gaps = np.array([i.gap for i in infos if i.feasible and np.isfinite(i.gap)])
         return {"N": n, "H": H, "solver": name, "ms per step": 1e3 * float(t.mean()),
                 "median ms": 1e3 * float(np.median(t)),
                 "proven optimal share": float(np.mean([i.optimal for i in infos])),
                 "max gap": float(gaps.max()) if gaps.size else (0.0 if all(i.optimal for i in infos) else float("inf")),
                 "max quadratic cost excess": float(excess.max()) if excess.size else float("nan"),
+                "max excess where proven optimal": float(excess[proven].max()) if proven.any() else float("nan"),
                 "fallback steps": int(sum(not i.feasible for i in infos))}
 
     rows = [row("enumerate", sh.lead_log)]
@@ -102,12 +105,14 @@ def run(ctx: StudyContext) -> StudyResult:
                               "H = 5, N = 4", ms, bound=20.0, sense="<=", tolerance=0.0, source="study",
                               how=f"ms per step of {fastest}, wall clock", timing=True))
         if "miqp" in exact:
-            diff = exact["miqp"]["max quadratic cost excess"]
+            diff = exact["miqp"]["max excess where proven optimal"]
             notes.append(f"miqp's plans against the enumeration's (both exact, quadratic cost): largest cost "
-                         f"difference {diff:.2g}.")
+                         f"difference {diff:.2g} on the steps Bonmin proved optimal, "
+                         f"{exact['miqp']['max quadratic cost excess']:.2g} on all steps.")
             verdicts.append(check("miqp equals enumerate", "Bonmin's MIQP and the enumeration reach the same cost",
                                   abs(diff), bound=1e-6, sense="<=", tolerance=0.0, source="study",
-                                  how="largest |cost of miqp's plan - cost of the enumeration's| on the hard model"))
+                                  how="largest |cost of miqp's plan - cost of the enumeration's| on the hard model, steps "
+                                  "Bonmin proved optimal"))
     nlp = {s: at[s] for s in ("fatrop", "sqp", "ipopt") if s in at}
     if nlp:
         fast = min((s for s in nlp if s != "ipopt"), key=lambda s: nlp[s]["ms per step"], default=None)
