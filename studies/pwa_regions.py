@@ -52,13 +52,13 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from pwaopt.models._arx import ArxPlant, linear_rhs
+from pwaopt.studies._chapter3 import pwa1_record
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 import pwaopt as po
 from pwaopt.exceptions import ConvergenceWarning
-from pwaopt.models._arx import ArxPlant, linear_rhs
 from pwaopt.regressors import arx_regressors
-from pwaopt.studies._chapter3 import pwa1_record
-from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 #: Estimators: label -> PWARX keyword arguments (Classifier I everywhere).
 ESTIMATORS: dict[str, dict[str, Any]] = {
@@ -276,8 +276,8 @@ def run(ctx: StudyContext) -> StudyResult:
     verdicts = verdicts_of(rows, n_seeds)
     summary = _mean_rows(rows)
     notes = [
-        f"{len(cases)} fits: {len(systems(ctx.quick))} systems x {n_seeds} seed(s) from {ctx.seed} x {len(labels)} "
-        "estimators; every estimator on x(t) (Classifier I), LHM first step with its default starts.",
+        (f"{len(cases)} fits: {len(systems(ctx.quick))} systems x {n_seeds} seed(s) from {ctx.seed} x {len(labels)} "
+        "estimators; every estimator on x(t) (Classifier I), LHM first step with its default starts."),
         f"Own systems: noise std {NOISE} on the training output, noiseless test records; thesis systems noiseless.",
     ]
     for s in systems(ctx.quick):

@@ -33,6 +33,42 @@ any validation number was computed (2-fold blocked cross-validation):
 The linear ARX orders are chosen by the same two folds (least squares has no
 iterations, so no refinement).  The validation record is used only for the
 final numbers.
+
+Hard PWARX model (pwaopt 0.2, rule frozen before its first run): candidates
+(na, nb, N) in the same grids, with and without the limit, each identified
+by the defaults (``PWARX(N, na, nb)``: pairwise LP partition on x(t), joint
+refinement) and then refined for its own free-run error with the partition
+fixed (:func:`pwaopt.pwarx.hard.refine_hard`, reg as above, every
+submodel's autoregressive part Schur-stable with margin 0.02); chosen by the
+same 2-fold cross-validation, re-identified on the whole estimation record,
+validated once.  Every cross-validation free run is checked to be finite.
+
+Fresh check (issue 16, rule frozen before its first run): every chosen
+pipeline, with the settings the cross-validation chose (not chosen again),
+is identified on estimation samples 0..511 and scored by its free-run RMS on
+512..767, started from the outputs just before 512.  No earlier version of
+this study scored a free run on 512..767 (earlier held-out parts: 768..1023
+and 0..255).
+
+History of the protocol (from ``git log -p -- studies/tanks.py``; each
+change was made after the numbers of the previous version had been seen,
+validation numbers included, so the choices above are not free of the
+validation record):
+
+* 2135925: orders (2, 2), (3, 3) and N in {2, 3, 4} chosen on a 75/25 split
+  of the estimation record; refinement at temperature 1, reg 1e-4, output
+  constraint ``y <= 10`` inside IPOPT, 300 iterations.
+* 67b008c: the output constraint removed (the final IPOPT run failed on the
+  estimation data with it).
+* 17da0c7: refinement early-stopped on the 25 % tail, after the validation
+  numbers of the first two versions had been reported.
+* b709fc9: the 10 V overflow made an output limit of the model; N grid cut
+  to {2, 3}; temperatures {0.3, 1} added; reg raised to 1e-2; the 75/25 split
+  replaced by the two blocked folds; refinements to convergence (exact
+  Hessian, 500-iteration cap) instead of early stopping.
+* 887b209: reporting only (convergence column, inf for a failing candidate).
+* pwaopt 0.2: the hard-model search and the fresh check above added; the
+  earlier protocol is unchanged.
 """
 
 from __future__ import annotations
@@ -45,13 +81,14 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 
 from pwaopt.datasets import DataNotFoundError, load_cascaded_tanks
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.pwarx import PWARX
+from pwaopt.pwarx.hard import refine_hard
 from pwaopt.pwarx.refine import refine
 from pwaopt.regressors import add_constant, arx_regressors
-from pwaopt.studies._framework import StudyContext, StudyResult, study
 
 logger = logging.getLogger(__name__)
 
@@ -67,6 +104,14 @@ _MAX_ITER = {False: 500, True: 30}
 _SEGMENT_LENGTH = 64
 #: Cross-validation folds on the 1024 estimation samples: (fit start, fit stop, score start, score stop).
 _FOLDS = ((0, 768, 768, 1024), (256, 1024, 0, 256))
+#: Hard PWARX search (pwaopt 0.2): stability margin of refine_hard, and its rounds (full, quick).
+_HARD_MARGIN = 0.02
+_HARD_ROUNDS = {False: 5, True: 1}
+#: Fresh check (issue 16): fit on estimation samples 0..511, score the free run on 512..767.
+_FRESH = (0, 512, 512, 768)
+#: Targets of issue 12 (validation RMS, V, models with the 10 V limit).
+_HARD_TARGET = 0.30
+_SMOOTH_TARGET = 0.25
 #: Published validation RMS errors (V), simulation, from the data README.
 _PUBLISHED = (
     ("best linear approximation", 0.75),
@@ -166,6 +211,54 @@ def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[
     return out
 
 
+def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, rounds: int) -> tuple[PWARX, PWARX]:
+    """Hard PWARX by the defaults (pairwise + joint) and its refine_hard refinement on the same record."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        start = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, random_state=seed,
+                      output_limits=_limits(cand.limited)).fit(u, y)
+        res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=_HARD_MARGIN)
+    return start, res.model
+
+
+def _cv_hard_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[str, Any]:
+    """Both folds of one hard candidate: held-out RMS of the joint (defaults) and the refined hard models."""
+    u, y, cand, seed, rounds = case
+    out: dict[str, Any] = {"joint": [], "hard": [], "seconds": 0.0, "error": None}
+    for fold in _FOLDS:
+        t0 = time.perf_counter()
+        try:
+            start, hard = _identify_hard(u[fold[0] : fold[1]], y[fold[0] : fold[1]], cand, seed, rounds)
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
+            out["error"] = f"{type(exc).__name__}: {exc}"
+            out["joint"].append(float("inf"))
+            out["hard"].append(float("inf"))
+            continue
+        out["joint"].append(_heldout(start, u, y, fold))
+        out["hard"].append(_heldout(hard, u, y, fold))
+        out["seconds"] += time.perf_counter() - t0
+    return out
+
+
+def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smooth: _Candidate, hard: _Candidate,
+                 seed: int, max_iter: int, rounds: int) -> list[dict[str, Any]]:
+    """The fresh check of the module docstring: chosen pipelines fitted on 0..511, scored on 512..767."""
+    u, y = uE[_FRESH[0] : _FRESH[1]], yE[_FRESH[0] : _FRESH[1]]
+    label = "with 10 V limit" if smooth.limited else "no limit"
+    plain, res = _identify(u, y, smooth, seed, max_iter)
+    start, refined_hard = _identify_hard(u, y, hard, seed, rounds)
+    models = [
+        (f"linear ARX (LS), {label}", _fit_linear(u, y, *lin)),
+        (f"PWARX, two-step, {label}", plain),
+        (f"refined PWARX, smooth gate (SmoothPWARX), {label}", res.model),
+        (f"refined PWARX, hard limit (PWARX), {label}", res.pwarx),
+        (f"hard PWARX, defaults (pairwise + joint), {label}", start),
+        (f"hard PWARX, refine_hard, {label}", refined_hard),
+    ]
+    return [{"model": name, "fresh RMS (V)": _heldout(m, uE, yE, _FRESH), "source": "fresh check (estimation data)"}
+            for name, m in models]
+
+
 def _missing(reason: str) -> StudyResult:
     return StudyResult(
         table=[{"model": "data not found", "na": "", "nb": "", "N": "", "val RMS (V)": float("nan")}],
@@ -181,7 +274,14 @@ def _candidates(quick: bool) -> list[_Candidate]:
             for N in _N_MODELS for tau in _TEMPERATURES]
 
 
-@study("tanks", title="Cascaded Tanks benchmark: free-run validation RMS of ARX, PWARX and refined PWARX")
+def _hard_candidates(quick: bool) -> list[_Candidate]:
+    if quick:
+        return [_Candidate(2, 2, 2, float("nan"), True)]
+    return [_Candidate(na, nb, N, float("nan"), limited) for limited in (True, False) for na, nb in _ORDERS
+            for N in _N_MODELS]
+
+
+@study("tanks", title="Cascaded Tanks benchmark: free-run validation RMS of ARX, PWARX, refined and hard PWARX")
 def run(ctx: StudyContext) -> StudyResult:
     """Benchmark protocol on the Cascaded Tanks data (see the module docstring)."""
     try:
@@ -198,12 +298,12 @@ def run(ctx: StudyContext) -> StudyResult:
         return _missing(f"expected {_FOLDS[0][3]} estimation samples, the file has {len(yE)}")
     max_iter = _MAX_ITER[ctx.quick]
     notes = [
-        f"Data {data.path.name} (sha256 {data.sha256[:12]}..., checked), Ts = {data.ts:g} s, "
+        (f"Data {data.path.name} (sha256 {data.sha256[:12]}..., checked), Ts = {data.ts:g} s, "
         f"{len(yE)} estimation and {len(yV)} validation samples; {int(np.sum(yE >= _OVERFLOW))} estimation "
-        f"and {int(np.sum(yV >= _OVERFLOW))} validation samples at the {_OVERFLOW:g} V overflow.",
-        "PWARX: LHM + logistic (affine-score) classifier on the modified regressor x~, seed "
+        f"and {int(np.sum(yV >= _OVERFLOW))} validation samples at the {_OVERFLOW:g} V overflow."),
+        ("PWARX: LHM + logistic (affine-score) classifier on the modified regressor x~, seed "
         f"{ctx.seed}; refined with a softmax gate (temperature a candidate setting), multiple shooting, "
-        f"IPOPT with the exact Hessian, max_iter {max_iter}.",
+        f"IPOPT with the exact Hessian, max_iter {max_iter}."),
         _RULE,
     ]
     if ctx.quick:
@@ -244,6 +344,23 @@ def run(ctx: StudyContext) -> StudyResult:
                          "seconds": r["seconds"], **({"error": r["error"]} if r["error"] else {})})
         if c.limited not in best or score < best[c.limited][0]:
             best[c.limited] = (score, c)
+    rounds = _HARD_ROUNDS[ctx.quick]
+    hard_cands = _hard_candidates(ctx.quick)
+    hard_cv = ctx.map(_cv_hard_case, [(uE, yE, c, ctx.seed, rounds) for c in hard_cands], desc="hard candidates")
+    best_hard: dict[bool, tuple[float, _Candidate]] = {}
+    for c, r in zip(hard_cands, hard_cv, strict=True):
+        score = float(np.mean(r["hard"]))
+        for what, vals in (("hard PWARX, defaults (pairwise + joint)", r["joint"]), ("hard PWARX, refine_hard", r["hard"])):
+            sel_rows.append({"model": f"{what}, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+                             "CV RMS (V)": float(np.mean(vals)), "fold A (V)": vals[0], "fold B (V)": vals[1],
+                             **({"seconds": r["seconds"]} if what.endswith("refine_hard") else {}),
+                             **({"error": r["error"]} if r["error"] else {})})
+        if c.limited not in best_hard or score < best_hard[c.limited][0]:
+            best_hard[c.limited] = (score, c)
+    cv_runs = [v for r in cv for v in r["refined"]] + [v for r in hard_cv for v in r["joint"] + r["hard"]]
+    n_finite = sum(np.isfinite(v) for v in cv_runs)
+    notes.append(f"Cross-validation free runs finite: {n_finite} of {len(cv_runs)} (refined smooth models and both "
+                 "hard models of every candidate and fold).")
     notes.append(f"Of the {2 * len(cands)} cross-validation refinements, {capped} did not report "
                  f"convergence (iteration cap {max_iter} or another IPOPT status; the 'converged' column): "
                  "their CV scores come from the last iterate.")
@@ -277,31 +394,61 @@ def run(ctx: StudyContext) -> StudyResult:
             f"estimation samples: {res.iterations} IPOPT iterations, {res.seconds:.1f} s, status {res.status}, "
             f"cost {res.initial_cost:.4g} -> {res.final_cost:.4g}, free-run RMS {res.initial_rmse:.4g} -> "
             f"{res.final_rmse:.4g} V.")
-        finals.append((label, (lin, plain, res.model, hard)))
-        v_ref = rows[-2]["val RMS (V)"]
+        hard_score, hc = best_hard[limited]
+        start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
+        rows += [
+            {"model": f"hard PWARX, defaults (pairwise + joint), {label}", "na": hc.na, "nb": hc.nb,
+             "N": hc.n_models, "est RMS (V)": _rms_sim(start, uE, yE), "val RMS (V)": _rms_sim(start, uV, yV)},
+            {"model": f"hard PWARX, refine_hard, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
+             "est RMS (V)": _rms_sim(refined_hard, uE, yE), "val RMS (V)": _rms_sim(refined_hard, uV, yV)},
+        ]
+        notes.append(f"Chosen hard PWARX ({label}): N={hc.n_models}, na={hc.na}, nb={hc.nb} (CV RMS {hard_score:.4g} V); "
+                     f"validation RMS {rows[-2]['val RMS (V)']:.4g} V (defaults), {rows[-1]['val RMS (V)']:.4g} V "
+                     "(refine_hard).")
+        if limited:
+            fresh = _fresh_check(uE, yE, (na_l, nb_l, limited), c, hc, ctx.seed, max_iter, rounds)
+        finals.append((label, (lin, plain, res.model, hard, refined_hard)))
+        by_name = {r["model"]: r["val RMS (V)"] for r in rows}
+        v_ref = by_name[f"refined PWARX, smooth gate (SmoothPWARX), {label}"]
         better = [name for name, v in _PUBLISHED if v_ref < v]
         notes.append(
             f"Validation ({label}): refined PWARX {v_ref:.4g} V, "
             + (f"lower than the published {', '.join(better)}" if better else "above every published result")
-            + f"; linear ARX {rows[-4]['val RMS (V)']:.4g} V, two-step PWARX {rows[-3]['val RMS (V)']:.4g} V.")
+            + f"; linear ARX {by_name[f'linear ARX (LS), {label}']:.4g} V, two-step PWARX "
+            f"{by_name[f'PWARX, two-step, {label}']:.4g} V.")
     for r in rows:
         r["source"] = "pwaopt"
     for r in sel_rows:
         r["source"] = "selection (estimation data)"
-    hard_rms = [r["val RMS (V)"] for r in rows if r["model"].startswith("refined PWARX, hard limit")]
-    smooth_rms = [r["val RMS (V)"] for r in rows if r["model"].startswith("refined PWARX, smooth gate")]
+    by_name = {r["model"]: r["val RMS (V)"] for r in rows}
+    lim = "with 10 V limit"
+    hard_limit = by_name[f"refined PWARX, hard limit (PWARX), {lim}"]
+    smooth_val = by_name[f"refined PWARX, smooth gate (SmoothPWARX), {lim}"]
+    hard_val = by_name[f"hard PWARX, refine_hard, {lim}"]
     notes += [
-        "The refined model is the smooth-gated one (the cost refine minimises); its hard limit "
-        "(argmax of the same scores) is listed too: hard switching between few affine models "
-        "simulates differently from the learnt blend (validation RMS of the hard limits "
-        + ", ".join(f"{h:.4g}" for h in hard_rms) + " V against " + ", ".join(f"{v:.4g}" for v in smooth_rms)
-        + " V smooth). In a scratch experiment (not part of this study), continuing the refinement at "
-        "lower temperatures from the tau = 1 solution did not give a usable hard model either.",
+        (f"The refined smooth model ({lim}) validates at {smooth_val:.4g} V, its hard limit (argmax of the same "
+        f"scores) at {hard_limit:.4g} V; the hard PWARX of the new search at {hard_val:.4g} V."),
+        "Fresh check (rule frozen before its first run; fit on estimation samples 0..511, free run scored on "
+        "512..767, settings as chosen above): " + "; ".join(f"{r['model']} {r['fresh RMS (V)']:.4g} V" for r in fresh)
+        + ".",
         f"Study time {time.perf_counter() - t_all:.0f} s.",
     ]
+    verdicts = [
+        check("hard PWARX <= 0.30 V", f"a hard (piecewise-affine) PWARX model, chosen on estimation data only, "
+              f"validates at most {_HARD_TARGET:g} V ({lim})", [hard_val], bound=_HARD_TARGET, sense="<=",
+              tolerance=0.0, source="study", how="free-run validation RMS of the refine_hard model"),
+        check("smooth PWARX <= 0.25 V", f"the refined smooth PWARX validates at most {_SMOOTH_TARGET:g} V ({lim})",
+              [smooth_val], bound=_SMOOTH_TARGET, sense="<=", tolerance=0.0, source="study",
+              how="free-run validation RMS of the refined SmoothPWARX"),
+        check("CV free runs finite", "every cross-validation candidate's free run is finite",
+              [n_finite / max(len(cv_runs), 1)], bound=1.0, sense=">=", tolerance=0.0, source="study",
+              how="share of finite held-out free runs over every candidate and fold"),
+    ]
+    for r in fresh:
+        rows.append(r)
     reference = [{"model": name, "val RMS (V)": v, "source": "published (data README)"}
                  for name, v in _PUBLISHED]
-    return StudyResult(table=rows + sel_rows, reference=reference,
+    return StudyResult(table=rows + sel_rows, reference=reference, verdicts=verdicts,
                        figures={"tanks-validation.png": _figure(data, finals[0][1])}, notes=notes)
 
 
@@ -311,8 +458,8 @@ def _figure(data: Any, models: tuple[Any, ...]) -> Figure:
     ax = fig.subplots()
     t = np.arange(len(yV)) * data.ts
     ax.plot(t, yV, "k", lw=1.2, label="measured (validation)")
-    for model, label in zip(models, ("linear ARX", "PWARX two-step", "refined (smooth)", "refined (hard)"),
-                            strict=True):
+    for model, label in zip(models, ("linear ARX", "PWARX two-step", "refined (smooth)", "refined (hard limit)",
+                                     "hard PWARX (refine_hard)"), strict=True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sim = model.simulate(uV, yV[: model.n_start])

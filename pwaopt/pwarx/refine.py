@@ -80,6 +80,12 @@ logger = logging.getLogger(__name__)
 HESSIANS: tuple[str, ...] = ("limited-memory", "exact")
 #: Default target length of a shooting segment, in samples.
 DEFAULT_SEGMENT_LENGTH = 64
+#: Largest work of one simulation of the training record (CasADi instructions of one model step
+#: times the simulated steps) that :func:`refine` accepts.  Measured on a loaded 2-core machine
+#: (4000 samples, 10 IPOPT iterations): affine gates 150-280 instructions, 3-5 s; an MLP gate of
+#: 20 units 624 instructions, 45 s; an RBF-SVM gate 104418 instructions (every support vector in
+#: every step), 327 s, i.e. hours for a full refinement.
+MAX_REFINE_WORK = 5e7
 
 
 @dataclass(frozen=True)
@@ -216,6 +222,18 @@ def _segment_bounds(n_targets: int, segments: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
+def _check_work(smooth: SmoothPWARX, step: ca.Function, n_steps: int) -> None:
+    """Refuse a refinement whose simulations would exceed :data:`MAX_REFINE_WORK` (see there)."""
+    from pwaopt._validation import check_limit
+
+    work = float(step.n_instructions()) * n_steps
+    check_limit(work, MAX_REFINE_WORK, f"refine: one simulation of {n_steps} steps through a {smooth.classifier_.kind!r} "
+                f"gate of {step.n_instructions()} CasADi instructions per step",
+                "pwaopt.pwarx.refine.MAX_REFINE_WORK; faster: pwaopt.pwarx.hard.refine_hard (the hard model, "
+                "partition fixed, any classifier), a polyhedral classifier ('pairwise', 'rlp', 'logistic'), "
+                "or a shorter record")
+
+
 def refine(
     model: PWARX | SmoothPWARX,
     u: Any,
@@ -312,6 +330,10 @@ def refine(
     ValueError
         On bad options (non-positive temperature, segments out of range,
         ``lo >= hi``, unknown Hessian).
+    SizeLimitError
+        When one simulation of the record would exceed :data:`MAX_REFINE_WORK`
+        (an RBF-SVM gate evaluates every support vector at every step); the
+        message names the faster options.
 
     Warns
     -----
@@ -381,6 +403,7 @@ def refine(
     S = [ca.MX.sym(f"s{k}", ns) for k in range(1, segments)]
     w = ca.vertcat(q, y0, *S)
     step = smooth.step_function()
+    _check_work(smooth, step, n_tg)
     sims: dict[int, ca.Function] = {}
     cost = ca.sumsqr(y0 - ca.DM(Y[:n0]))
     gaps, outs = [], []
