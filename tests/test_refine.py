@@ -185,3 +185,16 @@ def test_validation_bad_inputs(record):
         refine(true, u, y, validation=(u, y[:-1]))
     with pytest.raises(ValueError, match="patience"):
         refine(true, u, y, validation=(u, y), patience=0)
+
+
+def test_refine_refuses_a_gate_too_slow_to_simulate(record, monkeypatch):
+    import importlib
+
+    from pwaopt.exceptions import SizeLimitError
+
+    refine_module = importlib.import_module("pwaopt.pwarx.refine")
+
+    true, u, y = record
+    monkeypatch.setattr(refine_module, "MAX_REFINE_WORK", 100.0)
+    with pytest.raises(SizeLimitError, match="refine_hard"):
+        refine(true, u, y, max_iter=1)
