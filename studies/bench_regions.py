@@ -17,6 +17,12 @@ Three parts, each run in turn (no parallel cases, so the times compare):
    na = nb = 2, u uniform in [-2.2, 2.2]) with each classifier as the gate;
    wall time, or the SizeLimitError with which ``refine`` refuses a gate
    whose simulations would take hours (naming the faster options).
+4. **Temperature continuation** (:func:`pwaopt.pwarx.hard.anneal`,
+   temperatures 1, 0.3, 0.1, 0.03, 100 IPOPT iterations each) of the
+   two-step pairwise model of nonlinear system 2 on 1000 samples, with a
+   separate 500-sample record for the choice of stage: free-run RMS of the
+   smooth model and of its hard limit at every stage (how close the hard
+   model comes to the smooth one), and of ``refine_hard`` from the same start.
 
 Verdicts (issue 12's targets): part 1 under 20 s; part 2: the defaults reach
 a one-step Fit of 91 % in a fifth of the MLP pipeline's time; part 3: every
@@ -36,6 +42,7 @@ from pwaopt.studies.pwa_regions import NOISE, sines, u_dependent
 
 import pwaopt as po
 from pwaopt.exceptions import ConvergenceWarning, SizeLimitError
+from pwaopt.pwarx.hard import anneal, refine_hard
 from pwaopt.pwarx.refine import refine
 
 #: Targets (issue 12).
@@ -110,6 +117,27 @@ def _part_refine(n: int, seed: int, kinds: tuple[str, ...], quick: bool) -> list
     return rows
 
 
+def _part_anneal(seed: int, quick: bool) -> list[dict[str, Any]]:
+    plant = po.models.get("nl2")
+    n, n_val = (300, 200) if quick else (1000, 500)
+    u = po.signals.uniform(n, -2.2, 2.2, random_state=seed)
+    y = plant.simulate(u)
+    uv = po.signals.uniform(n_val, -2.2, 2.2, random_state=seed + 1)
+    yv = plant.simulate(uv)
+    m = po.PWARX(n_models=4, na=2, nb=2, refinement="none", random_state=seed).fit(u, y)
+    temps = (1.0, 0.3) if quick else (1.0, 0.3, 0.1, 0.03)
+    res, sec = _timed(lambda: anneal(m, u, y, temperatures=temps, validation=(uv, yv), max_iter=10 if quick else 100))
+    rows = [{"part": "4: anneal", "case": f"temperature {st['temperature']:g}", "samples": n,
+             "seconds": st["seconds"], "smooth held-out RMS": float(np.sqrt(st["smooth_validation"])),
+             "hard held-out RMS": float(np.sqrt(st["hard_validation"])), "chosen": k == res.chosen}
+            for k, st in enumerate(res.stages)]
+    hard, sec_h = _timed(lambda: refine_hard(m, u, y, validation=(uv, yv), rounds=2 if quick else 5))
+    rows.append({"part": "4: anneal", "case": "refine_hard (same start)", "samples": n, "seconds": sec_h,
+                 "hard held-out RMS": float(np.sqrt(hard.validation_cost)),
+                 "start held-out RMS": float(np.sqrt(hard.initial_validation_cost))})
+    return rows
+
+
 @study("bench-regions", title="Benchmark: joint refinement, NL1 partitions against the MLP, refine with every gate")
 def run(ctx: StudyContext) -> StudyResult:
     """The three parts of the module docstring, in turn."""
@@ -118,6 +146,7 @@ def run(ctx: StudyContext) -> StudyResult:
     rows = _part_joint(n1, ctx.seed)
     rows += _part_nl1(n2, N2, ctx.seed, ctx.quick)
     rows += _part_refine(n3, ctx.seed, QUICK_REFINE_KINDS if ctx.quick else REFINE_KINDS, ctx.quick)
+    rows += _part_anneal(ctx.seed, ctx.quick)
     joint = next(r for r in rows if r["case"] == "two steps + joint (defaults)")
     mlp = next(r for r in rows if r["case"].startswith("thesis"))
     new = next(r for r in rows if r["part"].startswith("2") and r["case"].startswith("defaults"))
@@ -149,6 +178,11 @@ def run(ctx: StudyContext) -> StudyResult:
         "Part 3: " + "; ".join(f"{r['case']} " + ("refused" if r["status"] == "refused" else
                                                   f"{r['seconds']:.1f} s, {r['iterations']} iterations, {r['status']}")
                                for r in refine_rows) + ".",
+        "Part 4 (anneal, held-out free-run RMS): " + "; ".join(
+            f"{r['case']}: " + (f"smooth {r['smooth held-out RMS']:.4g}, hard {r['hard held-out RMS']:.4g}"
+                                if "smooth held-out RMS" in r else
+                                f"{r['start held-out RMS']:.4g} -> {r['hard held-out RMS']:.4g}")
+            for r in rows if r["part"] == "4: anneal") + ".",
         "Shared 2-core machine: times are indicative and include its load; compare them within this run.",
         f"Study time {time.perf_counter() - t0:.0f} s.",
     ]
