@@ -1,20 +1,22 @@
 """Shared settings and helpers of the predictive-control studies (mpc-nl2, mpc-nl3, mpc-motor, bench-mpc, stability).
 
 Identification for predictive control (a choice of these studies, not the
-thesis's): the exact solvers need polyhedral regions, and on NL2 the
-two-step pipeline with a linear (logistic) classifier on LHM labels
-gives a poor model (one-step Fit about 40 % against 85 % with an MLP), because
-the labels of the smallest error are not linearly separable.  We therefore
+thesis's): the plant is excited by a random walk that respects the
+controller's input bounds and rate limit (:func:`walk`), so that the record
+covers the closed loop's operating range, and identified by
+``pwaopt.PWARX`` with its defaults (Classifier I, pairwise polyhedral
+partition, joint refinement of partition and submodels; ``kind="pwarx"``).
+The exact solvers use its polyhedral regions; the NLP solvers its
+softmax-gated version at temperature :data:`TEMPERATURE` (close to the hard
+model; at 1 the gate blurs the pairwise regions).
 
-1. excite the plant with a random walk that respects the controller's input
-   bounds and rate limit (:func:`walk`), so that the record covers the
-   closed loop's operating range;
-2. start from ``PWARX(method="lhm", classifier="logistic")`` and alternate
-   (:func:`identify`): relabel every regressor by the region the classifier
-   assigns, refit each submodel by least squares on its region, relabel by
-   the smallest error, refit the classifier; a fixed number of sweeps.  This
-   is the two-step procedure of chapter 3 iterated so that the submodels
-   fit the regions they will be used in.
+``kind="logistic"`` (the stability study, which needs few cells) starts from
+``PWARX(method="lhm", classifier="logistic")`` and alternates a fixed number
+of sweeps: relabel every regressor by the region the classifier assigns,
+refit each submodel by least squares on its region, relabel by the smallest
+error, refit the classifier -- the two-step procedure of chapter 3 iterated
+so that the submodels fit the regions they are used in (with plain LHM labels
+a logistic partition of NL2 gives a one-step Fit near 40 %).
 
 Models are cached per process, keyed by every setting.
 """
@@ -56,8 +58,10 @@ PLANTS: dict[str, MpcSetting] = {
     "dc-motor": MpcSetting("dc-motor", 1, 1, 2, (0.0, 5.0), 0.25),
 }
 #: Training samples (full, quick) and alternation sweeps (full, quick).
-N_TRAIN = (4000, 1200)
+N_TRAIN = (4000, 800)
 SWEEPS = (30, 10)
+#: Softmax temperature of the smooth model the NLP solvers use.
+TEMPERATURE = 0.05
 
 
 def walk(n: int, lo: float, hi: float, rate: float, seed: int) -> np.ndarray:
@@ -73,7 +77,7 @@ def walk(n: int, lo: float, hi: float, rate: float, seed: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=32)
-def identify(name: str, n_models: int, regressor: str, *, quick: bool, seed: int) -> Any:
+def identify(name: str, n_models: int, regressor: str, *, quick: bool, seed: int, kind: str = "pwarx") -> Any:
     """Polyhedral PWARX model of plant ``name`` for predictive control (module docstring)."""
     from pwaopt.classifiers import get as get_classifier
 
@@ -82,6 +86,12 @@ def identify(name: str, n_models: int, regressor: str, *, quick: bool, seed: int
     n = N_TRAIN[1] if quick else N_TRAIN[0]
     u = walk(n + 1, st.u_bounds[0], st.u_bounds[1], st.rate_limit, seed)
     y = np.asarray(plant.simulate(u), dtype=float)
+    if kind == "pwarx":
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
+            return po.PWARX(n_models=n_models, na=st.na, nb=st.nb, regressor=regressor, random_state=seed).fit(u, y)
+    if kind != "logistic":
+        raise ValueError(f"kind must be 'pwarx' or 'logistic', got {kind!r}")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
         start = po.PWARX(n_models=n_models, na=st.na, nb=st.nb, method="lhm", classifier="logistic",
@@ -214,6 +224,8 @@ def tracking_study(
             if solver == "miqp" and H > MIQP_MAX_HORIZON:
                 continue
             limit = {"time_limit": MI_TIME_LIMIT} if solver in ("milp", "miqp") else {}
+            if solver in ("ipopt", "fatrop", "sqp"):
+                limit = {"temperature": TEMPERATURE}
             ctrl = PredictiveControl(model, horizon=H, solver=solver, preview=reference, **limit, **bounds)
             row, res = run_row(plant, ctrl, reference, st.u_init, controller="PredictiveControl", solver=solver, H=H)
             rows.append(row)

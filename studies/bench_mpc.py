@@ -21,7 +21,14 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 from pwaopt.studies._framework import StudyContext, StudyResult, check, study
-from pwaopt.studies._mpc import MI_TIME_LIMIT, PLANTS, Shadow, identify, load_note
+from pwaopt.studies._mpc import (
+    MI_TIME_LIMIT,
+    PLANTS,
+    TEMPERATURE,
+    Shadow,
+    identify,
+    load_note,
+)
 
 import pwaopt as po
 from pwaopt import signals
@@ -43,9 +50,9 @@ def _bench(ctx: StudyContext, n: int, H: int, T: int) -> list[dict[str, Any]]:
     names = [s for s in SHADOWS if not (s == "miqp" and (H > MIQP_LIMIT["H"] or n > MIQP_LIMIT["N"]))]
     if ctx.quick:
         names = [s for s in names if s != "ipopt" or H <= 5]
-    shadows = {s: PredictiveControl(model, horizon=H, solver=s, **kw,
-                                    **({"time_limit": MI_TIME_LIMIT} if s in ("milp", "miqp") else {}))
-               for s in names}
+    extra = {"milp": {"time_limit": MI_TIME_LIMIT}, "miqp": {"time_limit": MI_TIME_LIMIT}}
+    extra.update({s: {"temperature": TEMPERATURE} for s in ("fatrop", "sqp", "ipopt")})
+    shadows = {s: PredictiveControl(model, horizon=H, solver=s, **kw, **extra.get(s, {})) for s in names}
     sh = Shadow(lead, shadows)
     res = closed_loop(po.models.get("nl2"), sh, ref)
     best = []

@@ -6,7 +6,7 @@ steepest slopes need larger increments).  Rows: Method IV (H = 1, exact
 solver), :class:`~pwaopt.control.predictive.PredictiveControl` with each
 solver at each horizon (quadratic cost, q = 1, lambda = rho = 0, except
 ``"milp"``'s 1-norm cost), and the oracle NMPC on the true plant with the same
-cost and constraints.  The model: N = 4, polyhedral (logistic) regions,
+cost and constraints.  The model: N = 4, polyhedral (pairwise) regions,
 identified as :mod:`pwaopt.studies._mpc` describes.
 
 The run also checks that H = 1 is Method IV: on every step of a Method IV

@@ -4,7 +4,7 @@ NL3 tracks reference (4.27) with ``|u| <= 2`` and ``|u(t) - u(t-1)| <= 0.4``.
 Rows as in ``mpc-nl2``: Method IV (H = 1), every solver at H = 2, 5, 10, and
 the oracle NMPC on the true state-space plant (its state replayed from the
 known initial state and the applied inputs).  The model: N = 4, na = nb = 3
-(Classifier I on x(t) of (4.24)), polyhedral regions
+(Classifier I on x(t) of (4.24)), polyhedral (pairwise) regions
 (:mod:`pwaopt.studies._mpc`).
 """
 

@@ -9,7 +9,7 @@ verified, and why not otherwise.
 Cases:
 
 * NL2's model (N = 4, Classifier II x~(t) with logistic regions, identified as
-  :mod:`pwaopt.studies._mpc` describes) in closed loop with Method V's law
+  :mod:`pwaopt.studies._mpc` describes for ``kind="logistic"``) in closed loop with Method V's law
   (4.10) at constant references r and weights lambda: globally, and on the
   box ``|z - z*| <= 1.5`` around the equilibrium (decrease certified
   inside the box only);
@@ -136,7 +136,7 @@ def run(ctx: StudyContext) -> StudyResult:
     from pwaopt.analysis import closed_loop_system, model_system
     from pwaopt.control import OneStepAhead, closed_loop
 
-    nl2 = identify("nl2", 4, "modified", quick=ctx.quick, seed=ctx.seed)
+    nl2 = identify("nl2", 4, "modified", quick=ctx.quick, seed=ctx.seed, kind="logistic")
     kinds = ("common", "piecewise")
     refs = (0.0,) if ctx.quick else (0.0, 0.5, 1.0)
     lams = (0.0,) if ctx.quick else (0.0, 1.0)
