@@ -4,7 +4,8 @@ Capability subpackages: ``pwaopt.identification`` (switched least squares,
 online, multiple MLPs, baselines), ``pwaopt.classifiers`` (partitions),
 ``pwaopt.pwarx`` (PWARX models, their file, refinement, order selection),
 ``pwaopt.control`` (one-step-ahead control, closed loop, PID, transition-aware
-control), ``pwaopt.transition`` (N^p transition models) and
+control), ``pwaopt.transition`` (N^p transition models), ``pwaopt.analysis`` (Lyapunov
+certificates; the ``analysis`` extra) and
 ``pwaopt.solvers`` (numerical back ends).  The plant catalogue
 ``pwaopt.models`` and the studies ``pwaopt.studies`` are imported on first
 use, so that the core library never depends on them.
@@ -28,8 +29,9 @@ __version__ = "0.1.0"
 #: module -> the public names it gives ``pwaopt``
 _PUBLIC: dict[str, tuple[str, ...]] = {
     "pwaopt.control": (
-        "PID", "ClosedLoopResult", "OneStepAhead", "TransitionControlResult", "TransitionController",
-        "closed_loop", "simulate_transition_control", "tune_pid",
+        "PID", "ClosedLoopResult", "OneStepAhead", "OracleNMPC", "PredictiveControl",
+        "TransitionControlResult", "TransitionController", "closed_loop", "simulate_transition_control",
+        "tune_pid",
     ),
     "pwaopt.datasets": ("CascadedTanks", "load_cascaded_tanks"),
     "pwaopt.identification": (
@@ -53,8 +55,8 @@ _PUBLIC: dict[str, tuple[str, ...]] = {
     ),
 }
 #: subpackages and modules reachable as attributes (``po.models``, ``po.signals``, ...)
-_MODULES = ("classifiers", "control", "exceptions", "identification", "models", "pwarx", "signals",
-            "solvers", "studies", "transition")
+_MODULES = ("analysis", "classifiers", "control", "exceptions", "identification", "models", "pwarx",
+            "signals", "solvers", "studies", "transition")
 
 _ORIGIN = {name: module for module, names in _PUBLIC.items() for name in names}
 

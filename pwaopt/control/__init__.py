@@ -4,6 +4,10 @@
 * :class:`OneStepAhead`: the switched controller with Methods I-V of
   section 4.3 (Method IV with the ``exact``, ``ipopt`` and ``qp`` solvers).
 * :class:`PID` and :func:`tune_pid`: the baseline of Table 4.1.
+* :class:`PredictiveControl`: receding-horizon control over the PWARX model
+  (:mod:`~.predictive`; exact big-M MILP/MIQP in :mod:`~.mixed_integer`,
+  mode-sequence enumeration in :mod:`~.enumeration`, multiple-shooting NLPs in
+  :mod:`~.shooting`), and :class:`OracleNMPC`, the same problem on the true plant.
 * :func:`closed_loop`: a plant and a controller in closed loop (:mod:`~.closed_loop`).
 * :mod:`~.transition_control`: control with N^p transition models (section 5.4).
 """
@@ -24,6 +28,14 @@ from pwaopt.control.laws import (
     weighted_one_step_ahead,
 )
 from pwaopt.control.pid import PID, tune_pid
+from pwaopt.control.predictive import (
+    COSTS,
+    PREDICTIVE_FALLBACKS,
+    PREDICTIVE_SOLVERS,
+    PredictiveControl,
+    PredictiveStep,
+)
+from pwaopt.control.shooting import OracleNMPC
 from pwaopt.control.transition_control import (
     TransitionControlResult,
     TransitionController,
@@ -31,6 +43,12 @@ from pwaopt.control.transition_control import (
 )
 
 __all__ = [
+    "COSTS",
+    "OracleNMPC",
+    "PREDICTIVE_FALLBACKS",
+    "PREDICTIVE_SOLVERS",
+    "PredictiveControl",
+    "PredictiveStep",
     "ClosedLoopResult",
     "DEFAULT_MARGIN",
     "FALLBACKS",
