@@ -175,7 +175,7 @@ def run(ctx: StudyContext) -> StudyResult:
     verdicts = [
         check("exact never worse", "solver='exact' reaches the least cost of (4.12) at every step: never worse "
               "than IPOPT or the QP", [worst], bound=COST_TOLERANCE, sense="<=", tolerance=0.0, source="study",
-              how=f"largest cost_exact - cost_other over all steps, {seeds}"),
+              seeds=n_seeds, how=f"largest cost_exact - cost_other over all steps, {seeds}"),
         check("exact never misses a mode", "solver='exact' finds a consistent mode whenever another solver does",
               [missed], bound=0.0, sense="<=", tolerance=0.0, source="study", seeds=n_seeds,
               how=f"steps where exact found no mode but another solver did, summed {seeds}"),
