@@ -84,10 +84,10 @@ def _bench(ctx: StudyContext, n: int, H: int, T: int) -> list[dict[str, Any]]:
 
 @study("bench-mpc", title="Predictive control solvers on NL2: ms per step and optimality gap vs horizon and N")
 def run(ctx: StudyContext) -> StudyResult:
-    """Time per step and gaps (quick: N = 4, H = 5, 30 steps)."""
+    """Time per step and gaps (quick: N = 4, H = 5, 15 steps)."""
     ns = (4,) if ctx.quick else (2, 4, 8)
     hs = (5,) if ctx.quick else (1, 2, 5, 10)
-    T = 30 if ctx.quick else 200
+    T = 15 if ctx.quick else 200
     rows: list[dict[str, Any]] = []
     for n in ns:
         for H in hs:
