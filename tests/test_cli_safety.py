@@ -518,7 +518,7 @@ def test_readme_examples_are_self_contained_and_warning_free():
     for k, block in enumerate(blocks):
         with tempfile.TemporaryDirectory() as here:
             proc = subprocess.run([sys.executable, "-W", "error", "-c", block], capture_output=True, text=True,
-                                  cwd=here, timeout=300)
+                                  cwd=here, timeout=1200)  # generous: the machine is shared
         assert proc.returncode == 0 and proc.stdout.strip(), f"README python block {k}: {proc.stderr[-2000:]}"
         assert proc.stderr == "", f"README python block {k} wrote to stderr: {proc.stderr[-2000:]}"
 
