@@ -20,8 +20,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from pwaopt import _source_tree
 from pwaopt._moved import install as _install_moved_paths
 
+_source_tree.install(__path__[0])  # models/, solvers/, studies/ of an uninstalled checkout
 _install_moved_paths()  # old module paths (pwaopt.smooth, ...) keep importing for one release
 
 __version__ = "0.1.0"

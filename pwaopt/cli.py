@@ -285,9 +285,11 @@ def _build_parser() -> argparse.ArgumentParser:
 
     # control ---------------------------------------------------------------
     ctl = sub.add_parser(
-        "control", parents=[common], help="closed-loop one-step-ahead control of a catalogue plant",
+        "control", parents=[common], help="closed-loop one-step-ahead or predictive control of a catalogue plant",
         description="Control a plant of the catalogue (pwaopt.models, e.g. nl2) with the switched "
-        "one-step-ahead controller of a saved PWARX model (thesis chapter 4) and print the tracking "
+        "one-step-ahead controller of a saved PWARX model (thesis chapter 4), or with --horizon H by "
+        "predictive control over the model (exact mixed-integer / enumeration or smooth NLP solvers; "
+        "--oracle adds the NMPC on the true plant), and print the tracking "
         "table; writes a CSV of the run and a figure.  A loop whose output leaves 1e3 times "
         "max(|reference|, |y(0)|) is reported as diverged (a warning naming the first sample).",
     )
@@ -296,8 +298,25 @@ def _build_parser() -> argparse.ArgumentParser:
     ctl.add_argument("--reference", required=True, metavar="SPEC", help=_REFERENCE_HELP)
     ctl.add_argument("--method", default="IV",
                      help="how the mode is chosen: I, II, III, IV or V, or a list such as IV,V (default: IV)")
-    ctl.add_argument("--solver", default="exact", choices=("exact", "ipopt", "qp"),
-                     help="Method IV's solver (default: exact)")
+    ctl.add_argument("--solver", default=None,
+                     choices=("exact", "ipopt", "qp", "milp", "miqp", "enumerate", "fatrop", "sqp"),
+                     help="Method IV's solver: exact (default), ipopt, qp; with --horizon the predictive "
+                     "solver: enumerate (default; exact, quadratic cost), milp (exact, 1-norm cost, HiGHS), "
+                     "miqp (exact, Bonmin), ipopt, fatrop or sqp (smooth-model NLP)")
+    ctl.add_argument("--horizon", type=_POSITIVE_INT, default=None, metavar="H",
+                     help="predictive control over H steps (pwaopt.control.PredictiveControl) instead of the "
+                     "one-step methods; the reference is previewed")
+    ctl.add_argument("--rate-limit", type=_float_type(0.0, strict=True), default=None, metavar="DU",
+                     help="maximum |u(t) - u(t-1)| (both kinds of controller)")
+    ctl.add_argument("--y-bounds", type=_float_type(), nargs=2, default=None, metavar=("LO", "HI"),
+                     help="output bounds of the predictions (--horizon only)")
+    ctl.add_argument("--rho", type=_float_type(0.0), default=0.0,
+                     help="weight of the input increments (--horizon only; default: 0)")
+    ctl.add_argument("--time-limit", type=_float_type(0.0, strict=True), default=None, metavar="S",
+                     help="seconds per solve (--horizon only); a time-out without a solution uses the "
+                     "fallback, counted in the table's fallback steps")
+    ctl.add_argument("--oracle", action="store_true",
+                     help="also run the oracle NMPC on the true plant (same horizon, cost and bounds)")
     ctl.add_argument("--lam", type=_float_type(0.0), default=0.0, help="input weight lambda of (4.10) (default: 0)")
     ctl.add_argument("--u-bounds", type=_float_type(), nargs=2, default=None, metavar=("LO", "HI"),
                      help="input bounds")
@@ -730,7 +749,7 @@ def _select(args: argparse.Namespace, est: _Record, val: _Record | None, Ns: lis
                         + " (give more data, shorter lists, or a --validation record)")
     part = est.part(0, n_fit + n_choose, "fitting and choosing")
     with _busy(f"order selection: {len(Ns) * len(nas) * len(nbs)} candidates"):
-        sel = select_order(part.u, part.y, n_models=Ns, na=nas, nb=nbs, kind=args.criterion,
+        sel = select_order(part.u, part.y, n_models=Ns, na=nas, nb=nbs, criterion=args.criterion,
                            val_fraction=n_choose / part.n, random_state=args.seed, n_jobs=args.jobs, **params)
     cols = ("n_models", "na", "nb", "n_params", "fit_estimation", "fit_one_step", "fit_simulation", "error")
     print(f"order selection: candidates fitted on samples 0..{n_fit - 1} of {est.path.name}, scored on samples "
@@ -1016,6 +1035,20 @@ def _cmd_control(args: argparse.Namespace) -> int:
                     "--max-steps N")
     if args.u_bounds is not None and not args.u_bounds[0] < args.u_bounds[1]:
         raise ValueError(f"--u-bounds needs LO < HI, got {args.u_bounds[0]:g} {args.u_bounds[1]:g}")
+    if args.y_bounds is not None and not args.y_bounds[0] < args.y_bounds[1]:
+        raise ValueError(f"--y-bounds needs LO < HI, got {args.y_bounds[0]:g} {args.y_bounds[1]:g}")
+    one_step_solvers = ("exact", "ipopt", "qp")
+    if args.horizon is None:
+        for flag, value in (("--y-bounds", args.y_bounds), ("--time-limit", args.time_limit),
+                            ("--oracle", args.oracle or None), ("--rho", args.rho or None)):
+            if value is not None:
+                raise ValueError(f"{flag} needs --horizon H (predictive control)")
+        if args.solver not in (None, *one_step_solvers):
+            raise ValueError(f"--solver {args.solver} is a predictive solver: give --horizon H, or use one of "
+                             f"{', '.join(one_step_solvers)} for Method IV")
+    elif args.solver in ("exact", "qp"):
+        raise ValueError(f"--solver {args.solver} is Method IV's; with --horizon use enumerate, milp, miqp, "
+                         "ipopt, fatrop or sqp")
     out = args.output or _default_beside(args.model, "-control.csv")
     inputs = {"MODEL.json": args.model, "the --reference file": _reference_file(args.reference)}
     with _outputs(args, ("-o/--output", out), inputs) as outputs:
@@ -1033,10 +1066,28 @@ def _cmd_control(args: argparse.Namespace) -> int:
         plant = models.get(args.plant)
         reference = parse_reference(args.reference, args.steps)
         rows, runs = [], {}
-        for method in methods:
-            ctrl = OneStepAhead(model, method=method, solver=args.solver, lam=args.lam,
-                                u_bounds=None if args.u_bounds is None else tuple(args.u_bounds))
-            with _busy(f"closed loop, Method {method}: {len(reference)} steps"):
+        u_bounds = None if args.u_bounds is None else tuple(args.u_bounds)
+        controllers: list[tuple[str, str, Any]] = []  # (key, table label, controller)
+        if args.horizon is None:
+            solver = args.solver or "exact"
+            for method in methods:
+                label = method + (f" ({solver})" if method == "IV" else "")
+                controllers.append((method, label, OneStepAhead(model, method=method, solver=solver, lam=args.lam,
+                                                                u_bounds=u_bounds, rate_limit=args.rate_limit)))
+        else:
+            from pwaopt.control import OracleNMPC, PredictiveControl
+
+            solver = args.solver or "enumerate"
+            kw = {"lam": args.lam, "rho": args.rho, "u_bounds": u_bounds, "rate_limit": args.rate_limit,
+                  "y_bounds": None if args.y_bounds is None else tuple(args.y_bounds), "preview": reference}
+            controllers.append((f"H{args.horizon}", f"H = {args.horizon} ({solver})",
+                                PredictiveControl(model, horizon=args.horizon, solver=solver,
+                                                  time_limit=args.time_limit, **kw)))
+            if args.oracle:
+                controllers.append(("oracle", f"oracle NMPC, H = {args.horizon}",
+                                    OracleNMPC(plant, horizon=args.horizon, **kw)))
+        for method, label, ctrl in controllers:
+            with _busy(f"closed loop, {label}: {len(reference)} steps"):
                 res = closed_loop(plant, ctrl, reference, noise=args.noise, random_state=args.seed,
                                   max_steps=args.max_steps)
             runs[method] = res
@@ -1044,7 +1095,7 @@ def _cmd_control(args: argparse.Namespace) -> int:
             ran = len(reference) if res.diverged_at is None else res.diverged_at  # steps the controller ran
             with np.errstate(over="ignore", invalid="ignore"):
                 rows.append({
-                    "method": method + (f" ({args.solver})" if method == "IV" else ""),
+                    "method": label,
                     "steps": len(reference),
                     "error variance": res.tracking_error_variance(),
                     "RMS error": float(np.sqrt(np.mean(e**2))),
@@ -1072,12 +1123,13 @@ def _cmd_control(args: argparse.Namespace) -> int:
             t, xlabel = _time(len(reference), args.dt)
             ax.plot(t, reference, "k", lw=1.2, label="reference")
             for k, (method, res) in enumerate(runs.items()):
-                ax.plot(t, res.y, f"C{k}", lw=1, label=f"y, Method {method}")
+                ax.plot(t, res.y, f"C{k}", lw=1, label=f"y, {method if args.horizon else 'Method ' + method}")
                 axu.plot(t, res.u, f"C{k}", lw=0.8)
                 axm.step(t, res.mode, f"C{k}", where="post", lw=0.8)
             ax.set_ylabel("y")
             ax.legend(loc="upper right", fontsize=8)
-            ax.set_title(f"One-step-ahead control of {args.plant} with {args.model.name}")
+            kind = "One-step-ahead" if args.horizon is None else f"Predictive (H = {args.horizon})"
+            ax.set_title(f"{kind} control of {args.plant} with {args.model.name}")
             axu.set_ylabel("u")
             axm.set_ylabel("mode")
             axm.set_xlabel(xlabel)

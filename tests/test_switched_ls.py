@@ -63,6 +63,7 @@ def test_table_2_1_iterations():
 )
 def test_lgm_cost_never_increases(seed, n_models, T, d, scale):
     """(2.35)-(2.36): each LGM update minimises the cost over one model, so sweeps never increase it."""
+    T = max(T, n_models * d)  # lgm refuses fewer samples than parameters of all models
     rng = np.random.default_rng(seed)
     Phi = scale * rng.normal(size=(T, d))
     Y = scale * rng.normal(size=T)

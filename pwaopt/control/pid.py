@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,6 +29,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from pwaopt._validation import check_int, check_real
+from pwaopt.exceptions import DivergenceWarning
 
 __all__ = ["PID", "PIDStep", "tune_pid"]
 
@@ -175,7 +177,8 @@ def tune_pid(
     def objective(gains: np.ndarray) -> float:
         if not np.all(np.isfinite(gains)):
             return penalty
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", DivergenceWarning)  # a diverging candidate is penalised, not reported
             try:
                 res = closed_loop(plant, make(gains), ref, x0=x0, u_init=u_init)
             except (ValueError, ArithmeticError, RuntimeError):
