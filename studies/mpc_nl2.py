@@ -11,7 +11,8 @@ identified as :mod:`pwaopt.studies._mpc` describes.
 
 The run also checks that H = 1 is Method IV: on every step of a Method IV
 closed loop the horizon-1 problem is solved by ``"enumerate"`` and
-``"miqp"`` on the same histories, and the costs (4.11) are compared.
+``"miqp"`` on the same histories, and the costs (4.11) are compared
+(:func:`equivalence_rows` gives the cases).
 """
 
 from __future__ import annotations
@@ -34,31 +35,44 @@ from pwaopt import signals
 
 
 def equivalence_rows(ctx: StudyContext, n_steps: int) -> tuple[list[dict[str, Any]], float]:
-    """Max |cost(4.11) of H = 1 - cost of Method IV| over a Method IV closed loop, per solver."""
+    """Max |cost(4.11) of H = 1 - cost of Method IV| over Method IV closed loops, per reference and solver.
+
+    Two cases: the study's model (pairwise regions) with margin 0 against Method IV's exact solver, and
+    the logistic model (affine scores) with the default margin against Method IV's exact and QP solvers.
+    For affine scores the region rows are Method IV's constraints ``score_s - score_j >= margin`` exactly;
+    for the pairwise kind the margin acts on the pieces' rows instead of the scores, and the two sets
+    agree as the margin tends to 0.
+    """
     import pwaopt as po
     from pwaopt.control import OneStepAhead, closed_loop
     from pwaopt.control.predictive import PredictiveControl
 
     st = PLANTS["nl2"]
-    model = identify("nl2", st.n_models, "standard", quick=ctx.quick, seed=ctx.seed)
     bounds = {"u_bounds": st.u_bounds, "rate_limit": st.rate_limit}
-    lead = OneStepAhead(model, method="IV", solver="exact", **bounds)
     solvers = ("enumerate",) if ctx.quick else ("enumerate", "miqp")
-    shadows = {s: PredictiveControl(model, horizon=1, solver=s, **bounds) for s in solvers}
-    sh = Shadow(lead, shadows)
+    cases = [("pairwise model, margin 0", identify("nl2", st.n_models, "standard", quick=ctx.quick, seed=ctx.seed),
+              {"margin": 0.0}, ("exact",)),
+             ("logistic model, margin 1e-3", identify("nl2", st.n_models, "standard", quick=ctx.quick, seed=ctx.seed,
+                                                     kind="logistic"), {}, ("exact", "qp"))]
     ref = signals.reference_4_21(n_steps)
-    closed_loop(po.models.get("nl2"), sh, ref)
-    iv_cost = np.array([info.cost for info, _ in sh.lead_log])
     rows = []
     worst = 0.0
-    for s in solvers:
-        costs = np.array([info.cost for info, _ in sh.log[s]])
-        feas = np.array([info.feasible for info, _ in sh.log[s]])
-        diff = float(np.max(np.abs(costs - iv_cost)))
-        worst = max(worst, diff)
-        rows.append({"controller": "H = 1 vs Method IV", "solver": s, "H": 1, "steps": int(n_steps),
-                     "max |cost - cost IV|": diff, "fallback steps": int(np.count_nonzero(~feas)),
-                     "ms per step": 1e3 * float(np.mean([t for _, t in sh.log[s]]))})
+    for label, model, extra, references in cases:
+        for iv_solver in references:
+            lead = OneStepAhead(model, method="IV", solver=iv_solver, **bounds, **extra)
+            shadows = {s: PredictiveControl(model, horizon=1, solver=s, **bounds, **extra) for s in solvers}
+            sh = Shadow(lead, shadows)
+            closed_loop(po.models.get("nl2"), sh, ref)
+            iv_cost = np.array([info.cost for info, _ in sh.lead_log])
+            for s in solvers:
+                costs = np.array([info.cost for info, _ in sh.log[s]])
+                feas = np.array([info.feasible for info, _ in sh.log[s]])
+                diff = float(np.max(np.abs(costs - iv_cost)))
+                worst = max(worst, diff)
+                rows.append({"controller": f"H = 1 vs Method IV ({iv_solver}), {label}", "solver": s, "H": 1,
+                             "steps": int(n_steps), "max |cost - cost IV|": diff,
+                             "fallback steps": int(np.count_nonzero(~feas)),
+                             "ms per step": 1e3 * float(np.mean([t for _, t in sh.log[s]]))})
     return rows, worst
 
 

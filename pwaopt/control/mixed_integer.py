@@ -13,7 +13,11 @@ minimum over modes s of (4.11) subject to the classifier picking s.
 The classifier picks s where ``c`` lies in one of the polyhedral pieces of its
 region, ``G c <= g`` (:meth:`pwaopt.classifiers.Classifier.regions`); as in
 Method IV a ``margin`` is required on every row, ``G c <= g - margin``, which for
-the affine kinds is exactly Method IV's ``score_s - score_j >= margin``.
+the affine kinds is exactly Method IV's ``score_s - score_j >= margin``.  For
+kinds with piecewise-affine scores (e.g. ``"pairwise"``) the margin acts on the
+pieces' rows rather than on the scores: the two feasible sets differ by a
+band of the order of the margin and agree as it tends to 0 (``margin=0``
+gives Method IV's answers exactly, up to ties on the boundaries).
 
 The mixed-integer model (:class:`MixedIntegerBackend`, ``solver="milp"``/``"miqp"``):
 one binary ``delta[k, p]`` per step and piece, ``sum_p delta[k, p] = 1``, and
