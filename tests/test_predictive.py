@@ -240,3 +240,28 @@ def test_disturbance_estimate_is_the_last_one_step_error(model):
     x = np.array([0.4, 0.1, -0.1, 0.2])  # x(t-1) = [y(t-1), y(t-2), u(t-1), u(t-2)]
     pred = float(model.predict_from_regressors(x[None, :])[0])
     assert ctrl._d == pytest.approx(0.3 - pred)
+
+
+def test_multi_piece_regions_margin_zero_is_method_iv():
+    """A pairwise partition (a mode is a union of pieces): at margin 0, H = 1 is Method IV; H = 2 solvers agree."""
+    plant = po.models.get("nl2")
+    u = po.signals.uniform(601, -1.5, 1.5, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
+        m = po.PWARX(n_models=3, na=2, nb=2, classifier="pairwise", regressor="standard", refinement="none",
+                     method_options={"n_init": 2}, random_state=0).fit(u, plant.simulate(u))
+    assert max(len(p) for p in m.classifier_.regions()) >= 1
+    ref = po.signals.reference_4_21(30)
+    kw = {"u_bounds": UB, "rate_limit": DU, "margin": 0.0}
+    lead = OneStepAhead(m, method="IV", solver="exact", **kw)
+    sh = _Shadow(lead, [PredictiveControl(m, horizon=1, solver="enumerate", **kw)])
+    closed_loop(plant, sh, ref)
+    assert max(abs(a.cost - b.cost) for a, b in sh.rows) < 1e-6
+    e2 = PredictiveControl(m, horizon=2, solver="enumerate", **kw)
+    q2 = PredictiveControl(m, horizon=2, solver="miqp", **kw)
+    sh2 = _Shadow(e2, [q2])
+    closed_loop(plant, sh2, ref[:15])
+    for t, ((a, b), (y, uu, _)) in enumerate(zip(sh2.rows, sh2.inputs)):
+        if b.feasible and b.optimal:
+            r = np.full(2, ref[min(t + 1, 14)])  # no preview: r(t+1) held over the horizon
+            assert e2.plan_cost(y, uu, b.plan_u, r) == pytest.approx(e2.plan_cost(y, uu, a.plan_u, r), abs=1e-6)
