@@ -196,7 +196,7 @@ def nonlinear_case(args: tuple[str, int, int, int, int, int, tuple[str, ...], di
     u, y, u_test, y_test = nonlinear_data(name, seed, n_train)
     out: dict[str, Any] = {"seed": seed, "N": n_models, "rows": {}}
     first = po.PWARX(n_models=n_models, na=na, nb=nb, method="lhm", classifier="mlp",
-                     regressor=regressors[0], classifier_options=mlp, random_state=seed)
+                     regressor=regressors[0], classifier_options=mlp, refinement="none", random_state=seed)
     first, seconds, n_conv = fit_quiet(first, u, y)
     models = {regressors[0]: (first, seconds, n_conv)}
     for reg in regressors[1:]:
@@ -403,7 +403,7 @@ def pwa1_order_case(args: tuple[str, int, int, int, bool] | tuple[str, int, int,
         u, y = pwa1_record(seed, PWA1.overfit_variance, na, nb)
         model = po.PWARX(n_models=2, na=na, nb=nb, method=method, classifier=PWA1.classifier,
                          method_options={"init": PWA1.overfit_init, "n_init": PWA1.overfit_n_init},
-                         regressor="standard", classifier_options=mlp, random_state=seed)
+                         regressor="standard", classifier_options=mlp, refinement="none", random_state=seed)
         model, seconds, n_conv = fit_quiet(model, u, y)
         sig = pwa1_sigma_eps2(model, u, y)
         first_seconds = model.fit_.seconds

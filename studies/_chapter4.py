@@ -146,7 +146,7 @@ def identify(
         regressor=regressor,
         method_options={"n_init": 3 if quick else 10},
         classifier_options=opts,
-        random_state=seed,
+        random_state=seed, refinement="none",
     )
     with warnings.catch_warnings():
         # a classifier stopped at its iteration cap is still usable; the

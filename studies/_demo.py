@@ -66,7 +66,7 @@ def run_demo(out: Path | str, *, seed: int = 0) -> str:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
             models[regressor] = PWARX(
-                n_models=N_MODELS, na=2, nb=2, method="lhm", classifier="mlp", regressor=regressor,
+                n_models=N_MODELS, na=2, nb=2, method="lhm", classifier="mlp", regressor=regressor, refinement="none",
                 classifier_options={"hidden_layer_sizes": (20,), "max_iter": MLP_ITER},
                 random_state=seed,
             ).fit(u, y)

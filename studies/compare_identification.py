@@ -119,7 +119,7 @@ def _case(args: tuple[dict[str, Any], int, bool]) -> list[dict[str, Any]]:
         def pwarx_fit(method: str, n: int) -> tuple[float, float, str]:
             model = po.PWARX(n_models=n, na=1, nb=1, method=method, classifier="mlp", regressor="standard",
                              method_options=case.get("options", {}).get(method), classifier_options=opts,
-                             random_state=seed)
+                             refinement="none", random_state=seed)
             try:
                 model, _, _ = fit_quiet(model, u, y)
             except (ValueError, RuntimeError) as exc:

@@ -25,7 +25,7 @@ def _case(args: tuple[str, float, int, int, bool]) -> dict:
     u_test = po.signals.input_3_23(PWA2.n_test)
     y_test = plant.simulate(u_test)  # the noise-free test output is the reference
     model = po.PWARX(n_models=2, na=4, nb=4, method=method, classifier="mlp", regressor="standard",
-                     classifier_options=MLP_QUICK if quick else MLP_OPTIONS, random_state=seed)
+                     classifier_options=MLP_QUICK if quick else MLP_OPTIONS, refinement="none", random_state=seed)
     model, seconds, conv = fit_quiet(model, u, y)
     return {
         "method": method, "variance": variance, "seed": seed,

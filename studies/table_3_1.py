@@ -50,7 +50,7 @@ def iterations(ctx: StudyContext, method: str, reference: list[tuple[float, ...]
     u, y = pwa1_record(ctx.seed, 0.0, 1, 0)
     model = po.PWARX(n_models=2, na=1, nb=0, method=method, classifier=PWA1.classifier, regressor="standard",
                      method_options={"record_history": True}, classifier_options=MLP_QUICK,
-                     random_state=ctx.seed)
+                     refinement="none", random_state=ctx.seed)
     with threadpool_limits(limits=1):
         model, seconds, _ = fit_quiet(model, u, y)
     fit = model.fit_

@@ -28,7 +28,7 @@ def _case(args: tuple[int, int, bool]) -> dict:
     y_test = plant.simulate(u_test)
     model = po.PWARX(n_models=n_models, na=ARM.na, nb=ARM.nb, method="lhm", classifier="mlp",
                      regressor="modified", classifier_options=MLP_QUICK if quick else MLP_OPTIONS,
-                     random_state=seed)
+                     refinement="none", random_state=seed)
     model, seconds, conv = fit_quiet(model, u, y)
     return {
         "N": n_models, "seed": seed, "seconds": seconds, "conv": conv,

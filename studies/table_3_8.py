@@ -40,11 +40,11 @@ def _case(args: tuple[str, int, bool]) -> dict:
     u, y = data["training"]
     if kind == "Linear":
         model = po.PWARX(n_models=1, na=MOTOR.na, nb=MOTOR.nb, classifier="logistic", regressor="standard",
-                         random_state=seed)
+                         refinement="none", random_state=seed)
     else:
         method = "lgm" if "LGM" in kind else "lhm"
         model = po.PWARX(n_models=MOTOR.n_models, na=MOTOR.na, nb=MOTOR.nb, method=method, classifier="mlp",
-                         regressor="standard", classifier_options=dict(MOTOR.mlp), random_state=seed)
+                         regressor="standard", classifier_options=dict(MOTOR.mlp), refinement="none", random_state=seed)
     model, seconds, conv = fit_quiet(model, u, y)
     out = {"kind": kind, "seed": seed, "seconds": seconds, "conv": conv, "theta": model.theta_}
     for name, (ut, yt) in data.items():

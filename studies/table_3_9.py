@@ -109,7 +109,7 @@ def _case(args: tuple[str, dict[str, Any], str, int, bool]) -> dict[str, Any]:
     model = po.PWARX(
         n_models=n_models, na=MOTOR.na, nb=MOTOR.nb, method="lhm" if method == "linear" else method,
         method_options=opts, classifier=classifier, regressor="standard",
-        classifier_options=MLP if classifier == "mlp" else None, random_state=seed,
+        classifier_options=MLP if classifier == "mlp" else None, refinement="none", random_state=seed,
     )
     out: dict[str, Any] = {"method": method, "options": options, "classifier": classifier}
     try:
