@@ -55,6 +55,7 @@ from pwaopt._validation import (
     as_signal,
     check_limits,
     check_real,
+    check_samples_per_model,
     divergence_bound,
 )
 from pwaopt.classifiers.base import Classifier
@@ -293,6 +294,7 @@ class PWARX(BaseEstimator):
                 f"u and y give {n_rows} regressors but each model has {d} parameters: "
                 f"need at least {d + first_index(layout.na, layout.nb) + 1} samples"
             )
+        check_samples_per_model(n_rows, self.n_models, d, what="u and y")
         Xc = X[:, layout.classifier_index]
         if Xc.shape[1] == 0:
             raise ValueError(

@@ -190,6 +190,10 @@ def check_free_run(model: Any, u: Any, y_init: Any) -> tuple[np.ndarray, np.ndar
     U = as_signal(u, "u")
     model._check_u(U)
     n0 = model.n_start
+    if y_init is None:
+        raise DataError(
+            f"y_init is required: the first max(na, nb) = {n0} outputs y(0..{n0 - 1}) start the free run"
+        )
     y0 = as_array(y_init, "y_init", ndim=(0, 1, 2)).reshape(-1)
     if y0.size != n0:
         raise DataError(f"y_init must hold the first max(na, nb) = {n0} outputs, got {y0.size} value(s)")

@@ -25,6 +25,7 @@ from pwaopt import classifiers as _classifiers
 from pwaopt._validation import check_limits
 from pwaopt.exceptions import ModelFileError
 from pwaopt.identification import SwitchedFit
+from pwaopt.output import check_path_type, write_text
 from pwaopt.pwarx.layout import regressor_layout
 
 if TYPE_CHECKING:
@@ -175,7 +176,12 @@ def json_seed(random_state: Any) -> int | None:
 
 
 def read_json(path: str | os.PathLike[str]) -> Any:
-    """The JSON document of a model file (NaN/inf and repeated keys rejected), or ModelFileError."""
+    """The JSON document of a model file (NaN/inf and repeated keys rejected), or ModelFileError.
+
+    A ``path`` that is neither ``str`` nor ``os.PathLike`` is a TypeError (an
+    int would otherwise be opened as a file descriptor).
+    """
+    path = check_path_type(path, "path")
     with open(path, "rb") as fh:
         raw = fh.read()
     try:
@@ -189,9 +195,8 @@ def read_json(path: str | os.PathLike[str]) -> Any:
 
 
 def write_json(doc: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
-    text = json.dumps(doc, indent=1, allow_nan=False)
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write(text + "\n")
+    """Write ``doc`` as indented JSON through :func:`pwaopt.output.write_text` (checked, atomic)."""
+    write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
 def verify_checksum(doc: Mapping[str, Any], what: str) -> None:

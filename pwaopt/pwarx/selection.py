@@ -36,6 +36,7 @@ from pwaopt._validation import (
     check_real,
 )
 from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.progress import progress
 from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, SCORE_KINDS
 from pwaopt.pwarx.layout import regressor_layout
 
@@ -255,7 +256,7 @@ def select_order(
     if not cases:
         raise ValueError("no case to run: na + nb must be at least 1")
     if n_jobs is None or n_jobs == 1 or len(cases) == 1:
-        rows = [_run_case(c) for c in cases]
+        rows = [_run_case(c) for c in progress(cases, "order selection", unit="case")]
     else:
         from joblib import Parallel, delayed
 
