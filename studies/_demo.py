@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from pwaopt.studies._framework import compare, markdown_table
 
 import pwaopt as po
-from pwaopt.control.closed_loop import closed_loop
 from pwaopt.control import OneStepAhead
-from pwaopt.studies._framework import compare, markdown_table
+from pwaopt.control.closed_loop import closed_loop
+from pwaopt.output import save_figure
 
 N_MODELS = 4
 N_TRAIN = 2000
@@ -111,7 +112,7 @@ def run_demo(out: Path | str, *, seed: int = 0) -> str:
     fig.suptitle(f"pwaopt demo: NL2 (4.16), PWARX with N = {N_MODELS}, one-step-ahead control (4.9)", fontsize=10)
     fig.tight_layout()
     path = out / "demo.png"
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save_figure(fig, path)
     total = time.perf_counter() - start
     return (
         f"pwaopt demo: identified nonlinear system 2 (4.16) as a PWARX model with N = {N_MODELS} "

@@ -55,9 +55,10 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-
-from pwaopt.progress import progress
 from pwaopt.studies.report import format_float, table_columns
+
+from pwaopt.output import write_bytes, write_text
+from pwaopt.progress import progress
 
 __all__ = [
     "BACKENDS",
@@ -701,9 +702,9 @@ def write_study(output: StudyOutput, out: Path | str) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     name = output.doc["study"]
     for fname, png in output.figures.items():
-        (out / fname).write_bytes(png)
-    (out / f"{name}.json").write_text(json.dumps(output.doc, indent=1) + "\n")
-    (out / f"{name}.md").write_text(output.markdown)
+        write_bytes(out / fname, png)
+    write_text(out / f"{name}.json", json.dumps(output.doc, indent=1) + "\n")
+    write_text(out / f"{name}.md", output.markdown)
     return output.doc
 
 

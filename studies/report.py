@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from pwaopt.exceptions import DataError
+from pwaopt.output import write_text
 
 __all__ = [
     "compare",
@@ -438,6 +439,6 @@ def write_report(
     ]
     md_path = folder / "index.md"
     html_path = folder / "index.html"
-    md_path.write_text(_markdown(docs, header), encoding="utf-8")
-    html_path.write_text(_html(docs, folder, header), encoding="utf-8")
+    write_text(md_path, _markdown(docs, header))
+    write_text(html_path, _html(docs, folder, header))
     return md_path, html_path
