@@ -24,6 +24,7 @@ Models are cached per process, keyed by every setting.
 from __future__ import annotations
 
 import functools
+import logging
 import os
 import time
 import warnings
@@ -36,6 +37,8 @@ import numpy as np
 import pwaopt as po
 
 __all__ = ["PLANTS", "MpcSetting", "Shadow", "identify", "run_row", "walk"]
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -62,6 +65,8 @@ N_TRAIN = (4000, 800)
 SWEEPS = (30, 10)
 #: Softmax temperature of the smooth model the NLP solvers use.
 TEMPERATURE = 0.05
+#: Default fits that failed (the study then uses kind="logistic"), by identify's arguments -> error.
+FAILED_FITS: dict[tuple, str] = {}
 
 
 def walk(n: int, lo: float, hi: float, rate: float, seed: int) -> np.ndarray:
@@ -87,9 +92,15 @@ def identify(name: str, n_models: int, regressor: str, *, quick: bool, seed: int
     u = walk(n + 1, st.u_bounds[0], st.u_bounds[1], st.rate_limit, seed)
     y = np.asarray(plant.simulate(u), dtype=float)
     if kind == "pwarx":
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
-            return po.PWARX(n_models=n_models, na=st.na, nb=st.nb, regressor=regressor, random_state=seed).fit(u, y)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", po.exceptions.ConvergenceWarning)
+                return po.PWARX(n_models=n_models, na=st.na, nb=st.nb, regressor=regressor,
+                                random_state=seed).fit(u, y)
+        except po.exceptions.SolverError as exc:  # the partition's LPs can fail; the logistic form always fits
+            logger.warning("PWARX(n_models=%d) of %s failed (%s): using kind='logistic'", n_models, name, exc)
+            FAILED_FITS[(name, n_models, regressor, quick, seed)] = str(exc)
+            kind = "logistic"
     if kind != "logistic":
         raise ValueError(f"kind must be 'pwarx' or 'logistic', got {kind!r}")
     with warnings.catch_warnings():

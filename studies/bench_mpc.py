@@ -22,6 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from pwaopt.studies._framework import StudyContext, StudyResult, check, study
 from pwaopt.studies._mpc import (
+    FAILED_FITS,
     MI_TIME_LIMIT,
     PLANTS,
     TEMPERATURE,
@@ -77,6 +78,7 @@ def _bench(ctx: StudyContext, n: int, H: int, T: int) -> list[dict[str, Any]]:
                 "fallback steps": int(sum(not i.feasible for i in infos))}
 
     rows = [row("enumerate", sh.lead_log)]
+    rows[0]["partition"] = model.classifier_.kind
     rows[0]["tracking error variance"] = res.tracking_error_variance()
     rows += [row(s, sh.log[s]) for s in names]
     return rows
@@ -133,6 +135,10 @@ def run(ctx: StudyContext) -> StudyResult:
             if "ipopt" in nlp:
                 txt += f", {nlp['ipopt']['ms per step'] / ms:.1f}x faster than IPOPT on the same problems"
         notes.append("H = 5, N = 4, smooth-model NLP (same run, same problems): " + txt + ".")
+    for key, err in FAILED_FITS.items():
+        if key[0] == "nl2" and key[3] == ctx.quick:
+            notes.append(f"N = {key[1]}: PWARX's default fit failed ({err}); that N uses the logistic model "
+                         "(column 'partition').")
     notes.append(f"Bonmin (miqp) runs for H <= 5 and N <= 4 only; milp and miqp have {MI_TIME_LIMIT:g} s per step "
                  "(a time-out without an incumbent falls back, counted in 'fallback steps'). " + load_note())
     fig = Figure(figsize=(6.5, 4.0))
