@@ -17,7 +17,10 @@ The solver object is built once per controller with the measurements, the
 reference, the stage parameters p_k and the bounds as inputs; each step
 passes them with the previous solution shifted by one step as the initial
 guess (its states re-simulated so that the guess closes the gaps) and
-checks ``stats()["success"]``.
+checks ``stats()["success"]``.  sqpmethod convexifies an indefinite Hessian by
+clipping its negative eigenvalues (``convexify_strategy="eigen-clip"``: on the
+studies' models it failed least; reflection and regularisation each failed on
+one of them).
 
 The model of :class:`PWARXShooting` is the PWARX model of (4.1) in the
 input-output state ``s(t) = [y(t), ..., y(t-na+1), u(t-1), ..., u(t-nb+1)]``:
@@ -81,7 +84,7 @@ def _solver_options(solver: str, equality: list[bool], time_limit: float | None,
     else:
         opts = {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
                 "qpsol": "qrqp", "max_iter": it, "tol_pr": 1e-8, "tol_du": 1e-8,
-                "convexify_strategy": "eigen-reflect",
+                "convexify_strategy": "eigen-clip",
                 "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False}}
     opts["error_on_fail"] = False
     opts.update(extra)
@@ -166,6 +169,7 @@ class ShootingNLP:
         nlp = {"x": ca.vertcat(*w), "p": p, "f": f, "g": ca.vertcat(*g)}
         opts = _solver_options(solver, eq, time_limit, max_iter, dict(options or {}))
         self._nlp = ca.nlpsol(f"mpc_{solver}", plugin, nlp, opts)
+
         self.time_limit = time_limit
         # bounds of the decision vector: inputs bounded, states free
         lbw, ubw = [], []
@@ -220,15 +224,17 @@ class ShootingNLP:
                 lbg.append(np.array([self.y_bounds[0]]))
                 ubg.append(np.array([self.y_bounds[1]]))
         p = np.concatenate((s0, v0, [0.0 if u_prev is None else 1.0], ref, pk.T.reshape(-1)))
-        sol = self._nlp(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        args = {"x0": w0, "p": p, "lbx": self._lbw, "ubx": self._ubw, "lbg": np.concatenate(lbg),
+                "ubg": np.concatenate(ubg)}
+        sol = self._nlp(**args)
         stats = self._nlp.stats()
+        iters = int(stats.get("iter_count", -1) or -1)
         x = np.asarray(sol["x"], dtype=float).reshape(-1)
         stride = n_z + n_u
         u_plan = np.array([x[k * stride + n_z: k * stride + n_z + n_u] for k in range(H)])
         states = np.array([x[(k + 1) * stride: (k + 1) * stride + n_s] for k in range(H)])
         success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x)))
-        return (u_plan, states, float(sol["f"]), success, str(stats.get("return_status", "")),
-                int(stats.get("iter_count", -1) or -1))
+        return u_plan, states, float(sol["f"]), success, str(stats.get("return_status", "")), iters
 
 
 def _arx_state(y_lags: np.ndarray, u_lags: np.ndarray, na_s: int, nb: int, n_u: int) -> np.ndarray:
