@@ -58,7 +58,7 @@ def _holds(x: float, rule: tuple) -> bool:
 def test_readme_has_a_python_example_and_the_set_up_commands():
     text = (ROOT / "README.md").read_text()
     assert python_blocks(text)
-    assert 'pip install . && pwaopt demo' in text and 'pip install ".[test]" && pytest -q' in text
+    assert 'pip install . && pwaopt demo' in text and 'pip install ".[test,dask]" && pytest -q' in text
     assert "## Command line" in text
 
 
