@@ -1305,6 +1305,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                 print(fw.markdown_table(doc["reference"]))
             for note in doc["notes"]:
                 print(f"note: {note}")
+            for verdict in doc.get("verdicts", []):
+                print(f"verdict: {verdict['sentence']}")
             print(f"wrote {args.out / (names[0] + '.json')}, {args.out / (names[0] + '.md')}"
                   + "".join(f", {args.out / f}" for f in doc["figures"]))
             return 0
@@ -1324,6 +1326,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         med = row["median rel. diff"]
         print(f"{d['study']:28s} {d['seconds']:7.1f} s  {len(d['table']):3d} rows"
               + (f"  vs thesis: {row['values compared']} values, median rel. diff {med:.3f}" if med is not None else "")
+              + (f"  verdicts: {row['verdicts']}" if row["verdicts"] else "")
               + (f"  FAILED: {d['error']}" if d.get("error") else ""))
     print(f"{len(docs)} studies in {wall:.1f} s wall time (jobs={args.jobs}, backend={args.backend}); "
           f"wrote {md}, {html}")
