@@ -80,12 +80,15 @@ logger = logging.getLogger(__name__)
 HESSIANS: tuple[str, ...] = ("limited-memory", "exact")
 #: Default target length of a shooting segment, in samples.
 DEFAULT_SEGMENT_LENGTH = 64
-#: Largest work of one simulation of the training record (CasADi instructions of one model step
-#: times the simulated steps) that :func:`refine` accepts.  Measured on a loaded 2-core machine
-#: (4000 samples, 10 IPOPT iterations): affine gates 150-280 instructions, 3-5 s; an MLP gate of
-#: 20 units 624 instructions, 45 s; an RBF-SVM gate 104418 instructions (every support vector in
-#: every step), 327 s, i.e. hours for a full refinement.
-MAX_REFINE_WORK = 5e7
+#: Largest work of one IPOPT iteration that :func:`refine` accepts: the CasADi instructions of one
+#: model step, times the simulated steps, times ``1 + min(n_p, n_g)`` (the directional sweeps of
+#: the constraint Jacobian, whose rows depend on every parameter).  Measured in the bench-regions
+#: study (NL2, 4000 samples, 300 IPOPT iterations, loaded 2-core machine): affine gates (152-280
+#: instructions, 40 parameters; work 2.5e7-4.8e7) 40-66 s; a 20-unit MLP gate (624 instructions,
+#: 204 parameters, 126 constraints; 3.2e8) 533 s; an RBF-SVM gate (104418 instructions, every
+#: support vector at every step) about 40 s per iteration, hours in all.  The limit keeps a
+#: refinement of the default length to about two minutes on that machine.
+MAX_REFINE_WORK = 1e8
 
 
 @dataclass(frozen=True)
@@ -222,13 +225,14 @@ def _segment_bounds(n_targets: int, segments: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
-def _check_work(smooth: SmoothPWARX, step: ca.Function, n_steps: int) -> None:
-    """Refuse a refinement whose simulations would exceed :data:`MAX_REFINE_WORK` (see there)."""
+def _check_work(smooth: SmoothPWARX, step: ca.Function, n_steps: int, n_p: int, n_g: int) -> None:
+    """Refuse a refinement whose IPOPT iterations would exceed :data:`MAX_REFINE_WORK` (see there)."""
     from pwaopt._validation import check_limit
 
-    work = float(step.n_instructions()) * n_steps
-    check_limit(work, MAX_REFINE_WORK, f"refine: one simulation of {n_steps} steps through a {smooth.classifier_.kind!r} "
-                f"gate of {step.n_instructions()} CasADi instructions per step",
+    work = float(step.n_instructions()) * n_steps * (1 + min(n_p, n_g))
+    check_limit(work, MAX_REFINE_WORK, f"refine: one iteration over {n_steps} steps through a "
+                f"{smooth.classifier_.kind!r} gate ({step.n_instructions()} CasADi instructions per step, {n_p} "
+                f"parameters, {n_g} constraints)",
                 "pwaopt.pwarx.refine.MAX_REFINE_WORK; faster: pwaopt.pwarx.hard.refine_hard (the hard model, "
                 "partition fixed, any classifier), a polyhedral classifier ('pairwise', 'rlp', 'logistic'), "
                 "or a shorter record")
@@ -331,9 +335,9 @@ def refine(
         On bad options (non-positive temperature, segments out of range,
         ``lo >= hi``, unknown Hessian).
     SizeLimitError
-        When one simulation of the record would exceed :data:`MAX_REFINE_WORK`
-        (an RBF-SVM gate evaluates every support vector at every step); the
-        message names the faster options.
+        When one IPOPT iteration would exceed :data:`MAX_REFINE_WORK` (an
+        RBF-SVM gate evaluates every support vector at every step; an MLP
+        gate on thousands of samples); the message names the faster options.
 
     Warns
     -----
@@ -403,7 +407,6 @@ def refine(
     S = [ca.MX.sym(f"s{k}", ns) for k in range(1, segments)]
     w = ca.vertcat(q, y0, *S)
     step = smooth.step_function()
-    _check_work(smooth, step, n_tg)
     sims: dict[int, ca.Function] = {}
     cost = ca.sumsqr(y0 - ca.DM(Y[:n0]))
     gaps, outs = [], []
@@ -433,6 +436,7 @@ def refine(
         lbg.append(np.full(g_out.shape[0], lo))
         ubg.append(np.full(g_out.shape[0], hi))
     g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
+    _check_work(smooth, step, n_tg, n_p, int(g.shape[0]))
     nlp = {"x": w, "f": J, "g": g}
     opts = {
         "print_time": False,
