@@ -173,7 +173,8 @@ def _identify(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, max_ite
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         plain = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, method="lhm", classifier="logistic",
-                      regressor="modified", random_state=seed, output_limits=_limits(cand.limited)).fit(u, y)
+                      regressor="modified", refinement="none", random_state=seed,
+                      output_limits=_limits(cand.limited)).fit(u, y)
         res = refine(plain, u, y, temperature=cand.temperature, reg=_REG, hessian="exact", max_iter=max_iter,
                      segments=max(1, round((len(y) - n0) / _SEGMENT_LENGTH)))
     return plain, res
