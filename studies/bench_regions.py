@@ -126,7 +126,7 @@ def _part_anneal(seed: int, quick: bool) -> list[dict[str, Any]]:
     yv = plant.simulate(uv)
     m = po.PWARX(n_models=4, na=2, nb=2, refinement="none", random_state=seed).fit(u, y)
     temps = (1.0, 0.3) if quick else (1.0, 0.3, 0.1, 0.03)
-    res, sec = _timed(lambda: anneal(m, u, y, temperatures=temps, validation=(uv, yv), max_iter=10 if quick else 100))
+    res, _ = _timed(lambda: anneal(m, u, y, temperatures=temps, validation=(uv, yv), max_iter=10 if quick else 100))
     rows = [{"part": "4: anneal", "case": f"temperature {st['temperature']:g}", "samples": n,
              "seconds": st["seconds"], "smooth held-out RMS": float(np.sqrt(st["smooth_validation"])),
              "hard held-out RMS": float(np.sqrt(st["hard_validation"])), "chosen": k == res.chosen}

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pwaopt.studies import pwa_regions as pr
 
 import pwaopt as po
 from pwaopt.pwarx import PWARX
-from pwaopt.studies import pwa_regions as pr
 
 
 def test_t_junction_is_continuous_across_mode_one_only():

@@ -282,7 +282,7 @@ def test_divergence_is_reported():
 
 def test_fitted_model_states_its_divergence_bound(pwa2_data, pwa2_model, tmp_path):
     # 1e3 x the largest training |y| (pwaopt's divergence rule), kept in the model file
-    _, u, y, u_test, y_test = pwa2_data
+    _, _, y, u_test, y_test = pwa2_data
     assert pwa2_model.divergence_bound_ == pytest.approx(1e3 * np.max(np.abs(y[4:])))
     path = tmp_path / "m.json"
     pwa2_model.save(path)

@@ -132,7 +132,7 @@ def test_output_limits_reach_every_candidate(data):
 
 def test_kind_is_a_deprecated_name_of_criterion(data):
     _, u, y, u_val, y_val = data
-    kw = dict(n_models=2, na=1, nb=2, classifier="logistic", random_state=0)
+    kw = {"n_models": 2, "na": 1, "nb": 2, "classifier": "logistic", "random_state": 0}
     with pytest.warns(DeprecationWarning, match="criterion"):
         old = select_order(u, y, u_val, y_val, kind="simulation", **kw)
     new = select_order(u, y, u_val, y_val, criterion="simulation", **kw)
