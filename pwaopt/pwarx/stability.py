@@ -93,17 +93,37 @@ def reflection_from_ar(a: Any, margin: float) -> np.ndarray:
     ``ar_from_reflection(reflection_from_ar(a, margin), margin)`` returns
     ``a`` (to rounding) when its spectral radius is below ``1 - margin``.
     """
-    a = project_stable(a, margin)
+    a = np.asarray(a, dtype=float).ravel()
+    k = _step_down(a, margin)
+    if k is None:  # not inside the box (Schur-Cohn test failed): project first
+        k = _step_down(project_stable(a, margin), margin, clip=True)
+    return k
+
+
+def _step_down(a: np.ndarray, margin: float, clip: bool = False) -> np.ndarray | None:
+    """The step-down recursion (Schur-Cohn test) of ``a`` scaled by ``1 - margin``.
+
+    Returns the reflection coefficients, or ``None`` when one has ``|k| >= 1``
+    (``a`` is not strictly inside the box) unless ``clip``, which clips them to
+    [-1, 1] instead.  Running it on ``a`` itself, rather than after a root-based
+    stability check, keeps near-multiple roots close to the circle exact: numpy's
+    roots of such polynomials err by about eps^(1/n).
+    """
     n = a.size
     r = 1.0 - margin
     c = -a / r ** np.arange(1, n + 1)
     k = np.zeros(n)
     for m in range(n, 0, -1):
-        km = float(np.clip(c[m - 1], -1.0, 1.0))
+        km = float(c[m - 1])
+        if not abs(km) < 1.0:
+            if not clip:
+                return None
+            km = float(np.clip(km, -1.0, 1.0))
         k[m - 1] = km
         if m > 1:
             prev = c[: m - 1]
-            c = (prev - km * prev[::-1]) / (1.0 - km * km)
+            den = 1.0 - km * km
+            c = (prev - km * prev[::-1]) / den if den > 0.0 else prev
     return k
 
 
