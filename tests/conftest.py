@@ -3,15 +3,25 @@
 pytest runs with ``--import-mode=importlib``, so test modules cannot import
 each other or a helper module; what several of them need is offered here as
 fixtures.
+
+Under CI (the ``CI`` environment variable set) hypothesis runs derandomized, so a
+submission's CI result does not depend on which examples happen to be drawn;
+developers' runs keep drawing new examples.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
 import pytest
+from hypothesis import settings
 from scipy.optimize import linear_sum_assignment
+
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 # system (2.54): rows [a_m1, a_m2, b_m1, b_m2] of y(t+1) = a1 y(t) + a2 y(t-1) + b1 u(t) + b2 u(t-1)
 _THETA_254 = np.array(
