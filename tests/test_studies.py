@@ -25,6 +25,13 @@ OUTCOMES = {"reproduced", "not reproduced", "holds", "fails", "tie"}
 # is too small for the thesis's verdict and the outcome pinned is what the quick form computes
 # (docs/studies.md gives the full runs' outcomes).
 QUICK_VERDICTS: dict[str, dict[str, str]] = {
+    "mpc-nl2": {  # quick: 40 steps; the full run's "within 20 % of the oracle" holds (1.17)
+        "H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails",
+        "H = 1 is Method IV": "holds",
+    },
+    "mpc-nl3": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
+    "mpc-motor": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
+    "stability": {"a certificate found and verified": "holds"},
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
     "bench-switched-ls": {},  # the growth exponents need T >= 1e4 at two sizes: full version only
     "compare-identification": {  # 3 seeds, 300-sample records
@@ -88,8 +95,9 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
 #: helper "simulate"; the predictive-control studies and benchmarks: issue 13, helper "mpc", and helper
 #: "simulate"'s region studies): pin them in QUICK_VERDICTS when they land; until then only the verdicts'
 #: form is checked.  Any other study without pins fails test_quick_study.
-NOT_YET_PINNED = {"tanks", "refine-nl3", "mpc-motor", "mpc-nl2", "mpc-nl3", "bench-mpc", "pwa-regions",
-                  "bench-regions", "stability"}
+# bench-mpc's "miqp equals enumerate" is judged on the steps Bonmin proves optimal within its time limit,
+# so it depends on the machine's speed: left unpinned with the studies not yet pinned.
+NOT_YET_PINNED = {"tanks", "refine-nl3", "bench-mpc", "pwa-regions", "bench-regions"}
 
 
 @pytest.mark.parametrize("name", studies.names())
