@@ -183,3 +183,34 @@ def test_stable_margin_bounds_every_submodel():
     assert max(spectral_radius(th[:1]) for th in m.theta_) <= 0.9 + 1e-9
     free = PWARX(n_models=2, na=1, nb=1, random_state=0).fit(u, y)
     assert max(spectral_radius(th[:1]) for th in free.theta_) > 1.0
+
+
+def test_a_partition_the_classifier_cannot_fit_is_skipped():
+    from pwaopt.exceptions import SolverError
+
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 300, 0.01, 9)
+    calls = {"n": 0}
+
+    class Flaky:
+        """Every second fit fails as an LP solver can."""
+
+        def __call__(self):
+            calls["n"] += 1
+            if calls["n"] % 2 == 0:
+                class Broken:
+                    def fit(self, *args, **kwargs):
+                        raise SolverError("HiGHS failed")
+                return Broken()
+            return _logistic()
+
+    best, runs = joint_identify(Phi, Y, X, THETA + 0.05, Flaky(), random_state=0)
+    assert runs and best.cost <= min(r.initial_cost for r in runs)
+
+    def always_broken():
+        class Broken:
+            def fit(self, *args, **kwargs):
+                raise SolverError("HiGHS failed")
+        return Broken()
+
+    with pytest.raises(SolverError, match="every start"):
+        joint_identify(Phi, Y, X, THETA, always_broken, random_state=0)

@@ -59,7 +59,7 @@ import numpy as np
 from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.classifiers import misclassification_costs
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError
+from pwaopt.exceptions import DataError, SolverError
 from pwaopt.pwarx.stability import check_margin, project_stable, stable_weighted_lstsq
 
 __all__ = ["CLUSTER_GAMMAS", "JOINT_LOSSES", "JointResult", "cluster_start", "huber_threshold", "joint_fit",
@@ -225,7 +225,8 @@ def _partition_step(
     and tenth of largest gain (a classifier cannot always draw every move at
     once; smaller moves keep the new partition close to the current one, as
     a proximal step).  ``accepted`` is the first candidate whose J is below
-    ``J`` (None if none is); ``full`` is None when no sample wants to move.
+    ``J`` (None if none is); ``full`` is None when no sample wants to move
+    or no candidate could be fitted (a classifier's solver failed on each).
     """
     R = loss_values(Y[:, None] - Phi @ theta.T, threshold)
     best = np.argmin(R, axis=1)
@@ -238,7 +239,11 @@ def _partition_step(
     for share in _MOVE_SHARES:
         cut = np.quantile(gain[moved], 1.0 - share) if share < 1.0 else 0.0
         labels = np.where(moved & (gain >= cut), best, modes)
-        clf = _fit_partition(make_classifier, C, R, labels, cap)
+        try:
+            clf = _fit_partition(make_classifier, C, R, labels, cap)
+        except SolverError as exc:  # a candidate the classifier cannot fit is no candidate
+            logger.info("joint partition step: a candidate fit failed (%s); skipped", exc)
+            continue
         new_modes = clf.predict(C)
         cand = (clf, new_modes, _cost(Phi, Y, theta, new_modes, threshold))
         full = cand if full is None else full
@@ -463,11 +468,20 @@ def joint_identify(
     start, so their costs are one function and the choice is made on the
     training data alone.
 
+    A start whose first partition the classifier cannot fit (its solver
+    fails) is skipped and logged; a partition candidate that fails inside a
+    run is skipped like a rejected one.
+
     Returns
     -------
     best : JointResult
     runs : list of JointResult
-        Every run, in the order of the starts.
+        Every run that could start, in the order of the starts.
+
+    Raises
+    ------
+    SolverError
+        If no start's partition could be fitted (the message names the other options).
     """
     Phi = np.asarray(Phi, dtype=float)
     Y = np.asarray(Y, dtype=float).reshape(-1)
@@ -478,15 +492,28 @@ def joint_identify(
     threshold = huber_threshold(Y[:, None] - Phi @ theta.T, Y) if loss == "huber" else np.inf
     opts: dict[str, Any] = {"loss": loss, "max_iter": max_iter, "tol": tol, "patience": patience, "na": na,
                             "stable_margin": stable_margin, "threshold": None if loss == "squared" else threshold}
-    runs = [joint_fit(Phi, Y, C, theta, None, make_classifier, start="first step", **opts)]
+    runs: list[JointResult] = []
+    failed: list[str] = []
+    try:
+        runs.append(joint_fit(Phi, Y, C, theta, None, make_classifier, start="first step", **opts))
+    except SolverError as exc:
+        failed.append(f"first step: {exc}")
     n_models = theta.shape[0]
     if n_models > 1:
         for g in gammas:
             th0, labels = cluster_start(Phi, Y, C, n_models, gamma=g, random_state=random_state)
             R = loss_values(Y[:, None] - Phi @ th0.T, threshold)
             c_noise = huber_threshold(Y[:, None] - Phi @ theta.T, Y)
-            clf = _fit_partition(make_classifier, C, R, labels, 0.5 * c_noise * c_noise)
-            runs.append(joint_fit(Phi, Y, C, th0, clf, make_classifier, start=f"clusters, gamma={g:g}", **opts))
+            try:
+                clf = _fit_partition(make_classifier, C, R, labels, 0.5 * c_noise * c_noise)
+                runs.append(joint_fit(Phi, Y, C, th0, clf, make_classifier, start=f"clusters, gamma={g:g}", **opts))
+            except SolverError as exc:
+                failed.append(f"clusters, gamma={g:g}: {exc}")
+    if not runs:
+        raise SolverError("joint refinement: the partition of every start could not be fitted (" + "; ".join(failed)
+                          + "); try another classifier (e.g. 'rlp' or 'logistic') or refinement='none'")
+    if failed:
+        logger.warning("joint_identify: starts skipped because their partition could not be fitted: %s", failed)
     best = min(runs, key=lambda r: r.cost)
     logger.info("joint_identify: costs %s, kept %r", [f"{r.cost:.4g}" for r in runs], best.start)
     return best, runs
