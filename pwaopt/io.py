@@ -12,7 +12,9 @@ line and the column, so that the command line can print it as a single line:
 * the same column chosen for two roles (``--u y --y y``), or two chosen
   columns holding the same numbers (:meth:`CsvTable.select`);
 * too few rows for the requested use;
-* JSON that does not parse, or lacks the keys a command needs.
+* JSON that does not parse (line and column), holds NaN/Infinity constants,
+  repeats a key, or lacks the keys a command needs (:func:`read_json`, also
+  the reader of the model files).
 
 Numbers are parsed strictly (:func:`parse_number`), the same way for cells
 and for command-line options: an optional sign, decimal digits with an
@@ -43,7 +45,7 @@ import numpy as np
 
 from pwaopt.exceptions import DataError
 from pwaopt.limits import MAX_ABS_VALUE
-from pwaopt.output import write_text
+from pwaopt.output import check_path_type, write_text
 
 __all__ = [
     "CsvTable",
@@ -222,12 +224,12 @@ class CsvTable:
         return out
 
 
-def _check_file(path: str | os.PathLike[str]) -> Path:
+def _check_file(path: str | os.PathLike[str], error: type[ValueError] = DataError) -> Path:
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"{p}: no such file")
     if p.is_dir():
-        raise DataError(f"{p} is a folder, expected a file")
+        raise error(f"{p} is a folder, expected a file")
     return p
 
 
@@ -336,42 +338,71 @@ def write_csv(path: str | os.PathLike[str], columns: Mapping[str, Any]) -> Path:
 
 
 def _reject_constant(name: str) -> None:
-    raise ValueError(f"the non-finite constant {name} is not allowed")
+    raise ValueError(f"holds the non-finite constant {name}, which JSON does not allow")
 
 
-def read_json(path: str | os.PathLike[str], *, what: str = "JSON file", keys: Sequence[str] = ()) -> Any:
-    """Read a JSON file, rejecting NaN/Infinity constants and checking top-level keys.
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"repeats the key {key!r} in one object")
+        out[key] = value
+    return out
+
+
+def read_json(
+    path: str | os.PathLike[str],
+    *,
+    what: str = "JSON file",
+    keys: Sequence[str] = (),
+    error: type[ValueError] = DataError,
+) -> Any:
+    """Read a JSON file strictly: the one JSON reader of pwaopt (data files and model files).
+
+    Refused, with a message that starts with the file's path: text that is
+    not UTF-8 (a byte-order mark is allowed), JSON that does not parse (its
+    line and column), the non-finite constants ``NaN``, ``Infinity`` and
+    ``-Infinity`` (not JSON, though Python's :mod:`json` reads them), and an
+    object that repeats a key (which :mod:`json` would silently resolve to
+    the last value).
 
     Parameters
     ----------
-    path : path-like
+    path : str or os.PathLike
     what : str
         What the file should be, used in messages (e.g. ``"system description"``).
     keys : sequence of str
         Keys the top-level object must have (then it must be an object).
+    error : ValueError subclass, default DataError
+        The exception raised for a bad file (:class:`~pwaopt.exceptions.ModelFileError`
+        for model files).
 
     Raises
     ------
+    TypeError
+        If ``path`` is neither ``str`` nor ``os.PathLike`` (an int would be
+        opened as a file descriptor).
     FileNotFoundError
-        If the file does not exist.
-    DataError
-        If it is not UTF-8 JSON, or lacks ``keys``.
+        If the file does not exist (the message names it).
+    DataError or ``error``
+        If it is a folder, not UTF-8 JSON, holds NaN/Infinity or a repeated
+        key, or lacks ``keys``.
     """
-    p = _check_file(path)
+    p = _check_file(check_path_type(path, "path"), error)
     try:
-        text = p.read_text(encoding="utf-8-sig")
+        text = p.read_bytes().decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise DataError(f"{p} is not UTF-8 text (expected a {what})") from None
+        raise error(f"{p} is not UTF-8 text (expected a {what})") from None
     try:
-        doc = json.loads(text, parse_constant=_reject_constant)
+        doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as exc:
-        raise DataError(f"{p} is not valid JSON ({what}): {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+        raise error(f"{p} is not valid JSON ({what}): {exc.msg} at line {exc.lineno} column {exc.colno}") from None
     except ValueError as exc:
-        raise DataError(f"{p}: {exc}") from None
+        raise error(f"{p}: the {what} {exc}") from None
     if keys:
         if not isinstance(doc, dict):
-            raise DataError(f"{p}: a {what} must be a JSON object with keys {list(keys)}, got {type(doc).__name__}")
+            raise error(f"{p}: a {what} must be a JSON object with keys {list(keys)}, got {type(doc).__name__}")
         missing = [k for k in keys if k not in doc]
         if missing:
-            raise DataError(f"{p}: the {what} lacks key(s) {missing}; it has {sorted(doc)}")
+            raise error(f"{p}: the {what} lacks key(s) {missing}; it has {sorted(doc)}")
     return doc
