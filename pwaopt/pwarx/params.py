@@ -1,9 +1,15 @@
-"""The parameters of :class:`~pwaopt.pwarx.PWARX`: choices, defaults and their one check.
+"""The parameters of :class:`~pwaopt.pwarx.PWARX`: choices, defaults, their constraints and their one check.
 
 The defaults of pwaopt 0.2 (:data:`DEFAULT_CLASSIFIER`, ``regressor="standard"``,
 ``refinement="joint"``) were chosen for the free-run accuracy of the hard
 model; the thesis's pipeline (pwaopt 0.1's defaults) is
 ``classifier="mlp", regressor="modified", refinement="none"``.
+
+The constraints are declared once, as :class:`~pwaopt.identification.Constraint`
+tables: :data:`PARAMS` (the model's own scalars), :data:`REFINEMENT_OPTIONS`
+(the joint refinement's options) and, for the first-step methods,
+:data:`pwaopt.identification.METHOD_OPTIONS` (applied by
+:func:`~pwaopt.identification.as_method`, as for method objects).
 """
 
 from __future__ import annotations
@@ -12,20 +18,39 @@ from collections.abc import Mapping
 from typing import Any
 
 from pwaopt import classifiers as _classifiers
-from pwaopt._validation import check_choice, check_int, check_limits
+from pwaopt._validation import check_limits
 from pwaopt.classifiers.base import Classifier
-from pwaopt.identification import get_method
+from pwaopt.identification.methods import Constraint, as_method, check_params
 from pwaopt.pwarx.joint import JOINT_LOSSES
 from pwaopt.pwarx.layout import regressor_layout
 
-__all__ = ["DEFAULT_CLASSIFIER", "REFINEMENTS", "REFINEMENT_KEYS", "check_pwarx_params"]
+__all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "REFINEMENT_OPTIONS",
+           "check_pwarx_params"]
 
 #: ``refinement`` choices: the thesis's two steps alone, or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
 REFINEMENTS: tuple[str, ...] = ("none", "joint")
 #: The default partition estimator (pwaopt 0.2; the thesis's, and pwaopt 0.1's, is ``"mlp"``).
 DEFAULT_CLASSIFIER = "pairwise"
+#: Scalar parameters of PWARX (the orders and ``regressor`` are the layout's, :func:`regressor_layout`).
+PARAMS: dict[str, Constraint] = {
+    "n_models": Constraint("int", minimum=1),
+    "refinement": Constraint("choice", choices=REFINEMENTS),
+}
+#: Options of the joint refinement (:func:`~pwaopt.pwarx.joint.joint_identify`) and what they must be.
+REFINEMENT_OPTIONS: dict[str, Constraint] = {
+    "loss": Constraint("choice", choices=JOINT_LOSSES),
+    "max_iter": Constraint("int", minimum=0),
+    "tol": Constraint("real", minimum=0.0),
+    "patience": Constraint("int", minimum=1),
+    "cluster_gammas": Constraint("reals", minimum=0.0, strict=True),
+}
 #: Keys of ``refinement_options``.
-REFINEMENT_KEYS: tuple[str, ...] = ("loss", "max_iter", "tol", "patience", "cluster_gammas")
+REFINEMENT_KEYS: tuple[str, ...] = tuple(REFINEMENT_OPTIONS)
+
+
+def _check_options(opts: Any, name: str) -> None:
+    if opts is not None and not isinstance(opts, Mapping):
+        raise TypeError(f"{name} must be a dict or None, got {type(opts).__name__}")
 
 
 def check_pwarx_params(model: Any) -> None:
@@ -36,11 +61,10 @@ def check_pwarx_params(model: Any) -> None:
     TypeError, ValueError
         Naming the parameter and what it must be.
     """
-    check_int(model.n_models, "n_models", minimum=1)
+    for name, constraint in PARAMS.items():
+        constraint.check(getattr(model, name), name)
     regressor_layout(model.na, model.nb, 1, model.regressor)
-    if not isinstance(model.method, str):
-        raise TypeError(f"method must be a method name (str), got {type(model.method).__name__}")
-    get_method(model.method)  # ValueError listing the known names
+    as_method(model.method, model.method_options)  # name, options and their constraints
     if isinstance(model.classifier, str):
         if model.classifier not in _classifiers.names():
             raise ValueError(
@@ -51,28 +75,20 @@ def check_pwarx_params(model: Any) -> None:
         raise TypeError(
             f"classifier must be a name or a Classifier, got {type(model.classifier).__name__}"
         )
-    for name in ("method_options", "classifier_options"):
-        opts = getattr(model, name)
-        if opts is not None and not isinstance(opts, Mapping):
-            raise TypeError(f"{name} must be a dict or None, got {type(opts).__name__}")
-        if opts and "random_state" in opts:
-            raise ValueError(
-                f"{name} must not set random_state: PWARX(random_state=...) seeds both steps"
-            )
-    if model.method_options and "n_models" in model.method_options:
-        raise ValueError("method_options must not set n_models: use PWARX(n_models=...)")
+    _check_options(model.classifier_options, "classifier_options")
+    if model.classifier_options and "random_state" in model.classifier_options:
+        raise ValueError(
+            "classifier_options must not set random_state: PWARX(random_state=...) seeds both steps"
+        )
     if model.classifier_options and "n_classes" in model.classifier_options:
         raise ValueError("classifier_options must not set n_classes: it is n_models")
     check_limits(model.output_limits, "output_limits")
-    check_choice(model.refinement, "refinement", REFINEMENTS)
     opts = model.refinement_options
-    if opts is not None and not isinstance(opts, Mapping):
-        raise TypeError(f"refinement_options must be a dict or None, got {type(opts).__name__}")
+    _check_options(opts, "refinement_options")
     unknown = sorted(set(opts or {}) - set(REFINEMENT_KEYS))
     if unknown:
         raise ValueError(f"refinement_options has unknown keys {unknown}; known: {list(REFINEMENT_KEYS)}")
-    if opts and "loss" in opts:
-        check_choice(opts["loss"], "refinement_options['loss']", JOINT_LOSSES)
+    check_params(opts or {}, REFINEMENT_OPTIONS, "refinement_options")
     if opts and model.refinement == "none":
         raise ValueError("refinement_options need refinement='joint'")
     if model.stable_margin is not None:
