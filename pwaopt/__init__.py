@@ -37,14 +37,14 @@ _PUBLIC: dict[str, tuple[str, ...]] = {
     ),
     "pwaopt.datasets": ("CascadedTanks", "load_cascaded_tanks"),
     "pwaopt.identification": (
-        "MultipleMLP", "OnlineSwitchedLS", "SwitchedFit", "algebraic", "get_method", "lgm", "lhm",
-        "method_names", "switched_cost",
+        "LGM", "LHM", "MultipleMLP", "OnlineSwitchedLS", "SwitchedFit", "algebraic", "get_method", "lgm",
+        "lhm", "method_names", "switched_cost",
     ),
     "pwaopt.metrics": ("delta_theta", "fit_percent", "match_models", "max_parameter_error", "rmse",
                        "sigma_eps2"),
     "pwaopt.plant": ("Plant",),
     "pwaopt.pwarx": (
-        "PWARX", "OrderSelection", "RefineResult", "RegressorLayout", "SmoothPWARX", "refine",
+        "PWARX", "OrderSelection", "RefineResult", "RegressorLayout", "SmoothPWARX", "load_model", "refine",
         "regressor_layout", "select_order", "simulation_cost",
     ),
     "pwaopt.regressors": ("add_constant", "arx_regressors"),

@@ -4,9 +4,10 @@
 module                       job
 ===========================  ===================================================
 :mod:`~.layout`              where y, u and the constant sit in x(t), phi(t), x~(t)
+:mod:`~.base`                :class:`PWARXModelBase`, what hard and smooth models share
 :mod:`~.estimator`           :class:`PWARX`, identified in two steps (chapter 3)
 :mod:`~.kernels`             one-step and free-run loops shared by hard and smooth models
-:mod:`~.model_file`          the versioned, checksummed JSON model file
+:mod:`~.model_file`          the model-file codec: every format, :func:`load_model`
 :mod:`~.smooth`              :class:`SmoothPWARX`, the softmax-gated model
 :mod:`~.refine`              :func:`refine`, simulation-error refinement (IPOPT)
 :mod:`~.joint`               :func:`joint_identify`, joint refinement of partition and submodels
@@ -16,11 +17,12 @@ module                       job
 """
 
 from pwaopt.exceptions import DivergenceWarning, SimulationDivergedWarning
+from pwaopt.pwarx.base import PWARXModelBase
 from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, REFINEMENTS, SCORE_KINDS
 from pwaopt.pwarx.joint import JointResult, joint_fit, joint_identify
 from pwaopt.pwarx.kernels import saturate
 from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
-from pwaopt.pwarx.model_file import FILE_FORMAT, FORMAT_VERSION
+from pwaopt.pwarx.model_file import FILE_FORMAT, FORMAT_VERSION, FORMATS, load_model
 from pwaopt.pwarx.refine import RefineResult, refine, simulation_cost
 from pwaopt.pwarx.selection import OrderSelection, select_order
 from pwaopt.pwarx.smooth import SmoothPWARX
@@ -28,8 +30,10 @@ from pwaopt.pwarx.smooth import SmoothPWARX
 __all__ = [
     "DEFAULT_CLASSIFIER",
     "FILE_FORMAT",
+    "FORMATS",
     "FORMAT_VERSION",
     "PWARX",
+    "PWARXModelBase",
     "REFINEMENTS",
     "REGRESSORS",
     "SCORE_KINDS",
@@ -42,6 +46,7 @@ __all__ = [
     "SmoothPWARX",
     "joint_fit",
     "joint_identify",
+    "load_model",
     "refine",
     "regressor_layout",
     "saturate",

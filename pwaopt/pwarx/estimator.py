@@ -40,8 +40,7 @@ free run (:meth:`PWARX.simulate`), exports itself as a CasADi graph
 from __future__ import annotations
 
 import logging
-import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import casadi as ca
@@ -53,35 +52,25 @@ from pwaopt._validation import (
     as_array,
     as_generator,
     as_signal,
-    check_limits,
     check_real,
     check_samples_per_model,
     divergence_bound,
 )
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError, NotFittedError
-from pwaopt.identification import get_method
+from pwaopt.exceptions import DataError
+from pwaopt.identification import Method, as_method
+from pwaopt.pwarx.base import PWARXModelBase
 from pwaopt.pwarx.joint import JointResult, joint_identify
 from pwaopt.pwarx.kernels import (
     SCORE_KINDS,
-    check_free_run,
-    check_regressors,
     check_theta,
-    free_run,
     hard_predictor_casadi,
     partition_from_parts,
-    predict_record,
     saturate,
-    score_record,
     scores_casadi,
 )
-from pwaopt.pwarx.layout import RegressorLayout, regressor_layout
-from pwaopt.pwarx.model_file import (
-    pwarx_from_dict,
-    pwarx_to_dict,
-    read_json,
-    write_json,
-)
+from pwaopt.pwarx.layout import regressor_layout
+from pwaopt.pwarx.model_file import FILE_FORMAT, model_class, pwarx_from_dict
 from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
@@ -90,7 +79,8 @@ __all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SCORE_KINDS"]
 logger = logging.getLogger(__name__)
 
 
-class PWARX(BaseEstimator):
+@model_class(FILE_FORMAT)
+class PWARX(PWARXModelBase, BaseEstimator):
     """Piecewise-affine ARX model identified in two steps (thesis chapter 3), then jointly refined.
 
     Defaults (pwaopt 0.2, chosen for free-run accuracy of the hard model,
@@ -109,10 +99,13 @@ class PWARX(BaseEstimator):
     na, nb : int, default 2
         Numbers of output and input terms of x(t) (pwaopt's convention: the
         thesis's n_a + 1 and n_b + 1).
-    method : str, default "lhm"
+    method : str or Method, default "lhm"
         First-step method (section 3.3): ``"lhm"`` (least harmonic mean,
         the least noise-sensitive), ``"lgm"`` or any name of
-        :func:`pwaopt.identification.method_names`.
+        :func:`pwaopt.identification.method_names`; or a method object
+        (:class:`~pwaopt.identification.LHM`, :class:`~pwaopt.identification.LGM`,
+        :class:`~pwaopt.identification.Method`) holding its options, as
+        ``classifier`` objects do (``PWARX(method=po.LHM(n_init=10))``).
     classifier : str or Classifier, default "pairwise"
         Second-step classifier (section 3.4): any name of
         :func:`pwaopt.classifiers.names` (``"mlp"``, ``"svm"``,
@@ -126,7 +119,8 @@ class PWARX(BaseEstimator):
         parameters always use the full phi(t) (Remark 3.1).
     method_options : dict, optional
         Keyword options of the first-step method (e.g. ``n_init``,
-        ``max_iter``); unset options keep the method's defaults.
+        ``max_iter``); unset options keep the method's defaults (with a
+        method object, they update its options).
     classifier_options : dict, optional
         Hyperparameters of the classifier (e.g. ``hidden_layer_sizes``).
     random_state : int, numpy Generator or None
@@ -187,12 +181,14 @@ class PWARX(BaseEstimator):
     >>> m.score(u_test, plant.simulate(u_test), kind="simulation")   # free-run Fit (3.34), in %
     """
 
+    fitted_by = "call fit(u, y), PWARX.load(path) or PWARX.from_parts(...)"
+
     def __init__(
         self,
         n_models: int = 4,
         na: int = 2,
         nb: int = 2,
-        method: str = "lhm",
+        method: str | Method = "lhm",
         classifier: str | Classifier = DEFAULT_CLASSIFIER,
         regressor: str = "standard",
         method_options: Mapping[str, Any] | None = None,
@@ -220,17 +216,6 @@ class PWARX(BaseEstimator):
     # ------------------------------------------------------------------ checks
     def _check_params(self) -> None:
         check_pwarx_params(self)
-
-    @property
-    def limits(self) -> tuple[float, float]:
-        """``output_limits`` as floats, ``(-inf, inf)`` when there are none."""
-        return check_limits(self.output_limits, "output_limits")
-
-    def _check_fitted(self) -> None:
-        if not hasattr(self, "theta_"):
-            raise NotFittedError(
-                "this PWARX is not fitted yet: call fit(u, y), PWARX.load(path) or PWARX.from_parts(...)"
-            )
 
     def _make_classifier(self, seed: int) -> Classifier:
         opts = dict(self.classifier_options or {})
@@ -303,9 +288,8 @@ class PWARX(BaseEstimator):
             )
         rng = as_generator(self.random_state)
         seed_method, seed_clf = (int(s) for s in rng.integers(0, 2**31 - 1, size=2))
-        fit = get_method(self.method)(
-            Phi, Y, self.n_models, random_state=seed_method, **dict(self.method_options or {})
-        )
+        method = as_method(self.method, self.method_options)
+        fit = method.fit(Phi, Y, self.n_models, random_state=seed_method)
         joint: JointResult | None = None
         if self.refinement == "none":
             theta = np.array(fit.theta, dtype=float)
@@ -319,7 +303,7 @@ class PWARX(BaseEstimator):
             theta, labels, clf = joint.theta, joint.labels, joint.classifier
         logger.debug(
             "PWARX fit: %s (%d sweeps, %.3g s), %s classifier on %d samples%s",
-            self.method, fit.n_iter, fit.seconds, clf.kind, n_rows,
+            method.name, fit.n_iter, fit.seconds, clf.kind, n_rows,
             "" if joint is None else f", joint refinement from {joint.start!r} ({joint.seconds:.3g} s)",
         )
         self.fit_ = fit
@@ -342,7 +326,7 @@ class PWARX(BaseEstimator):
         regressor: str = "modified",
         *,
         n_u: int = 1,
-        method: str = "lhm",
+        method: str | Method = "lhm",
         random_state: Any = None,
         output_limits: tuple[float | None, float | None] | None = None,
         divergence_bound: float | None = None,
@@ -364,7 +348,7 @@ class PWARX(BaseEstimator):
             Classifier input.
         n_u : int, default 1
             Number of inputs.
-        method : str, default "lhm"
+        method : str or Method, default "lhm"
             Recorded as the model's ``method`` parameter (used by a refit).
         random_state : optional
             Recorded as the model's ``random_state``.
@@ -408,33 +392,6 @@ class PWARX(BaseEstimator):
         model.n_u_ = layout.n_u
         model.n_iter_ = 0
         return model
-
-    # ---------------------------------------------------------------- layout
-    @property
-    def regressor_layout(self) -> RegressorLayout:
-        """The :class:`RegressorLayout` of the fitted model (where u(t) sits in x, ...)."""
-        self._check_fitted()
-        return regressor_layout(self.na, self.nb, self.n_u_, self.regressor)
-
-    @property
-    def n_start(self) -> int:
-        """Number of initial outputs a free run needs: ``max(na, nb, 1)``."""
-        return max(int(self.na), int(self.nb), 1)
-
-    def classifier_input(self, X: Any) -> np.ndarray:
-        """Select the classifier's input (x or x~) from standard regressor rows.
-
-        Parameters
-        ----------
-        X : array_like of shape (n, n_x)
-            Standard regressors x(t).
-
-        Returns
-        -------
-        ndarray of shape (n, n_classifier)
-        """
-        layout = self.regressor_layout
-        return check_regressors(X, layout)[:, layout.classifier_index]
 
     # --------------------------------------------------------------- predict
     def mode(self, x: Any) -> np.ndarray | int:
@@ -481,61 +438,8 @@ class PWARX(BaseEstimator):
         modes = self.classifier_.predict(Xc)
         return saturate(np.einsum("ij,ij->i", add_constant(X), self.theta_[modes]), self.limits)
 
-    def _check_u(self, U: np.ndarray) -> None:
-        if U.shape[1] != self.n_u_:
-            raise DataError(f"u must have {self.n_u_} input column(s) (n_u_), got shape {U.shape}")
-
-    def predict(self, u: Any, y: Any) -> np.ndarray:
-        """One-step-ahead prediction of a record: ``y_hat(t+1) = phi(t)^T theta_sigma(t)``.
-
-        Parameters
-        ----------
-        u : array_like of shape (T,) or (T, n_u)
-        y : array_like of shape (T,) or (T, 1)
-            Measured outputs, used to build the regressors.
-
-        Returns
-        -------
-        ndarray of the shape of ``y``
-            ``y_hat[t]`` predicts ``y[t]`` from data up to ``t - 1``; the first
-            ``max(na, nb)`` entries are NaN (no regressor exists).
-
-        Raises
-        ------
-        DataError
-            On NaN, mismatched lengths, a wrong number of inputs or a record
-            too short to form a regressor.
-        """
-        self._check_fitted()
-        return predict_record(self, u, y)
-
-    def simulate(self, u: Any, y_init: Any) -> np.ndarray:
-        """Free-run simulation: the model's own past outputs feed its regressor.
-
-        Parameters
-        ----------
-        u : array_like of shape (T,) or (T, n_u)
-            Input record.
-        y_init : array_like of shape (n_start,)
-            The first ``max(na, nb)`` outputs y(0), ..., y(n_start - 1)
-            (past inputs come from ``u``).
-
-        Returns
-        -------
-        ndarray of shape (T,)
-            ``y[:n_start] = y_init``, then ``y(t+1) = phi(t)^T theta_h(.)`` with
-            phi(t) built from simulated outputs.
-
-        Warns
-        -----
-        DivergenceWarning
-            At the first sample whose output is not finite or exceeds
-            :attr:`divergence_bound_` (1e3 times the largest training
-            ``|y|``) in magnitude, naming that sample; it and the rest of the
-            output are NaN (never a huge number returned silently).
-        """
-        self._check_fitted()
-        U, y0 = check_free_run(self, u, y_init)
+    def _gate(self) -> Callable[[np.ndarray, np.ndarray], float]:
+        """The argmax submodel (3.9): ``y(t+1) = phi(t)^T theta_argmax(s)``, saturated to ``output_limits``."""
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
         lo, hi = self.limits
 
@@ -543,28 +447,7 @@ class PWARX(BaseEstimator):
             m = int(np.argmax(s))
             return min(hi, max(lo, float(theta_x[m] @ x + theta_c[m])))
 
-        return free_run(self, U, y0, argmax_submodel)
-
-    def score(self, u: Any, y: Any, kind: str = "one-step") -> float:
-        """Fit (3.27) in percent of the model on a record.
-
-        Parameters
-        ----------
-        u, y : array_like
-            Test record (as for :meth:`predict`).
-        kind : {"one-step", "simulation"}, default "one-step"
-            One-step-ahead predictions, or a free run started from the first
-            ``max(na, nb)`` measured outputs.  Both are scored on the
-            samples ``t >= max(na, nb)``.
-
-        Returns
-        -------
-        float
-            ``100 (1 - ||y - y_hat|| / ||y - mean(y)||)``; ``-inf`` when the
-            free run diverged.
-        """
-        self._check_fitted()
-        return score_record(self, u, y, kind)
+        return argmax_submodel
 
     # ------------------------------------------------------------------ CasADi
     def to_casadi(self, symbol: str = "SX") -> ca.Function:
@@ -595,38 +478,6 @@ class PWARX(BaseEstimator):
         return scores_casadi(self, symbol)
 
     # --------------------------------------------------------------- persistence
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON document of :meth:`save` (with its ``sha256`` checksum)."""
-        self._check_fitted()
-        return pwarx_to_dict(self)
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the fitted model as versioned JSON with a SHA-256 checksum (no pickle).
-
-        The file holds the format name and version, every parameter, theta,
-        the classifier's :meth:`~pwaopt.classifiers.Classifier.to_dict`, the
-        first-step summary and the training labels; ``sha256`` is the hash of
-        the canonical JSON (sorted keys, no spaces) of everything else, so
-        :meth:`load` detects any change.  Floats are written exactly.
-        """
-        write_json(self.to_dict(), path)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> PWARX:
-        """Read a model written by :meth:`save`.
-
-        Raises
-        ------
-        ModelFileError
-            If the file is not JSON, lacks or repeats entries, has an unknown
-            format or version, a checksum that does not match its content
-            (tampered or corrupted), wrong shapes or non-finite numbers.
-        OSError
-            If the file cannot be read.
-        """
-        return cls.from_dict(read_json(path))
-
-
     @classmethod
     def from_dict(cls, doc: Any) -> PWARX:
         """Rebuild a model from :meth:`to_dict` output (checks as :meth:`load`)."""

@@ -1,11 +1,25 @@
-"""The PWARX model file: versioned, checksummed JSON (no pickle).
+"""The model-file codec: every pwaopt model file format, versioned and checksummed JSON (no pickle).
 
-One JSON reader (NaN/inf constants and repeated keys refused), one writer,
-the SHA-256 checksum of the canonical form, the exact encoding of floats,
-options and matrices, and the document of a :class:`~pwaopt.pwarx.PWARX`
-(:func:`pwarx_to_dict`, :func:`pwarx_from_dict`).  The smooth model's file
-(:mod:`pwaopt.pwarx.smooth`) embeds a PWARX document and uses the same
-reader, writer and checksum.
+The table :data:`FORMATS` lists the formats, dispatched on the file's
+``"format"`` field by :func:`load_model`:
+
+==========================  ==========  =========================================================
+``format``                  kind        document
+==========================  ==========  =========================================================
+``"pwaopt.PWARX"``          ``pwarx``   a :class:`~pwaopt.pwarx.PWARX` (:func:`pwarx_to_dict`)
+``"pwaopt.SmoothPWARX"``    ``smooth``  a :class:`~pwaopt.pwarx.SmoothPWARX`: temperature and the
+                                        unchanged PWARX document of its hard limit (:func:`smooth_to_dict`)
+==========================  ==========  =========================================================
+
+Both hold the classifier's sub-document (``{"kind", "format_version", ...}``
+of :meth:`pwaopt.classifiers.Classifier.to_dict`, version
+:data:`pwaopt.classifiers.FORMAT_VERSION`), read by
+:func:`pwaopt.classifiers.from_dict`.  Files are read by the library's one
+JSON reader (:func:`pwaopt.io.read_json`: NaN/Infinity constants and
+repeated keys refused), written atomically (:func:`write_json`), and carry
+the SHA-256 checksum of their canonical form (:func:`checksum`); floats,
+options and matrices are encoded exactly.  A model class is bound to its
+format by :func:`model_class`.
 """
 
 from __future__ import annotations
@@ -16,24 +30,31 @@ import json
 import numbers
 import os
 import warnings
-from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Collection, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from pwaopt import classifiers as _classifiers
 from pwaopt._validation import check_limits
 from pwaopt.exceptions import ModelFileError
-from pwaopt.identification import SwitchedFit
-from pwaopt.output import check_path_type, write_text
+from pwaopt.identification import SwitchedFit, as_method
+from pwaopt.io import read_json as _read_any_json
+from pwaopt.output import write_text
 from pwaopt.pwarx.layout import regressor_layout
 
 if TYPE_CHECKING:
     from pwaopt.pwarx.estimator import PWARX
+    from pwaopt.pwarx.smooth import SmoothPWARX
 
 __all__ = [
     "FILE_FORMAT",
+    "FORMATS",
     "FORMAT_VERSION",
+    "SMOOTH_FILE_FORMAT",
+    "SMOOTH_FORMAT_VERSION",
+    "ModelFormat",
     "canonical",
     "checksum",
     "decode_matrix",
@@ -41,10 +62,17 @@ __all__ = [
     "float_to_json",
     "json_seed",
     "limits_to_json",
+    "load_model",
+    "model_class",
+    "model_from_dict",
+    "model_to_dict",
     "options_to_json",
     "pwarx_from_dict",
     "pwarx_to_dict",
     "read_json",
+    "read_model",
+    "smooth_from_dict",
+    "smooth_to_dict",
     "to_json_value",
     "verify_checksum",
     "write_json",
@@ -54,6 +82,73 @@ __all__ = [
 FILE_FORMAT = "pwaopt.PWARX"
 #: Version of the file layout written by :meth:`PWARX.save`.
 FORMAT_VERSION = 1
+#: The ``"format"`` field of a saved smooth model file.
+SMOOTH_FILE_FORMAT = "pwaopt.SmoothPWARX"
+#: Version of the envelope layout written by :meth:`SmoothPWARX.save`.
+SMOOTH_FORMAT_VERSION = 1
+_SMOOTH_KEYS = ("format", "format_version", "temperature", "pwarx", "written_by", "sha256")
+
+
+@dataclass(frozen=True)
+class ModelFormat:
+    """One model-file format of :data:`FORMATS`.
+
+    Attributes
+    ----------
+    name : str
+        The file's ``"format"`` field.
+    version : int
+        The ``"format_version"`` this pwaopt reads and writes.
+    kind : str
+        Its name in ``load_model(..., kinds=...)``.
+    title : str
+        The model class's name, for messages.
+    origin : str
+        Where such files come from, for messages (may be empty).
+    advice : str
+        What to do when a command refuses this kind.
+    """
+
+    name: str
+    version: int
+    kind: str
+    title: str
+    origin: str
+    advice: str
+
+
+#: Every model-file format, by its ``"format"`` field.
+FORMATS: dict[str, ModelFormat] = {
+    f.name: f
+    for f in (
+        ModelFormat(FILE_FORMAT, FORMAT_VERSION, "pwarx", "PWARX", "",
+                    "smooth it with SmoothPWARX.from_pwarx(model, temperature) or 'pwaopt refine'"),
+        ModelFormat(SMOOTH_FILE_FORMAT, SMOOTH_FORMAT_VERSION, "smooth", "SmoothPWARX", " (of 'pwaopt refine')",
+                    "write the refined model's hard limit with 'pwaopt refine --hard OUT_HARD.json'"),
+    )
+}
+#: The model class of each format, bound by :func:`model_class` when the class is defined.
+_CLASSES: dict[str, Any] = {}
+
+C = TypeVar("C", bound=type)
+M = TypeVar("M")
+
+
+def model_class(name: str) -> Callable[[C], C]:
+    """Class decorator binding a model class to the format ``name`` of :data:`FORMATS`.
+
+    The class reads its documents with ``from_dict(doc)`` and sets
+    ``file_format`` to ``name``; :func:`load_model` builds it for such files.
+    """
+    if name not in FORMATS:
+        raise ValueError(f"unknown model file format {name!r}; known: {', '.join(FORMATS)}")
+
+    def bind(cls: C) -> C:
+        cls.file_format = name
+        _CLASSES[name] = cls
+        return cls
+
+    return bind
 
 _TOP_KEYS = ("format", "format_version", "params", "n_u", "theta", "classifier", "fit", "labels",
              "written_by", "sha256")
@@ -137,19 +232,6 @@ def checksum(doc: Mapping[str, Any]) -> str:
     return hashlib.sha256(canonical(doc)).hexdigest()
 
 
-def _reject_constant(name: str) -> None:
-    raise ModelFileError(f"model file holds the non-finite JSON constant {name}")
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise ModelFileError(f"model file repeats the key {k!r}")
-        out[k] = v
-    return out
-
-
 def decode_matrix(value: Any, key: str, shape: tuple[int, int]) -> np.ndarray:
     if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
         raise ModelFileError(f"{key!r} must be a list of rows (shape {shape})")
@@ -176,22 +258,100 @@ def json_seed(random_state: Any) -> int | None:
 
 
 def read_json(path: str | os.PathLike[str]) -> Any:
-    """The JSON document of a model file (NaN/inf and repeated keys rejected), or ModelFileError.
+    """The JSON document of a model file, through :func:`pwaopt.io.read_json`, or ModelFileError.
 
     A ``path`` that is neither ``str`` nor ``os.PathLike`` is a TypeError (an
-    int would otherwise be opened as a file descriptor).
+    int would otherwise be opened as a file descriptor); a missing file a
+    :class:`FileNotFoundError` naming it.
     """
-    path = check_path_type(path, "path")
-    with open(path, "rb") as fh:
-        raw = fh.read()
+    return _read_any_json(path, what="model file", error=ModelFileError)
+
+
+def read_model(path: str | os.PathLike[str], decode: Callable[[Any], M]) -> M:
+    """``decode(document)`` of the model file at ``path``; every ModelFileError names the path."""
+    doc = read_json(path)
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ModelFileError(f"{os.fspath(path)!r} is not UTF-8 text") from None
-    try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
-    except json.JSONDecodeError as exc:
-        raise ModelFileError(f"{os.fspath(path)!r} is not valid JSON: {exc}") from None
+        return decode(doc)
+    except ModelFileError as exc:
+        raise ModelFileError(f"{os.fspath(path)}: {exc}") from None
+
+
+def _check_kinds(kinds: Collection[str] | None) -> tuple[str, ...]:
+    known = tuple(f.kind for f in FORMATS.values())
+    if kinds is None:
+        return known
+    if isinstance(kinds, str) or not isinstance(kinds, Collection):
+        raise TypeError(f"kinds must be a tuple of kind names such as ('pwarx',), got {kinds!r}")
+    unknown = [k for k in kinds if k not in known]
+    if unknown or not kinds:
+        raise ValueError(f"kinds must name at least one of {', '.join(map(repr, known))}, got {tuple(kinds)!r}")
+    return tuple(kinds)
+
+
+def model_from_dict(doc: Any, *, kinds: Collection[str] | None = None) -> Any:
+    """The model of any model-file document, dispatched on its ``"format"`` (see :func:`load_model`)."""
+    allowed = _check_kinds(kinds)
+    if not isinstance(doc, dict):
+        raise ModelFileError(f"a model file must hold a JSON object, got {type(doc).__name__}")
+    fmt = FORMATS.get(doc.get("format"))  # type: ignore[arg-type]
+    if fmt is None:
+        raise ModelFileError(
+            f"unknown model file format {doc.get('format')!r}; this pwaopt reads {', '.join(map(repr, FORMATS))}"
+        )
+    if fmt.kind not in allowed:
+        wanted = " or ".join(f.title for f in FORMATS.values() if f.kind in allowed)
+        raise ModelFileError(
+            f"this is a {fmt.title} model{fmt.origin}, this command needs a {wanted} model: {fmt.advice}"
+        )
+    return _CLASSES[fmt.name].from_dict(doc)
+
+
+def load_model(path: str | os.PathLike[str], *, kinds: Collection[str] | None = None) -> Any:
+    """Read any pwaopt model file, dispatched on its ``"format"`` field (:data:`FORMATS`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    kinds : collection of str, optional
+        The kinds of model the caller accepts: ``"pwarx"`` (a
+        :class:`~pwaopt.pwarx.PWARX` file) and ``"smooth"`` (a
+        :class:`~pwaopt.pwarx.SmoothPWARX` file); default all.  A file of
+        another kind is refused with advice, e.g. ``kinds=("pwarx",)`` for a
+        command that needs a hard model refuses a SmoothPWARX file and says
+        how to write its hard limit.
+
+    Returns
+    -------
+    PWARX or SmoothPWARX
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist (the message names it).
+    ModelFileError
+        If it is not strict JSON (NaN/Infinity, a repeated key), of an
+        unknown format or version or a refused kind, its checksum does not
+        match its content, or its content is malformed; the message starts
+        with the path.
+    TypeError, ValueError
+        If ``path`` is not a path or ``kinds`` is not a collection of known kinds.
+    """
+    _check_kinds(kinds)  # bad arguments before the file is read
+    return read_model(path, lambda doc: model_from_dict(doc, kinds=kinds))
+
+
+def _check_envelope(doc: Any, name: str) -> None:
+    """Format, version and checksum of a document of the format ``name``."""
+    fmt = FORMATS[name]
+    if not isinstance(doc, dict):
+        raise ModelFileError(f"a {fmt.title} model file must hold a JSON object, got {type(doc).__name__}")
+    if doc.get("format") != name:
+        raise ModelFileError(f"not a {fmt.title} model file: 'format' is {doc.get('format')!r}, expected {name!r}")
+    version = doc.get("format_version")
+    if isinstance(version, bool) or version != fmt.version:
+        raise ModelFileError(
+            f"unsupported {fmt.title} format_version {version!r}; this pwaopt reads {fmt.version}"
+        )
 
 
 def write_json(doc: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
@@ -215,14 +375,15 @@ def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
 
 def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
     """The JSON document of :meth:`PWARX.save` (with its ``sha256`` checksum) of a fitted model."""
+    method = as_method(model.method, model.method_options)  # a method object: its name and options
     params = {
         "n_models": int(model.n_models),
         "na": int(model.na),
         "nb": int(model.nb),
-        "method": str(model.method),
+        "method": method.name,
         "classifier": model.classifier_.kind,
         "regressor": str(model.regressor),
-        "method_options": options_to_json(model.method_options, "method_options"),
+        "method_options": options_to_json(method.options, "method_options"),
         "classifier_options": options_to_json(model.classifier_options, "classifier_options"),
         "random_state": json_seed(model.random_state),
     }
@@ -266,17 +427,51 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
     return doc
 
 
+def smooth_to_dict(model: SmoothPWARX) -> dict[str, Any]:
+    """The JSON document of :meth:`SmoothPWARX.save`: an envelope around the hard limit's PWARX document."""
+    from pwaopt import __version__
+
+    doc: dict[str, Any] = {
+        "format": SMOOTH_FILE_FORMAT,
+        "format_version": SMOOTH_FORMAT_VERSION,
+        "temperature": float(model.temperature),
+        "pwarx": model.to_pwarx().to_dict(),
+        "written_by": f"pwaopt {__version__}",
+    }
+    doc["sha256"] = checksum(doc)
+    return doc
+
+
+def smooth_from_dict(cls: type[SmoothPWARX], doc: Any, temperature: float | None = None) -> SmoothPWARX:
+    """A model of class ``cls`` from :func:`smooth_to_dict` output, or from a PWARX document and ``temperature``.
+
+    ``temperature`` is required for a PWARX document and overrides the
+    stored one of a SmoothPWARX document.
+    """
+    if isinstance(doc, dict) and doc.get("format") == FILE_FORMAT:
+        if temperature is None:
+            raise ModelFileError("this is a plain PWARX file: give SmoothPWARX.load(path, temperature=...)")
+        return cls.from_pwarx(_CLASSES[FILE_FORMAT].from_dict(doc), temperature)
+    _check_envelope(doc, SMOOTH_FILE_FORMAT)
+    if sorted(doc) != sorted(_SMOOTH_KEYS):
+        raise ModelFileError(f"a SmoothPWARX file must have exactly the entries {list(_SMOOTH_KEYS)}")
+    verify_checksum(doc, "SmoothPWARX file")
+    tau = doc["temperature"]
+    if isinstance(tau, bool) or not isinstance(tau, numbers.Real) or not np.isfinite(tau) or tau <= 0:
+        raise ModelFileError(f"'temperature' must be a positive number, got {tau!r}")
+    hard = _CLASSES[FILE_FORMAT].from_dict(doc["pwarx"])
+    return cls.from_pwarx(hard, float(tau) if temperature is None else temperature)
+
+
+def model_to_dict(model: Any) -> dict[str, Any]:
+    """The document of a fitted model of a class bound by :func:`model_class`, in its class's format."""
+    encode = {FILE_FORMAT: pwarx_to_dict, SMOOTH_FILE_FORMAT: smooth_to_dict}[model.file_format]
+    return encode(model)
+
+
 def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     """Rebuild a model of class ``cls`` from :func:`pwarx_to_dict` output (checks as :meth:`PWARX.load`)."""
-    if not isinstance(doc, dict):
-        raise ModelFileError(f"a PWARX model file must hold a JSON object, got {type(doc).__name__}")
-    if doc.get("format") != FILE_FORMAT:
-        raise ModelFileError(f"not a PWARX model file: 'format' is {doc.get('format')!r}, expected {FILE_FORMAT!r}")
-    version = doc.get("format_version")
-    if isinstance(version, bool) or version != FORMAT_VERSION:
-        raise ModelFileError(
-            f"unsupported PWARX format_version {version!r}; this pwaopt reads {FORMAT_VERSION}"
-        )
+    _check_envelope(doc, FILE_FORMAT)
     missing = [k for k in _TOP_KEYS if k not in doc]
     if missing:
         raise ModelFileError(f"PWARX model file lacks entries {missing}")

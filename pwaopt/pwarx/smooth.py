@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import logging
 import numbers
-import os
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -50,36 +50,25 @@ from pwaopt import classifiers as _classifiers
 from pwaopt._validation import as_array, as_signal, check_limits, check_real
 from pwaopt.classifiers.base import EMPTY_SCORE, Classifier
 from pwaopt.classifiers.mlp import _act_casadi
-from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
+from pwaopt.exceptions import DataError, NotFittedError
+from pwaopt.identification import Method
+from pwaopt.pwarx.base import PWARXModelBase
 from pwaopt.pwarx.estimator import PWARX
-from pwaopt.pwarx.kernels import (
-    check_free_run,
-    check_regressors,
-    check_theta,
-    free_run,
-    predict_record,
-    saturate,
-    score_record,
-)
-from pwaopt.pwarx.layout import RegressorLayout, regressor_layout
+from pwaopt.pwarx.kernels import check_free_run, check_theta, saturate
+from pwaopt.pwarx.layout import regressor_layout
 from pwaopt.pwarx.model_file import (
-    checksum,
+    SMOOTH_FILE_FORMAT,
+    SMOOTH_FORMAT_VERSION,
     json_seed,
-    read_json,
-    verify_checksum,
-    write_json,
+    model_class,
+    read_model,
+    smooth_from_dict,
 )
 from pwaopt.regressors import add_constant
 
 __all__ = ["SMOOTH_FILE_FORMAT", "SMOOTH_FORMAT_VERSION", "SmoothPWARX", "softmax_weights"]
 
 logger = logging.getLogger(__name__)
-
-#: The ``"format"`` field of a saved smooth model file.
-SMOOTH_FILE_FORMAT = "pwaopt.SmoothPWARX"
-#: Version of the envelope layout written by :meth:`SmoothPWARX.save`.
-SMOOTH_FORMAT_VERSION = 1
-_SMOOTH_KEYS = ("format", "format_version", "temperature", "pwarx", "written_by", "sha256")
 
 
 def softmax_weights(scores: Any, temperature: float) -> np.ndarray:
@@ -200,7 +189,8 @@ def _check_classifier(clf: Any, n_models: int, n_features: int) -> Classifier:
 
 
 # --------------------------------------------------------------------- the model
-class SmoothPWARX:
+@model_class(SMOOTH_FILE_FORMAT)
+class SmoothPWARX(PWARXModelBase):
     """PWARX model with softmax gating at temperature ``tau`` (see the module docstring).
 
     Build it from a fitted hard model with :meth:`from_pwarx` (or from parts
@@ -224,7 +214,7 @@ class SmoothPWARX:
         Softmax temperature ``tau > 0``; ``tau -> 0`` gives the hard model.
     n_u : int, default 1
         Number of inputs.
-    method : str, default "lhm"
+    method : str or Method, default "lhm"
         Recorded for :meth:`to_pwarx` (the first-step method of a refit).
     random_state : int or None
         Recorded for :meth:`to_pwarx`.
@@ -253,7 +243,7 @@ class SmoothPWARX:
         *,
         temperature: float = 1.0,
         n_u: int = 1,
-        method: str = "lhm",
+        method: str | Method = "lhm",
         random_state: Any = None,
         output_limits: tuple[float | None, float | None] | None = None,
         divergence_bound: float | None = None,
@@ -270,8 +260,8 @@ class SmoothPWARX:
         self.regressor = layout.regressor
         self.method = method
         self.random_state = json_seed(random_state)  # only an int seed has a JSON form
-        self.limits = check_limits(output_limits, "output_limits")
-        self.output_limits = None if output_limits is None else self.limits
+        limits = check_limits(output_limits, "output_limits")
+        self.output_limits = None if output_limits is None else limits
         self.divergence_bound_ = (
             None if divergence_bound is None
             else check_real(divergence_bound, "divergence_bound", minimum=0.0, strict=True)
@@ -348,17 +338,6 @@ class SmoothPWARX:
         """A copy at another temperature."""
         return self.with_parameters(self.parameters(), temperature=temperature)
 
-    # ------------------------------------------------------------ layout
-    @property
-    def regressor_layout(self) -> RegressorLayout:
-        """The :class:`~pwaopt.pwarx.RegressorLayout` of the model."""
-        return regressor_layout(self.na, self.nb, self.n_u_, self.regressor)
-
-    @property
-    def n_start(self) -> int:
-        """Number of initial outputs a free run needs: ``max(na, nb, 1)``."""
-        return max(self.na, self.nb, 1)
-
     # ------------------------------------------------------------ parameters
     @property
     def parameter_blocks(self) -> list[tuple[str, tuple[int, ...]]]:
@@ -416,9 +395,6 @@ class SmoothPWARX:
         )
 
     # ------------------------------------------------------------ numpy evaluation
-    def _check_x(self, X: Any) -> np.ndarray:
-        return check_regressors(X, self.regressor_layout)
-
     def weights(self, X: Any) -> np.ndarray:
         """Mode weights ``softmax(s(c) / tau)`` of standard regressor rows.
 
@@ -441,41 +417,8 @@ class SmoothPWARX:
         W = self.weights(X)
         return saturate(np.einsum("ij,ij->i", W, add_constant(X) @ self.theta_.T), self.limits)
 
-    def _check_u(self, U: np.ndarray) -> None:
-        if U.shape[1] != self.n_u_:
-            raise DataError(f"u must have {self.n_u_} input column(s), got shape {U.shape}")
-
-    def predict(self, u: Any, y: Any) -> np.ndarray:
-        """One-step-ahead prediction of a record (same conventions as :meth:`PWARX.predict`).
-
-        Returns
-        -------
-        ndarray of the shape of ``y``
-            ``y_hat[t]`` predicts ``y[t]`` from data up to ``t - 1``; the first
-            ``max(na, nb)`` entries are NaN.
-        """
-        return predict_record(self, u, y)
-
-    def simulate(self, u: Any, y_init: Any) -> np.ndarray:
-        """Free-run simulation (numpy loop), conventions of :meth:`PWARX.simulate`.
-
-        Parameters
-        ----------
-        u : array_like of shape (T,) or (T, n_u)
-        y_init : array_like of shape (max(na, nb),)
-            The first outputs y(0), ..., y(n_start - 1).
-
-        Returns
-        -------
-        ndarray of shape (T,)
-
-        Warns
-        -----
-        DivergenceWarning
-            At the first sample beyond :attr:`divergence_bound_` (or not
-            finite), named in the message; it and the rest are NaN.
-        """
-        U, y0 = check_free_run(self, u, y_init)
+    def _gate(self) -> Callable[[np.ndarray, np.ndarray], float]:
+        """The softmax mixture: ``y(t+1) = sum_m w_m phi(t)^T theta_m``, ``w = softmax(s / tau)``, saturated."""
         theta_x, theta_c = self.theta_[:, :-1], self.theta_[:, -1]
         tau = self.temperature
         lo, hi = self.limits
@@ -485,11 +428,7 @@ class SmoothPWARX:
             e = np.exp(s - s.max())
             return min(hi, max(lo, float((e @ (theta_x @ x + theta_c)) / e.sum())))
 
-        return free_run(self, U, y0, softmax_mixture)
-
-    def score(self, u: Any, y: Any, kind: str = "one-step") -> float:
-        """Fit (3.27) in percent on a record, one-step or free-run, as :meth:`pwaopt.PWARX.score`."""
-        return score_record(self, u, y, kind)
+        return softmax_mixture
 
     # ------------------------------------------------------------ CasADi graphs
     def _gate_scores(self, c: Any, p_gate: Any) -> Any:
@@ -627,26 +566,8 @@ class SmoothPWARX:
         return y
 
     # ------------------------------------------------------------ persistence
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON document of :meth:`save` (envelope around the hard model's document)."""
-        from pwaopt import __version__
-
-        doc: dict[str, Any] = {
-            "format": SMOOTH_FILE_FORMAT,
-            "format_version": SMOOTH_FORMAT_VERSION,
-            "temperature": float(self.temperature),
-            "pwarx": self.to_pwarx().to_dict(),
-            "written_by": f"pwaopt {__version__}",
-        }
-        doc["sha256"] = checksum(doc)
-        return doc
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the model as checksummed JSON (format described in the module docstring)."""
-        write_json(self.to_dict(), path)
-
     @classmethod
-    def load(cls, path: str | os.PathLike[str], temperature: float | None = None) -> SmoothPWARX:
+    def load(cls, path: Any, temperature: float | None = None) -> SmoothPWARX:
         """Read a file of :meth:`save`, or a plain :meth:`pwaopt.PWARX.save` file.
 
         Parameters
@@ -658,37 +579,16 @@ class SmoothPWARX:
 
         Raises
         ------
+        FileNotFoundError
+            If the file does not exist.
         ModelFileError
             On malformed JSON, unknown format or version, a checksum mismatch
             (of the envelope or of the embedded PWARX document), or a plain
-            PWARX file without ``temperature``.
+            PWARX file without ``temperature``; the message names the file.
         """
-        return cls.from_dict(read_json(path), temperature=temperature)
+        return read_model(path, lambda doc: cls.from_dict(doc, temperature=temperature))
 
     @classmethod
     def from_dict(cls, doc: Any, temperature: float | None = None) -> SmoothPWARX:
         """Rebuild a model from :meth:`to_dict` output or a PWARX document (see :meth:`load`)."""
-        if not isinstance(doc, dict):
-            raise ModelFileError(f"a model file must hold a JSON object, got {type(doc).__name__}")
-        fmt = doc.get("format")
-        if fmt == "pwaopt.PWARX":
-            if temperature is None:
-                raise ModelFileError(
-                    "this is a plain PWARX file: give SmoothPWARX.load(path, temperature=...)"
-                )
-            return cls.from_pwarx(PWARX.from_dict(doc), temperature)
-        if fmt != SMOOTH_FILE_FORMAT:
-            raise ModelFileError(f"not a SmoothPWARX model file: 'format' is {fmt!r}")
-        version = doc.get("format_version")
-        if isinstance(version, bool) or version != SMOOTH_FORMAT_VERSION:
-            raise ModelFileError(
-                f"unsupported SmoothPWARX format_version {version!r}; this pwaopt reads {SMOOTH_FORMAT_VERSION}"
-            )
-        if sorted(doc) != sorted(_SMOOTH_KEYS):
-            raise ModelFileError(f"a SmoothPWARX file must have exactly the entries {list(_SMOOTH_KEYS)}")
-        verify_checksum(doc, "SmoothPWARX file")
-        tau = doc["temperature"]
-        if isinstance(tau, bool) or not isinstance(tau, numbers.Real) or not np.isfinite(tau) or tau <= 0:
-            raise ModelFileError(f"'temperature' must be a positive number, got {tau!r}")
-        hard = PWARX.from_dict(doc["pwarx"])
-        return cls.from_pwarx(hard, float(tau) if temperature is None else temperature)
+        return smooth_from_dict(cls, doc, temperature)
