@@ -17,6 +17,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pwaopt.solvers.plugins import nlp_solver
+
 __all__ = ["DEFAULT_IPOPT_OPTIONS", "NLPResult", "ParametricNLP"]
 
 #: Options passed to ``nlpsol(..., "ipopt", ...)`` unless overridden.
@@ -96,7 +98,7 @@ class ParametricNLP:
         self.n_x = int(x.numel())
         self.n_p = int(p.numel())
         self.n_g = int(g.numel())
-        self._solver = ca.nlpsol(name, solver, {"x": x, "p": p, "f": f, "g": g}, opts)
+        self._solver = nlp_solver(name, solver, {"x": x, "p": p, "f": f, "g": g}, opts)
 
     @property
     def function(self) -> ca.Function:

@@ -98,3 +98,71 @@ def test_constrained_lstsq_errors():
         constrained_lstsq(A, b, None, LinearConstraints(lb=np.zeros(3)), solver="no-such-solver")
     with pytest.raises(SolverError, match="weights are zero"):
         constrained_lstsq(A, b, np.zeros(3), LinearConstraints(lb=np.zeros(3)))
+
+
+# ---- the CasADi solver factory (pwaopt.solvers.plugins)
+
+
+def test_nlp_solver_merges_house_defaults_under_caller_options():
+    import casadi as ca
+
+    from pwaopt.solvers import nlp_solver
+    from pwaopt.solvers.plugins import HOUSE_OPTIONS, merge_options
+
+    merged = merge_options(HOUSE_OPTIONS["ipopt"], {"ipopt.max_iter": 5, "ipopt": {"print_level": 3}})
+    assert merged == {"print_time": False, "ipopt": {"print_level": 3, "sb": "yes", "max_iter": 5}}
+    x = ca.MX.sym("x", 2)
+    S = nlp_solver("t", "ipopt", {"x": x, "f": ca.sumsqr(x - ca.DM([1.0, -2.0]))}, {"ipopt.max_iter": 20})
+    np.testing.assert_allclose(np.asarray(S(x0=[0.0, 0.0])["x"]).ravel(), [1.0, -2.0], atol=1e-8)
+    assert S.stats()["success"]
+
+
+def test_conic_solver_solves_a_box_qp():
+    import casadi as ca
+
+    from pwaopt.solvers import conic_solver
+
+    S = conic_solver("q", "highs", {"h": ca.Sparsity.dense(1, 1), "a": ca.Sparsity.dense(0, 1)},
+                     {"error_on_fail": False})
+    sol = S(h=2.0, g=-4.0, lbx=-1.0, ubx=1.0)  # min x^2 - 4x on [-1, 1]: x = 1
+    assert float(sol["x"]) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("kind", ["nlpsol", "conic"])
+def test_unknown_plugin_is_a_clear_solver_error(kind):
+    import casadi as ca
+
+    from pwaopt.solvers import check_plugin, conic_solver, has_plugin, nlp_solver
+
+    assert not has_plugin(kind, "no-such-solver")
+    with pytest.raises(SolverError, match=f"no {kind} plugin 'no-such-solver'"):
+        check_plugin(kind, "no-such-solver")
+    x = ca.MX.sym("x")
+    with pytest.raises(SolverError, match="no-such-solver"):
+        if kind == "nlpsol":
+            nlp_solver("t", "no-such-solver", {"x": x, "f": x**2})
+        else:
+            conic_solver("t", "no-such-solver", {"h": ca.Sparsity.dense(1, 1), "a": ca.Sparsity.dense(0, 1)})
+
+
+def test_solver_factory_bad_arguments():
+    import casadi as ca
+
+    from pwaopt.solvers import has_plugin, nlp_solver
+
+    with pytest.raises(ValueError, match="kind"):
+        has_plugin("lp", "highs")
+    with pytest.raises(TypeError, match="plugin"):
+        has_plugin("nlpsol", 3)
+    x = ca.MX.sym("x")
+    with pytest.raises(SolverError, match="could not build the solver 'bad'.*Unknown option"):
+        nlp_solver("bad", "ipopt", {"x": x, "f": x**2}, {"no_such_option": 1})
+
+
+def test_import_of_solvers_does_not_load_casadi():
+    import subprocess
+    import sys
+
+    code = "import sys, pwaopt.solvers; print('casadi' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

@@ -1,0 +1,163 @@
+"""The one place where CasADi solvers are built: ``nlpsol``, ``conic`` and ``qpsol`` with the house defaults.
+
+Every CasADi solver of pwaopt is created by :func:`nlp_solver`,
+:func:`conic_solver` or :func:`qp_solver`.  They
+
+* check that the CasADi build has the plugin (:func:`has_plugin`,
+  :func:`check_plugin`), so an unknown or missing plugin is a
+  :class:`~pwaopt.solvers.SolverError` that names it, not a CasADi traceback;
+* merge the house defaults of the plugin (:data:`HOUSE_OPTIONS`: the solver
+  is silent) under the caller's options, which always win;
+* translate CasADi's ``RuntimeError`` at construction (an unknown option, a
+  malformed problem) into a :class:`~pwaopt.solvers.SolverError` naming the
+  solver function and the plugin.
+
+Options may be given flat (``"ipopt.max_iter": 100``) or nested
+(``"ipopt": {"max_iter": 100}``), as CasADi accepts both; they are merged in
+the nested form, which CasADi reads identically.
+
+This module imports no pwaopt code.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+from pwaopt.solvers._errors import SolverError
+
+__all__ = [
+    "HOUSE_OPTIONS",
+    "KINDS",
+    "check_plugin",
+    "conic_solver",
+    "has_plugin",
+    "merge_options",
+    "nlp_solver",
+    "qp_solver",
+]
+
+#: Solver families: CasADi's ``nlpsol`` plugins and its ``conic`` (= ``qpsol``) plugins.
+KINDS: tuple[str, ...] = ("nlpsol", "conic")
+
+#: Defaults of each plugin, merged under the caller's options: every solver is silent.
+HOUSE_OPTIONS: dict[str, dict[str, Any]] = {
+    "ipopt": {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}},
+    "bonmin": {"print_time": False, "bonmin": {"print_level": 0, "sb": "yes", "bb_log_level": 0,
+                                               "nlp_log_level": 0}},
+    "fatrop": {"print_time": False, "fatrop": {"print_level": 0}},
+    "sqpmethod": {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False},
+    "highs": {"highs": {"output_flag": False}},
+}
+
+
+def has_plugin(kind: str, plugin: str) -> bool:
+    """Whether this CasADi build has the solver plugin ``plugin`` of ``kind`` ("nlpsol" or "conic").
+
+    Raises
+    ------
+    ValueError
+        If ``kind`` is not one of :data:`KINDS`.
+    TypeError
+        If ``plugin`` is not a string.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    if not isinstance(plugin, str):
+        raise TypeError(f"plugin must be a str, got {type(plugin).__name__}")
+    try:
+        return bool(ca.has_nlpsol(plugin) if kind == "nlpsol" else ca.has_conic(plugin))
+    except RuntimeError:
+        return False
+
+
+def check_plugin(kind: str, plugin: str) -> None:
+    """Raise :class:`SolverError` if this CasADi build lacks the plugin ``plugin`` of ``kind``."""
+    if not has_plugin(kind, plugin):
+        raise SolverError(f"this CasADi build has no {kind} plugin {plugin!r}; choose another solver")
+
+
+def _nested(options: Mapping[str, Any]) -> dict[str, Any]:
+    """``options`` with flat keys ``"a.b"`` moved into nested dictionaries ``{"a": {"b": ...}}``."""
+    out: dict[str, Any] = {}
+    for key, value in options.items():
+        head, dot, rest = key.partition(".")
+        if dot:
+            value, key = {rest: value}, head
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = {**out[key], **_nested(value)}
+        else:
+            out[key] = _nested(value) if isinstance(value, Mapping) and dot else value
+    return out
+
+
+def merge_options(defaults: Mapping[str, Any], options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``defaults`` updated by ``options`` (one level of plugin sub-dictionaries merged key by key).
+
+    Both may use flat (``"ipopt.tol"``) or nested (``{"ipopt": {"tol": ...}}``) keys; the
+    result is nested.  Neither argument is modified.
+    """
+    merged = _nested(defaults)
+    for key, value in _nested(options or {}).items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+def _build(kind: str, factory: Any, name: str, plugin: str, problem: Any,
+           options: Mapping[str, Any] | None) -> ca.Function:
+    check_plugin(kind, plugin)
+    opts = merge_options(HOUSE_OPTIONS.get(plugin, {}), options)
+    try:
+        return factory(name, plugin, problem, opts)
+    except RuntimeError as exc:
+        raise SolverError(f"{kind} plugin {plugin!r} could not build the solver {name!r}: {exc}") from None
+
+
+def nlp_solver(name: str, plugin: str, nlp: Mapping[str, Any], options: Mapping[str, Any] | None = None
+               ) -> ca.Function:
+    """``casadi.nlpsol(name, plugin, nlp, options)`` with the house defaults of ``plugin``.
+
+    Parameters
+    ----------
+    name : str
+        Name of the CasADi solver function.
+    plugin : str
+        An ``nlpsol`` plugin: ``"ipopt"``, ``"bonmin"``, ``"fatrop"``, ``"sqpmethod"``, ...
+    nlp : dict
+        ``{"x": ..., "f": ..., "g": ..., "p": ...}`` (SX or MX expressions).
+    options : dict, optional
+        Solver options; they override :data:`HOUSE_OPTIONS`.
+
+    Returns
+    -------
+    casadi.Function
+
+    Raises
+    ------
+    SolverError
+        If the plugin is missing or CasADi refuses the problem or an option.
+    """
+    return _build("nlpsol", ca.nlpsol, name, plugin, dict(nlp), options)
+
+
+def conic_solver(name: str, plugin: str, sparsity: Mapping[str, Any], options: Mapping[str, Any] | None = None
+                 ) -> ca.Function:
+    """``casadi.conic(name, plugin, sparsity, options)`` (a QP/LP/MILP of given sparsity) with the house defaults.
+
+    ``sparsity`` is ``{"h": Sparsity, "a": Sparsity}``; the matrices are inputs of each call.
+    Raises :class:`SolverError` as :func:`nlp_solver` does.
+    """
+    return _build("conic", ca.conic, name, plugin, dict(sparsity), options)
+
+
+def qp_solver(name: str, plugin: str, qp: Mapping[str, Any], options: Mapping[str, Any] | None = None
+              ) -> ca.Function:
+    """``casadi.qpsol(name, plugin, qp, options)`` (a QP given by expressions ``x``, ``f``, ``g``) with the house defaults.
+
+    Raises :class:`SolverError` as :func:`nlp_solver` does.
+    """
+    return _build("conic", ca.qpsol, name, plugin, dict(qp), options)
