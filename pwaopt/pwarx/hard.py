@@ -15,8 +15,30 @@ QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
     the new theta is kept only if the hard model's own free-run cost (its
     modes recomputed by the partition) is lower, else the step is halved up
     to :data:`HALVINGS` times.  The cost of the returned model is therefore
-    never above the start's; with ``validation`` the round of lowest
-    held-out free-run cost is returned (never worse than the start).
+    never above the start's.
+
+    Held-out record (``validation=(u, y)``, or ``holdout=share``: the last
+    ``share`` of the training record, run from the ``max(na, nb)`` measured
+    outputs before it, the rest being the training record): a step is kept
+    only if it lowers the training cost *and* does not raise the held-out
+    free-run cost, and the rounds stop at the first round with no such step
+    (early stopping, monotone on the held-out record).  Both cost histories
+    are then non-increasing, and the returned model is never worse than the
+    start on the held-out record.  (Measured before this rule, pwaopt 0.2,
+    ``pwaopt study refine-nl3``: the round of lowest held-out cost was
+    returned after rounds that had raised it, and the NL3 model's free-run
+    Fit on the test input fell from 52.5 % to 12.0 %.)
+
+    Re-assigned partition (``repartition=True``, the alternation of
+    multiple shooting with the mode sequence fixed and the modes
+    re-assigned): after each round's theta step, every step of the hard
+    model's free run is labelled by the submodel whose prediction from the
+    *simulated* regressor comes closest to the measured next output, and a
+    copy of the partition's classifier (same kind and settings) is fitted
+    to these labels on the simulated regressors, each weighted by what a
+    wrong label costs there (:func:`pwaopt.pwarx.joint.partition_weights`).
+    The new partition is kept under the same acceptance test as a theta
+    step (lower training cost, held-out cost not raised).
 
 :func:`anneal`
     Temperature continuation of :func:`~pwaopt.pwarx.refine.refine`: the
@@ -30,6 +52,7 @@ QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
 from dataclasses import dataclass, field
@@ -37,9 +60,11 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from sklearn.base import clone
 
 from pwaopt._validation import check_int, check_real
-from pwaopt.exceptions import DataError
+from pwaopt.classifiers import misclassification_weights
+from pwaopt.exceptions import DataError, SolverError
 from pwaopt.pwarx.estimator import PWARX
 from pwaopt.pwarx.kernels import saturate
 from pwaopt.pwarx.refine import (
@@ -51,6 +76,7 @@ from pwaopt.pwarx.refine import (
 )
 from pwaopt.pwarx.smooth import SmoothPWARX
 from pwaopt.pwarx.stability import StableParameters
+from pwaopt.regressors import add_constant, arx_regressors
 
 __all__ = ["AnnealResult", "HardRefineResult", "anneal", "free_run_modes", "refine_hard"]
 
@@ -75,11 +101,15 @@ class HardRefineResult:
     initial_cost, final_cost : float
         Training free-run mean squared error of the start and of ``model``.
     cost_history : ndarray
-        Training cost after every round (non-increasing), starting with ``initial_cost``.
+        Training cost after every accepted step (non-increasing), starting with ``initial_cost``.
     initial_validation_cost, validation_cost : float
-        Held-out free-run mean squared error (NaN without ``validation``).
+        Held-out free-run mean squared error (NaN without a held-out record).
+    validation_history : ndarray
+        Held-out cost after every accepted step (non-increasing; empty without a held-out record).
     rounds : int
         Rounds run.
+    repartitions : int
+        Accepted partition re-fits (0 unless ``repartition``).
     seconds : float
         Wall time.
     """
@@ -91,7 +121,9 @@ class HardRefineResult:
     cost_history: np.ndarray = field(repr=False)
     initial_validation_cost: float
     validation_cost: float
+    validation_history: np.ndarray = field(repr=False)
     rounds: int
+    repartitions: int
     seconds: float
 
 
@@ -105,8 +137,6 @@ def free_run_modes(model: PWARX, u: np.ndarray, y_init: np.ndarray) -> tuple[np.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         y = model.simulate(u, y_init)
-    from pwaopt.regressors import arx_regressors
-
     n0 = model.n_start
     T = y.shape[0]
     sigma = np.full(T - n0, -1, dtype=np.int64)
@@ -149,7 +179,7 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
     smooth = SmoothPWARX.from_pwarx(model)
     ulag = smooth.u_lag_matrix(U)[: model.nb * model.n_u_]
     drive = np.vstack([ulag, np.eye(N)[np.maximum(sigma, 0)].T]) if N else ulag
-    segments = max(1, int(round(n_tg / DEFAULT_SEGMENT_LENGTH))) if na else 1
+    segments = max(1, round(n_tg / DEFAULT_SEGMENT_LENGTH)) if na else 1
     edges = np.linspace(0, n_tg, segments + 1).round().astype(int)
     step = _switched_step(model)
     n_th = theta_start.size
@@ -188,11 +218,46 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
     return x if stab is None else stab.to_p(x)
 
 
-def _with_theta(model: PWARX, theta: np.ndarray) -> PWARX:
-    return PWARX.from_parts(theta.reshape(model.theta_.shape), model.classifier_, model.na, model.nb,
+def _with_theta(model: PWARX, theta: np.ndarray, classifier: Any = None) -> PWARX:
+    """``model`` with submodels ``theta`` (and partition ``classifier``, default its own)."""
+    clf = model.classifier_ if classifier is None else classifier
+    return PWARX.from_parts(theta.reshape(model.theta_.shape), clf, model.na, model.nb,
                             model.regressor, n_u=model.n_u_, method=model.method,
                             random_state=model.random_state, output_limits=model.output_limits,
                             divergence_bound=model.divergence_bound_)
+
+
+def _simulated_partition(model: PWARX, U: np.ndarray, Y: np.ndarray) -> Any:
+    """The partition re-fitted to the free run's best submodels (``repartition``, module docstring).
+
+    ``None`` when the free run diverges, gives fewer than two distinct labels,
+    or the classifier cannot be fitted (a solver failure).
+    """
+    sim, _ = free_run_modes(model, U, Y[: model.n_start])
+    if not np.all(np.isfinite(sim)) or model.n_models < 2:
+        return None
+    reg = arx_regressors(U, sim, model.na, model.nb)
+    keep = reg.t >= model.n_start - 1
+    X, t = reg.X[keep], reg.t[keep]
+    E = saturate(add_constant(X) @ model.theta_.T, model.limits) - Y[t + 1][:, None]
+    labels = np.argmin(np.abs(E), axis=1)
+    if np.unique(labels).size < 2:
+        return None
+    try:
+        return clone(model.classifier_).fit(model.classifier_input(X), labels, model.n_models,
+                                            sample_weight=misclassification_weights(E))
+    except (SolverError, DataError) as exc:
+        logger.info("refine_hard: the partition re-fit failed (%s); partition kept", exc)
+        return None
+
+
+def _split_holdout(U: np.ndarray, Y: np.ndarray, share: float, n0: int) -> tuple[tuple[np.ndarray, ...], ...]:
+    """``((U_train, Y_train), (U_held, Y_held))``: the held-out tail is the last ``share`` of the record."""
+    k = round(Y.shape[0] * (1.0 - share))
+    if k < n0 + 2 or Y.shape[0] - k < 2:
+        raise DataError(f"holdout={share:g} of {Y.shape[0]} samples leaves too few for training or held-out "
+                        f"(need at least {n0 + 2} and 2 samples)")
+    return (U[:k], Y[:k]), (U[k - n0 :], Y[k - n0 :])
 
 
 def refine_hard(
@@ -205,6 +270,8 @@ def refine_hard(
     max_iter: int = 100,
     stable_margin: float | None = None,
     validation: tuple[Any, Any] | None = None,
+    holdout: float | None = None,
+    repartition: bool = False,
 ) -> HardRefineResult:
     """Refine the submodels of a hard model for its free-run error, partition fixed (module docstring).
 
@@ -224,8 +291,15 @@ def refine_hard(
         Keep every submodel's AR part within spectral radius ``1 - stable_margin``
         (the start is projected onto that set first).
     validation : (u_val, y_val), optional
-        Held-out record: the round of lowest held-out free-run cost is
-        returned (the start when none improves it).
+        Held-out record: no step that raises its free-run cost is accepted,
+        and the rounds stop at the first round without an acceptable step
+        (module docstring); the start is returned when no step is acceptable.
+    holdout : float, optional
+        Instead of ``validation``: the last ``holdout`` share (in (0, 0.5])
+        of the record is the held-out record and only the rest is trained on.
+    repartition : bool, default False
+        Also re-fit the partition to the free run's best submodels after
+        every round (module docstring); otherwise the partition is fixed.
 
     Returns
     -------
@@ -234,7 +308,9 @@ def refine_hard(
     Raises
     ------
     TypeError
-        If ``model`` is not a fitted PWARX.
+        If ``model`` is not a fitted PWARX, or ``validation`` is not a pair.
+    ValueError
+        If both ``validation`` and ``holdout`` are given, or ``holdout`` is out of range.
     DataError
         On bad records.
     """
@@ -247,10 +323,19 @@ def refine_hard(
     rounds = check_int(rounds, "rounds", minimum=1)
     reg = check_real(reg, "reg", minimum=0.0)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
+    if validation is not None and holdout is not None:
+        raise ValueError("give validation=(u, y) or holdout=share, not both")
     if validation is not None:
         if not isinstance(validation, (tuple, list)) or len(validation) != 2:
             raise TypeError(f"validation must be a (u, y) pair or None, got {type(validation).__name__}")
-        Uv, Yv = check_record(smooth, validation[0], validation[1])
+        held_out = check_record(smooth, validation[0], validation[1])
+    elif holdout is not None:
+        share = check_real(holdout, "holdout", minimum=0.0, strict=True)
+        if share > 0.5:
+            raise ValueError(f"holdout must be a share in (0, 0.5], got {share:g}")
+        (U, Y), held_out = _split_holdout(U, Y, share, model.n_start)
+    else:
+        held_out = None
     stab = None
     theta = model.theta_.ravel().copy()
     if stable_margin is not None:
@@ -259,44 +344,47 @@ def refine_hard(
     start = _with_theta(model, theta)
     n0 = model.n_start
 
-    def cost(m: PWARX) -> float:
-        return simulation_cost(m, U, Y)
+    def costs(m: PWARX) -> tuple[float, float]:
+        """Training and held-out free-run costs (held-out NaN without a held-out record)."""
+        return simulation_cost(m, U, Y), (simulation_cost(m, *held_out) if held_out is not None else float("nan"))
 
-    def held(m: PWARX) -> float:
-        return simulation_cost(m, Uv, Yv) if validation is not None else float("nan")
+    def acceptable(c: tuple[float, float], ref: tuple[float, float]) -> bool:
+        return c[0] < ref[0] and (held_out is None or c[1] <= ref[1])
 
-    current, J = start, cost(start)
-    history = [J]
-    best, best_val = start, held(start)
-    val0 = best_val
-    n_round = 0
+    current, J = start, costs(start)
+    history, val_history = [J[0]], [J[1]]
+    n_round = n_parts = 0
     for n_round in range(1, rounds + 1):
         _, sigma = free_run_modes(current, U, Y[:n0])
         if np.any(sigma < 0):
             logger.info("refine_hard: the free run diverges; modes after it are taken as mode 0")
         new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
         step = new - current.theta_.ravel()
-        accepted = None
+        moved = False
         for h in range(HALVINGS + 1):
             cand = _with_theta(current, current.theta_.ravel() + step / 2**h)
-            Jc = cost(cand)
-            if Jc < J:
-                accepted = (cand, Jc)
+            Jc = costs(cand)
+            if acceptable(Jc, J):
+                current, J, moved = cand, Jc, True
+                history.append(J[0])
+                val_history.append(J[1])
                 break
-        if accepted is None:
+        if repartition:
+            clf = _simulated_partition(current, U, Y)
+            cand = None if clf is None else _with_theta(current, current.theta_.ravel(), clf)
+            Jc = costs(cand) if cand is not None else None
+            if Jc is not None and acceptable(Jc, J):
+                current, J, moved = cand, Jc, True
+                history.append(J[0])
+                val_history.append(J[1])
+                n_parts += 1
+        if not moved:
             break
-        current, J = accepted
-        history.append(J)
-        if validation is not None:
-            v = held(current)
-            if v < best_val:
-                best, best_val = current, v
-    if validation is None:
-        best, best_val = current, float("nan")
     return HardRefineResult(
-        model=best, start=start, initial_cost=float(history[0]), final_cost=float(cost(best)),
-        cost_history=np.asarray(history), initial_validation_cost=float(val0), validation_cost=float(best_val),
-        rounds=n_round, seconds=time.perf_counter() - t0,
+        model=current, start=start, initial_cost=float(history[0]), final_cost=float(J[0]),
+        cost_history=np.asarray(history), initial_validation_cost=float(val_history[0]),
+        validation_cost=float(J[1]), validation_history=np.asarray(val_history if held_out is not None else []),
+        rounds=n_round, repartitions=n_parts, seconds=time.perf_counter() - t0,
     )
 
 
@@ -359,7 +447,7 @@ def anneal(
     """
     t0 = time.perf_counter()
     temps = tuple(check_real(t, "temperatures", minimum=0.0, strict=True) for t in temperatures)
-    if not temps or any(b >= a for a, b in zip(temps, temps[1:])):
+    if not temps or any(b >= a for a, b in itertools.pairwise(temps)):
         raise ValueError(f"temperatures must be a non-empty decreasing sequence, got {temperatures!r}")
     if "temperature" in refine_options:
         raise TypeError("anneal takes temperatures=..., not temperature=")
