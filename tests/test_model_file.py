@@ -13,7 +13,13 @@ import pwaopt as po
 from pwaopt.exceptions import DataError, ModelFileError
 from pwaopt.io import read_json
 from pwaopt.pwarx import PWARX, SmoothPWARX
-from pwaopt.pwarx.model_file import FILE_FORMAT, FORMATS, SMOOTH_FILE_FORMAT, checksum, load_model
+from pwaopt.pwarx.model_file import (
+    FILE_FORMAT,
+    FORMATS,
+    SMOOTH_FILE_FORMAT,
+    checksum,
+    load_model,
+)
 
 #: The refusal of cli._load_model today, which load_model(kinds=("pwarx",)) must keep word for word.
 SMOOTH_REFUSAL = (

@@ -20,7 +20,14 @@ from pwaopt.identification.bayesian import bayesian
 from pwaopt.identification.clustering import clustering
 from pwaopt.identification.hmm_em import fit_hmm, hmm_em, hmm_viterbi
 from pwaopt.identification.klinreg import klinreg
-from pwaopt.identification.methods import LGM, LHM, METHOD_OPTIONS, Constraint, Method, as_method
+from pwaopt.identification.methods import (
+    LGM,
+    LHM,
+    METHOD_OPTIONS,
+    Constraint,
+    Method,
+    as_method,
+)
 from pwaopt.identification.mip import mip
 from pwaopt.identification.multiple_mlp import MultipleMLP
 from pwaopt.identification.online import OnlineSwitchedLS

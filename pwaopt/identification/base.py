@@ -3,13 +3,15 @@
 Every first-step method (LGM, LHM, the algebraic method and the baselines)
 is a function ``method(Phi, Y, n_models, *, random_state=None, **options)``
 returning a :class:`SwitchedFit`, registered under a name with
-:func:`register_method` so that :class:`pwaopt.PWARX` can use any of them.
+:func:`register_method` so that :class:`pwaopt.PWARX` can use any of them, by
+name or as an object (:class:`~pwaopt.identification.methods.Method`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 

@@ -26,7 +26,8 @@ simulator (:meth:`SmoothPWARX.simulator`, built with ``Function.mapaccum``) are
 differentiable in ``p`` and in the initial outputs, which is what
 :func:`pwaopt.pwarx.refine.refine` optimises.
 
-File format (choice): :meth:`SmoothPWARX.save` writes a JSON envelope
+File format (choice; read and written by the codec :mod:`pwaopt.pwarx.model_file`,
+so :func:`pwaopt.load_model` reads it too): :meth:`SmoothPWARX.save` writes a JSON envelope
 ``{"format": "pwaopt.SmoothPWARX", "format_version": 1, "temperature": tau,
 "pwarx": <the unchanged po.PWARX document of to_pwarx(), with its own
 checksum>, "written_by", "sha256"}``.  The embedded document is exactly what
