@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt.control.controller import _check_model
+from pwaopt.control.checks import check_model
 from pwaopt.exceptions import DataError
 
 __all__ = ["PWASystem", "closed_loop_system", "model_system"]
@@ -184,7 +184,7 @@ def model_system(model: Any, u: float | Any = 0.0) -> PWASystem:
     ValueError
         If ``na == 0`` or no mode has a fixed point in its own region.
     """
-    theta, classifier, na, nb, regressor, n_u = _check_model(model)
+    theta, classifier, na, nb, regressor, n_u = check_model(model)
     if na < 1:
         raise ValueError("model_system needs na >= 1 (the outputs are the state)")
     u0 = np.broadcast_to(np.asarray(u, dtype=float), (n_u,)).copy()
@@ -237,7 +237,7 @@ def closed_loop_system(model: Any, reference: float, lam: float = 0.0) -> PWASys
         :func:`model_system` or a Classifier II model), several inputs, or no
         equilibrium.
     """
-    theta, classifier, na, nb, regressor, n_u = _check_model(model)
+    theta, classifier, na, nb, regressor, n_u = check_model(model)
     if regressor != "modified":
         raise ValueError(
             "closed_loop_system needs a Classifier II model (regressor='modified', Method V): with "

@@ -18,18 +18,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from pwaopt.control._scores import FastScores
-from pwaopt.control.controller import _check_model
-from pwaopt.exceptions import DataError, SolverError
+from pwaopt.control.checks import check_model
+from pwaopt.exceptions import DataError
 
 __all__ = [
     "HardModel",
     "Solution",
     "StepData",
-    "check_plugin",
     "check_preview",
     "check_rate",
     "check_y_bounds",
@@ -107,7 +105,7 @@ class HardModel:
     """
 
     def __init__(self, model: Any) -> None:
-        theta, classifier, na, nb, regressor, n_u = _check_model(model)
+        theta, classifier, na, nb, regressor, n_u = check_model(model)
         self.model = model
         self.theta = theta
         self.classifier = classifier
@@ -219,13 +217,6 @@ def polyhedral_pieces(classifier: Any, solver: str) -> list[tuple[int, np.ndarra
     if not pieces:
         raise ValueError("the classifier's regions() returned no pieces: the model has no active mode")
     return pieces
-
-
-def check_plugin(kind: str, name: str) -> None:
-    """Raise SolverError if the CasADi build lacks the plugin ``name`` (``kind`` 'conic' or 'nlpsol')."""
-    ok = ca.has_conic(name) if kind == "conic" else ca.has_nlpsol(name)
-    if not ok:
-        raise SolverError(f"this CasADi build has no {kind} plugin {name!r}; choose another solver")
 
 
 def objective(cost: str, q: float, lam: float, rho: float, y: np.ndarray, ref: np.ndarray, plan: np.ndarray,

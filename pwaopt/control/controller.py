@@ -67,10 +67,18 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt.control.checks import as_box, check_model
 from pwaopt.control.laws import admissible_box
-from pwaopt.control.method_iv import COST_TOL, FEAS_TOL, SEARCHES, ExactSearch, IpoptSearch, QPSearch
+from pwaopt.control.method_iv import (
+    COST_TOL,
+    FEAS_TOL,
+    SEARCHES,
+    ExactSearch,
+    IpoptSearch,
+    QPSearch,
+)
 from pwaopt.control.switched_law import SwitchedLaw
-from pwaopt.exceptions import DataError, NotFittedError
+from pwaopt.exceptions import DataError
 
 __all__ = [
     "COST_TOL",
@@ -128,69 +136,6 @@ class StepInfo:
     cost: float
     n_solves: int = 0
     solver_failures: int = 0
-
-
-def _check_model(model: Any) -> tuple[np.ndarray, Any, int, int, str, int]:
-    """Read (theta, classifier, na, nb, regressor, n_u) from a fitted PWARX model."""
-    needed = ("na", "nb", "regressor")
-    if not all(hasattr(model, k) for k in needed) or isinstance(model, (np.ndarray, dict)):
-        raise TypeError(
-            "model must be a fitted pwaopt.PWARX (with na, nb, regressor, theta_, classifier_), "
-            f"got {type(model).__name__}"
-        )
-    try:
-        theta = model.theta_
-        classifier = model.classifier_
-    except AttributeError:
-        raise NotFittedError(
-            f"this {type(model).__name__} is not fitted yet: call fit (or PWARX.from_parts) first"
-        ) from None
-    na = check_int(model.na, "model.na", minimum=0)
-    nb = check_int(model.nb, "model.nb", minimum=0)
-    regressor = str(model.regressor)
-    if regressor not in ("standard", "modified"):
-        raise ValueError(f"model.regressor must be 'standard' or 'modified', got {regressor!r}")
-    theta = np.atleast_2d(np.asarray(theta, dtype=float))
-    if not np.all(np.isfinite(theta)):
-        raise DataError("model.theta_ holds NaN or infinite values")
-    if nb < 1:
-        raise ValueError(f"the model has no u(t) term (nb={nb}): it cannot be controlled")
-    n_u = getattr(model, "n_u_", None)
-    if n_u is None:
-        n_u, rem = divmod(theta.shape[1] - 1 - na, nb)
-        if rem or n_u < 1:
-            raise ValueError(f"cannot infer the number of inputs from theta_ of shape {theta.shape}")
-    n_u = check_int(n_u, "model.n_u_", minimum=1)
-    if not hasattr(classifier, "scores") or not hasattr(classifier, "n_classes_"):
-        raise TypeError(
-            "model.classifier_ must be a fitted pwaopt.classifiers classifier, "
-            f"got {type(classifier).__name__}"
-        )
-    n_feat = na + (nb if regressor == "standard" else nb - 1) * n_u
-    if int(classifier.n_features_in_) != n_feat:
-        raise ValueError(
-            f"model.classifier_ takes {classifier.n_features_in_} features, but a {regressor!r} "
-            f"regressor with na={na}, nb={nb}, n_u={n_u} has {n_feat}"
-        )
-    if int(classifier.n_classes_) != theta.shape[0]:
-        raise ValueError(
-            f"model.classifier_ has {classifier.n_classes_} modes but theta_ has {theta.shape[0]} rows"
-        )
-    return theta, classifier, na, nb, regressor, n_u
-
-
-def _as_box(value: Any, n_u: int, name: str) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        lo, hi = value
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (lower, upper), got {value!r}") from None
-    lo = np.broadcast_to(np.asarray(lo, dtype=float), (n_u,)).copy()
-    hi = np.broadcast_to(np.asarray(hi, dtype=float), (n_u,)).copy()
-    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
-        raise DataError(f"{name} holds NaN")
-    if np.any(lo > hi):
-        raise ValueError(f"{name}: lower must be <= upper, got {lo} and {hi}")
-    return lo, hi
 
 
 class OneStepAhead:
@@ -276,7 +221,7 @@ class OneStepAhead:
         ipopt_options: dict[str, Any] | None = None,
         prune: bool = True,
     ) -> None:
-        theta, classifier, na, nb, regressor, n_u = _check_model(model)
+        theta, classifier, na, nb, regressor, n_u = check_model(model)
         self.method = check_choice(method, "method", METHODS)
         self.solver = check_choice(solver, "solver", SOLVERS)
         self.fallback = check_choice(fallback, "fallback", FALLBACKS)
@@ -313,7 +258,7 @@ class OneStepAhead:
             self._u_lo = np.full(n_u, -np.inf)
             self._u_hi = np.full(n_u, np.inf)
         else:
-            self._u_lo, self._u_hi = _as_box(u_bounds, n_u, "u_bounds")
+            self._u_lo, self._u_hi = as_box(u_bounds, n_u, "u_bounds")
         self.u_bounds = None if u_bounds is None else (self._u_lo.copy(), self._u_hi.copy())
         if rate_limit is None:
             self._rate = None
@@ -344,7 +289,7 @@ class OneStepAhead:
     # ------------------------------------------------------------ set-up
     def _search_range(self, search_range: Any, classifier: Any) -> tuple[np.ndarray, np.ndarray]:
         if search_range is not None:
-            lo, hi = _as_box(search_range, self.n_u, "search_range")
+            lo, hi = as_box(search_range, self.n_u, "search_range")
         elif self.u_bounds is not None and np.all(np.isfinite(self._u_lo)) and np.all(np.isfinite(self._u_hi)):
             lo, hi = self._u_lo.copy(), self._u_hi.copy()
         elif self.regressor == "standard":

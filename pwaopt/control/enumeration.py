@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from pwaopt.control._horizon import HardModel, Solution, StepData, polyhedral_pieces
+from pwaopt.solvers.plugins import conic_solver
 
 __all__ = ["COST_TOL", "FEAS_TOL", "RIDGE", "EnumerateBackend"]
 
@@ -71,9 +72,9 @@ class EnumerateBackend:
         """Re-solve a level's QP with HiGHS, with its status (for answers that fail the check)."""
         S = self._backup.get(k)
         if S is None:
-            S = ca.conic(f"enum_backup_{k}", "highs", {"h": ca.Sparsity.dense(lv.n, lv.n),
-                                                       "a": ca.Sparsity.dense(lv.m, lv.n)},
-                         {"highs": {"output_flag": False}, "error_on_fail": False})
+            S = conic_solver(f"enum_backup_{k}", "highs", {"h": ca.Sparsity.dense(lv.n, lv.n),
+                                                           "a": ca.Sparsity.dense(lv.m, lv.n)},
+                             {"highs": {"output_flag": False}, "error_on_fail": False})
             self._backup[k] = S
         sol = S(h=lv.H, g=lv.g, a=lv.A, lba=lv.lba, uba=lv.uba, lbx=lv.lbx, ubx=lv.ubx)
         if not S.stats().get("success", False):
@@ -255,7 +256,7 @@ class _QPLevel:
         opts: dict[str, Any] = {"error_on_fail": False}
         if plugin == "qpoases":
             opts["printLevel"] = "none"
-        self.fn = ca.conic("enum_qp", plugin, {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)}, opts)
+        self.fn = conic_solver("enum_qp", plugin, {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)}, opts)
         # CasADi stores dense matrices column-major: keep Fortran-ordered arrays
         self.H = np.zeros((n, n), order="F")
         self.A = np.zeros((m, n), order="F")

@@ -57,12 +57,12 @@ from pwaopt.control._horizon import (
     HardModel,
     Solution,
     StepData,
-    check_plugin,
     interval_affine,
     polyhedral_pieces,
 )
+from pwaopt.solvers.plugins import conic_solver, nlp_solver
 
-__all__ = ["MI_SOLVERS", "MixedIntegerBackend", "check_plugin", "polyhedral_pieces"]
+__all__ = ["MI_SOLVERS", "MixedIntegerBackend", "polyhedral_pieces"]
 
 logger = logging.getLogger(__name__)
 
@@ -273,15 +273,15 @@ class MixedIntegerBackend:
             if time_limit is not None:
                 hopts["time_limit"] = float(time_limit)
             hopts.update(options.pop("highs", {}))
-            self._solver = ca.conic("mpc_milp", "highs", {"h": self.sp_h, "a": self.sp_a},
-                                    {"discrete": self.discrete, "highs": hopts, "error_on_fail": False, **options})
+            self._solver = conic_solver("mpc_milp", "highs", {"h": self.sp_h, "a": self.sp_a},
+                                        {"discrete": self.discrete, "highs": hopts, "error_on_fail": False, **options})
         elif self.mi_solver == "cbc":
             copts = {"loglevel": 0, "logLevel": 0}
             if time_limit is not None:
                 copts["maxSeconds"] = float(time_limit)
             copts.update(options.pop("cbc", {}))
-            self._solver = ca.conic("mpc_milp", "cbc", {"h": self.sp_h, "a": self.sp_a},
-                                    {"discrete": self.discrete, "cbc": copts, "error_on_fail": False, **options})
+            self._solver = conic_solver("mpc_milp", "cbc", {"h": self.sp_h, "a": self.sp_a},
+                                        {"discrete": self.discrete, "cbc": copts, "error_on_fail": False, **options})
         elif self.mi_solver == "bonmin":
             v = ca.SX.sym("v", self.nv)
             pa = ca.SX.sym("pa", self.sp_a.nnz())
@@ -299,11 +299,11 @@ class MixedIntegerBackend:
             if time_limit is not None:
                 opts["bonmin.time_limit"] = float(time_limit)
             opts.update(options)
-            self._solver = ca.nlpsol("mpc_miqp", "bonmin",
-                                     {"x": v, "p": ca.vertcat(pa, ph, pd), "f": f, "g": ca.mtimes(Am, v)}, opts)
+            self._solver = nlp_solver("mpc_miqp", "bonmin",
+                                      {"x": v, "p": ca.vertcat(pa, ph, pd), "f": f, "g": ca.mtimes(Am, v)}, opts)
             # polish: the convex QP with Bonmin's binaries fixed, by HiGHS's active-set QP solver
-            self._polish = ca.conic("mpc_miqp_polish", "highs", {"h": self.sp_h, "a": self.sp_a},
-                                    {"highs": {"output_flag": False}, "error_on_fail": False})
+            self._polish = conic_solver("mpc_miqp_polish", "highs", {"h": self.sp_h, "a": self.sp_a},
+                                        {"highs": {"output_flag": False}, "error_on_fail": False})
         else:  # pragma: no cover - checked by the caller
             raise ValueError(f"unknown mixed-integer solver {self.mi_solver!r}")
 

@@ -83,9 +83,11 @@ from pwaopt.control._horizon import (
     check_y_bounds,
     objective,
 )
-from pwaopt.control.controller import DEFAULT_MARGIN, OneStepAhead, _as_box
+from pwaopt.control.checks import as_box
+from pwaopt.control.controller import DEFAULT_MARGIN, OneStepAhead
 from pwaopt.control.laws import admissible_box
 from pwaopt.exceptions import DataError
+from pwaopt.solvers.plugins import check_plugin
 
 __all__ = ["COSTS", "PREDICTIVE_FALLBACKS", "PREDICTIVE_SOLVERS", "PredictiveControl", "PredictiveStep"]
 
@@ -276,7 +278,7 @@ class PredictiveControl:
         if u_bounds is None:
             self._u_lo, self._u_hi = np.full(n_u, -np.inf), np.full(n_u, np.inf)
         else:
-            self._u_lo, self._u_hi = _as_box(u_bounds, n_u, "u_bounds")
+            self._u_lo, self._u_hi = as_box(u_bounds, n_u, "u_bounds")
         self.u_bounds = None if u_bounds is None else (self._u_lo.copy(), self._u_hi.copy())
         self._rate = check_rate(rate_limit, n_u)
         self.rate_limit = None if self._rate is None else self._rate.copy()
@@ -289,11 +291,7 @@ class PredictiveControl:
             )
         opts = dict(solver_options or {})
         if self.solver in ("milp", "miqp"):
-            from pwaopt.control.mixed_integer import (
-                MI_SOLVERS,
-                MixedIntegerBackend,
-                check_plugin,
-            )
+            from pwaopt.control.mixed_integer import MI_SOLVERS, MixedIntegerBackend
 
             mi = mi_solver or MI_SOLVERS[self.solver][0]
             if mi not in MI_SOLVERS[self.solver]:
@@ -306,7 +304,6 @@ class PredictiveControl:
                 self.hm, self.horizon, self.solver, mi, q=self.q, lam=self.lam, rho=self.rho, rate=self._rate,
                 y_bounds=self.y_bounds, margin=self.margin, time_limit=self.time_limit, options=opts)
         elif self.solver == "enumerate":
-            from pwaopt.control._horizon import check_plugin
             from pwaopt.control.enumeration import EnumerateBackend
 
             check_plugin("conic", qp_solver)

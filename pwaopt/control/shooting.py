@@ -57,8 +57,9 @@ from pwaopt.control._horizon import (
     check_rate,
     check_y_bounds,
 )
-from pwaopt.control.controller import _as_box
-from pwaopt.exceptions import DataError, SolverError
+from pwaopt.control.checks import as_box
+from pwaopt.exceptions import DataError
+from pwaopt.solvers.plugins import check_plugin, nlp_solver
 
 __all__ = ["NLP_SOLVERS", "OracleNMPC", "PWARXShooting", "ShootingNLP"]
 
@@ -114,8 +115,7 @@ class ShootingNLP:
                  time_limit: float | None = None, max_iter: int | None = None,
                  options: dict[str, Any] | None = None) -> None:
         plugin = NLP_SOLVERS[solver]
-        if not ca.has_nlpsol(plugin):
-            raise SolverError(f"this CasADi build has no nlpsol plugin {plugin!r}; choose another solver")
+        check_plugin("nlpsol", plugin)
         self.solver, self.H = solver, horizon
         n_s, n_u = int(F.size1_in(0)), int(F.size1_in(1))
         self.n_s, self.n_u, self.n_pk = n_s, n_u, n_pk
@@ -168,7 +168,7 @@ class ShootingNLP:
         p = ca.vertcat(s0, v0, w_rho0, ref, ca.vec(P))
         nlp = {"x": ca.vertcat(*w), "p": p, "f": f, "g": ca.vertcat(*g)}
         opts = _solver_options(solver, eq, time_limit, max_iter, dict(options or {}))
-        self._nlp = ca.nlpsol(f"mpc_{solver}", plugin, nlp, opts)
+        self._nlp = nlp_solver(f"mpc_{solver}", plugin, nlp, opts)
 
         self.time_limit = time_limit
         # bounds of the decision vector: inputs bounded, states free
@@ -379,7 +379,7 @@ class OracleNMPC:
         if u_bounds is None:
             self._u_lo, self._u_hi = np.full(n_u, -np.inf), np.full(n_u, np.inf)
         else:
-            self._u_lo, self._u_hi = _as_box(u_bounds, n_u, "u_bounds")
+            self._u_lo, self._u_hi = as_box(u_bounds, n_u, "u_bounds")
         self._rate = check_rate(rate_limit, n_u)
         self.y_bounds = check_y_bounds(y_bounds)
         self._preview = None if preview is None else check_preview(preview)

@@ -59,6 +59,7 @@ from pwaopt.identification.assignment import (
     one_solution_fit,
 )
 from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.solvers.plugins import nlp_solver, qp_solver
 
 __all__ = ["MAX_BINARIES", "mip"]
 
@@ -212,13 +213,13 @@ def mip(
             opts: dict[str, Any] = {"discrete": discrete, "error_on_fail": False}
             if solver == "highs":
                 opts["highs"] = {"output_flag": False}
-            S = ca.qpsol("mip", solver, prob, opts)
+            S = qp_solver("mip", solver, prob, opts)
         else:
             opts = {
                 "discrete": discrete, "error_on_fail": False, "print_time": False,
                 "bonmin": {"print_level": 0, "sb": "yes", "bb_log_level": 0, "nlp_log_level": 0},
             }
-            S = ca.nlpsol("mip", solver, prob, opts)
+            S = nlp_solver("mip", solver, prob, opts)
         with _quiet_stdout():
             sol = S(**bounds)
     except RuntimeError as exc:

@@ -33,6 +33,7 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_real
 from pwaopt.exceptions import DataError
+from pwaopt.solvers.plugins import nlp_solver
 
 __all__ = [
     "StableParameters",
@@ -196,8 +197,8 @@ def stable_weighted_lstsq(
     q = ca.MX.sym("q", d)
     theta = ca.vertcat(ar_from_reflection(q[:na], margin), q[na:])
     res = ca.mtimes(ca.DM(A), theta) - ca.DM(b)
-    solver = ca.nlpsol("stable_lstsq", "ipopt", {"x": q, "f": ca.sumsqr(res)},
-                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 200})
+    solver = nlp_solver("stable_lstsq", "ipopt", {"x": q, "f": ca.sumsqr(res)},
+                        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 200})
     lbx = np.full(d, -np.inf)
     ubx = np.full(d, np.inf)
     lbx[:na], ubx[:na] = -1.0, 1.0

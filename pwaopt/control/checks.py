@@ -1,0 +1,128 @@
+"""Checks shared by the controllers: a fitted PWARX model (:func:`check_model`) and an input box (:func:`as_box`).
+
+Used by :class:`~pwaopt.control.OneStepAhead`, :class:`~pwaopt.control.PredictiveControl`,
+the shooting NLPs and :mod:`pwaopt.analysis`, so that every controller reads a model
+and its bounds the same way.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pwaopt._validation import check_int
+from pwaopt.exceptions import DataError, NotFittedError
+
+__all__ = ["as_box", "check_model"]
+
+
+def check_model(model: Any) -> tuple[np.ndarray, Any, int, int, str, int]:
+    """Read ``(theta, classifier, na, nb, regressor, n_u)`` from a fitted PWARX model, checked.
+
+    The controllers of chapter 4 use the affine submodels ``theta_`` of (4.1),
+    the classifier ``sigma = h(x)`` of (4.2) and the regressor layout.
+
+    Parameters
+    ----------
+    model : pwaopt.PWARX
+        A fitted model (``theta_``, ``classifier_``, ``na``, ``nb``, ``regressor``,
+        optionally ``n_u_``).
+
+    Returns
+    -------
+    theta : ndarray of shape (n_models, d)
+    classifier : pwaopt.classifiers.Classifier
+    na, nb : int
+    regressor : {"standard", "modified"}
+    n_u : int
+
+    Raises
+    ------
+    TypeError
+        If ``model`` or its classifier is not of the expected kind.
+    NotFittedError
+        If the model is not fitted.
+    DataError
+        If ``theta_`` holds NaN or infinite values.
+    ValueError
+        If the orders, the regressor or the classifier's shape do not agree, or
+        the model has no ``u(t)`` term (``nb < 1``: it cannot be controlled).
+    """
+    needed = ("na", "nb", "regressor")
+    if not all(hasattr(model, k) for k in needed) or isinstance(model, (np.ndarray, dict)):
+        raise TypeError(
+            "model must be a fitted pwaopt.PWARX (with na, nb, regressor, theta_, classifier_), "
+            f"got {type(model).__name__}"
+        )
+    try:
+        theta = model.theta_
+        classifier = model.classifier_
+    except AttributeError:
+        raise NotFittedError(
+            f"this {type(model).__name__} is not fitted yet: call fit (or PWARX.from_parts) first"
+        ) from None
+    na = check_int(model.na, "model.na", minimum=0)
+    nb = check_int(model.nb, "model.nb", minimum=0)
+    regressor = str(model.regressor)
+    if regressor not in ("standard", "modified"):
+        raise ValueError(f"model.regressor must be 'standard' or 'modified', got {regressor!r}")
+    theta = np.atleast_2d(np.asarray(theta, dtype=float))
+    if not np.all(np.isfinite(theta)):
+        raise DataError("model.theta_ holds NaN or infinite values")
+    if nb < 1:
+        raise ValueError(f"the model has no u(t) term (nb={nb}): it cannot be controlled")
+    n_u = getattr(model, "n_u_", None)
+    if n_u is None:
+        n_u, rem = divmod(theta.shape[1] - 1 - na, nb)
+        if rem or n_u < 1:
+            raise ValueError(f"cannot infer the number of inputs from theta_ of shape {theta.shape}")
+    n_u = check_int(n_u, "model.n_u_", minimum=1)
+    if not hasattr(classifier, "scores") or not hasattr(classifier, "n_classes_"):
+        raise TypeError(
+            "model.classifier_ must be a fitted pwaopt.classifiers classifier, "
+            f"got {type(classifier).__name__}"
+        )
+    n_feat = na + (nb if regressor == "standard" else nb - 1) * n_u
+    if int(classifier.n_features_in_) != n_feat:
+        raise ValueError(
+            f"model.classifier_ takes {classifier.n_features_in_} features, but a {regressor!r} "
+            f"regressor with na={na}, nb={nb}, n_u={n_u} has {n_feat}"
+        )
+    if int(classifier.n_classes_) != theta.shape[0]:
+        raise ValueError(
+            f"model.classifier_ has {classifier.n_classes_} modes but theta_ has {theta.shape[0]} rows"
+        )
+    return theta, classifier, na, nb, regressor, n_u
+
+
+def as_box(value: Any, n_u: int, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``, each of shape (n_u,), from a pair of scalars or arrays (input bounds, search ranges).
+
+    Parameters
+    ----------
+    value : (lower, upper)
+        Bounds, broadcast to ``n_u`` entries; infinite entries are allowed.
+    n_u : int
+        Number of inputs.
+    name : str
+        Argument name for the error messages.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a pair, or a lower bound exceeds its upper bound.
+    DataError
+        If a bound is NaN.
+    """
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (lower, upper), got {value!r}") from None
+    lo = np.broadcast_to(np.asarray(lo, dtype=float), (n_u,)).copy()
+    hi = np.broadcast_to(np.asarray(hi, dtype=float), (n_u,)).copy()
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+        raise DataError(f"{name} holds NaN")
+    if np.any(lo > hi):
+        raise ValueError(f"{name}: lower must be <= upper, got {lo} and {hi}")
+    return lo, hi
