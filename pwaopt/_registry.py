@@ -37,11 +37,12 @@ class Registry(Generic[T]):
             If ``name`` is not a non-empty string.
         ValueError
             If another object is registered under ``name`` already (the same
-            object again is accepted, so that reloading a module is harmless).
+            object again, or an equal one, is accepted and kept, so that
+            reloading a module is harmless).
         """
         if not isinstance(name, str) or not name:
             raise TypeError(f"a {self.what} needs a non-empty name, got {name!r}")
-        if self._items.get(name, item) is not item:
+        if name in self._items and not (self._items[name] is item or self._items[name] == item):
             raise ValueError(f"a {self.what} is registered as {name!r} already")
         self._items[name] = item
         return item
@@ -49,6 +50,10 @@ class Registry(Generic[T]):
     def decorator(self, name: str) -> Callable[[T], T]:
         """``@registry.decorator(name)``: register the decorated object under ``name``."""
         return lambda item: self.add(name, item)
+
+    def remove(self, name: str) -> None:
+        """Forget ``name`` (a no-op when it is not registered): for tests and plug-ins that register temporarily."""
+        self._items.pop(name, None)
 
     def get(self, name: str) -> T:
         """The object registered under ``name``.

@@ -9,6 +9,7 @@ import pytest
 
 from pwaopt import progress
 from pwaopt.studies import _framework as fw
+from pwaopt.studies import _parallel
 from pwaopt.studies.table_2_1 import _single_start
 
 CASES = [(seed, 0.0) for seed in range(4)]
@@ -61,7 +62,7 @@ def test_failing_study_is_recorded_not_raised(tmp_path):
     try:
         docs = fw.run_studies(["zz-broken"], tmp_path, quick=True)
     finally:
-        fw._REGISTRY.pop("zz-broken", None)
+        fw._REGISTRY.remove("zz-broken")
     assert docs[0]["error"] == "ValueError: no data for this study" and docs[0]["table"] == []
     assert "failed" in (tmp_path / "zz-broken.md").read_text()
 
@@ -85,7 +86,7 @@ def test_dask_backend_gives_the_same_results(sequential, tmp_path):
         assert _tables([one]) == _tables(docs1[:1])
     finally:
         fw.close_dask()
-    assert not fw._DASK_CLIENTS
+    assert not _parallel._DASK_CLIENTS
 
 
 def test_dask_missing_scheduler_is_an_oserror():
