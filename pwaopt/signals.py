@@ -25,11 +25,16 @@ function                     use in the thesis                  equation
 :func:`reference_4_29`       arm tracking reference 2           (4.29)
 :func:`square_wave`          switched-system reference          section 5.5.1
 ===========================  =================================  ================
+
+:func:`parse_reference` turns a text specification (an equation number of
+the table above, ``square:AMP:PERIOD``, ``sine:AMP:PERIOD``, ``const:VALUE``
+or ``FILE.csv:COLUMN``) into a reference, as ``pwaopt control --reference`` does.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -37,11 +42,13 @@ import numpy as np
 from pwaopt._validation import check_int, check_real
 
 __all__ = [
+    "NAMED_REFERENCES",
     "input_3_23",
     "input_3_26",
     "motor_chirp",
     "motor_sine_stairs",
     "motor_stairs",
+    "parse_reference",
     "reference_3_49",
     "reference_3_51",
     "reference_4_15",
@@ -49,6 +56,7 @@ __all__ = [
     "reference_4_27",
     "reference_4_28",
     "reference_4_29",
+    "reference_file",
     "square_wave",
     "uniform",
 ]
@@ -269,3 +277,97 @@ def square_wave(
     low = check_real(low, "low")
     high = check_real(high, "high")
     return np.where((t % period) < period // 2, high, low).astype(float)
+
+
+_NAMED = {
+    "3.49": reference_3_49,
+    "3.51": reference_3_51,
+    "4.15": reference_4_15,
+    "4.21": reference_4_21,
+    "4.27": reference_4_27,
+    "4.28": reference_4_28,
+    "4.29": reference_4_29,
+}
+#: Equation numbers of the thesis references :func:`parse_reference` accepts by name.
+NAMED_REFERENCES = tuple(_NAMED)
+
+
+def reference_file(spec: str) -> Path | None:
+    """The CSV file a ``FILE.csv:COLUMN`` reference specification reads, else None.
+
+    Parameters
+    ----------
+    spec : str
+        A specification of :func:`parse_reference`.
+    """
+    kind = spec.strip().partition(":")[0]
+    return Path(kind) if kind.lower().endswith(".csv") else None
+
+
+def parse_reference(spec: str, steps: int) -> np.ndarray:
+    """The reference (desired output) described by the text ``spec``.
+
+    Parameters
+    ----------
+    spec : str
+        One of
+
+        * an equation number of :data:`NAMED_REFERENCES`, e.g. ``"4.21"``:
+          the thesis's reference (``reference_4_21(steps)``, ...);
+        * ``"square:AMP:PERIOD"``: :func:`square_wave` with levels +-AMP and
+          an integer PERIOD >= 2 (``AMP`` for the first half of each period);
+        * ``"sine:AMP:PERIOD"``: ``AMP sin(2 pi t / PERIOD)``, PERIOD >= 2;
+        * ``"const:VALUE"``: VALUE at every sample;
+        * ``"FILE.csv:COLUMN"``: a column of a CSV file with a header row
+          (:func:`pwaopt.io.read_csv`); its length, not ``steps``, sets the
+          reference's length.
+
+        Numbers are parsed strictly, as data cells are
+        (:func:`pwaopt.io.parse_number`).
+    steps : int
+        Length of a generated reference, at least 2.
+
+    Returns
+    -------
+    ndarray of shape (steps,), or (n_rows,) for a CSV column
+
+    Raises
+    ------
+    ValueError
+        On an unknown or malformed ``spec``, or ``steps`` below 2
+        (a :class:`~pwaopt.exceptions.DataError` for a bad CSV file).
+    TypeError
+        If ``steps`` is not an integer.
+    FileNotFoundError
+        If the CSV file of ``FILE.csv:COLUMN`` does not exist.
+    """
+    from pwaopt.exceptions import DataError
+    from pwaopt.io import parse_number, read_csv
+
+    steps = check_int(steps, "steps", minimum=2)
+    spec = spec.strip()
+    if spec in _NAMED:
+        return _NAMED[spec](steps)
+    kind, _, rest = spec.partition(":")
+    if kind.lower().endswith(".csv"):
+        if not rest:
+            raise ValueError(f"reference {spec!r}: give the column as FILE.csv:COLUMN")
+        return read_csv(kind, min_rows=2).column(rest)
+    parts = rest.split(":") if rest else []
+    try:
+        nums = [parse_number(p, f"reference {spec!r}") for p in parts]
+    except DataError:
+        nums = None
+    if kind in ("square", "sine") and nums is not None and len(nums) == 2 and nums[1] >= 2:
+        amp, period = nums
+        if kind == "square":
+            if period != int(period):
+                raise ValueError(f"reference {spec!r}: the square wave's PERIOD must be an integer")
+            return square_wave(steps, period=int(period), low=-amp, high=amp)
+        return amp * np.sin(2 * np.pi * np.arange(steps) / period)
+    if kind == "const" and nums is not None and len(nums) == 1:
+        return np.full(steps, nums[0])
+    raise ValueError(
+        f"unknown reference {spec!r}: use one of {', '.join(NAMED_REFERENCES)}, square:AMP:PERIOD, "
+        "sine:AMP:PERIOD, const:VALUE or FILE.csv:COLUMN"
+    )

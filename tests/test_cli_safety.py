@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 
 import pwaopt as po
-from pwaopt import cli
 from pwaopt.cli import main
+from pwaopt.cli.console import busy
 from pwaopt.pwarx import PWARX
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -496,7 +496,7 @@ def test_progress_only_on_a_terminal(capsys, d, tmp_path):
     previous = progress._SWITCH
     progress.set_enabled(True)
     try:
-        with cli._busy("order selection: 4 candidates"):
+        with busy("order selection: 4 candidates"):
             pass
     finally:
         progress.set_enabled(previous)

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 import pwaopt as po
-from pwaopt.cli import main, parse_reference
+from pwaopt.cli import main
+from pwaopt.signals import parse_reference
 
 SUBCOMMANDS = ("demo", "identify", "simulate", "predict", "control", "transition", "study", "report")
 

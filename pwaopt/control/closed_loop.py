@@ -122,9 +122,36 @@ class ClosedLoopResult:
     def tracking_error_variance(self, start: int = 1) -> float:
         """Variance of the tracking error from sample ``start`` on (y[0] is not controlled).
 
-        This is the measure of Table 4.1.
+        This is the measure of Table 4.1.  NaN when the run diverged (``y``
+        holds NaN after ``diverged_at``), as for the other error measures.
         """
-        return float(np.var(self.error[start:]))
+        with np.errstate(over="ignore", invalid="ignore"):
+            return float(np.var(self.error[start:]))
+
+    def rms_error(self, start: int = 1) -> float:
+        """Root-mean-square tracking error from sample ``start`` on, ``sqrt(mean(e(t)^2))``."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return float(np.sqrt(np.mean(self.error[start:] ** 2)))
+
+    def max_abs_error(self, start: int = 1) -> float:
+        """Largest ``|reference(t) - y(t)|`` from sample ``start`` on."""
+        return float(np.max(np.abs(self.error[start:])))
+
+    @property
+    def n_steps_run(self) -> int:
+        """Steps the controller ran: ``T``, or ``diverged_at`` when the run stopped there."""
+        return int(self.reference.shape[0]) if self.diverged_at is None else int(self.diverged_at)
+
+    @property
+    def max_abs_input(self) -> float:
+        """Largest ``|u(t)|`` over the steps run (NaN when none ran)."""
+        ran = self.n_steps_run
+        return float(np.max(np.abs(self.u[:ran]))) if ran else float("nan")
+
+    @property
+    def n_mode_switches(self) -> int:
+        """Number of changes of the controller's mode between consecutive steps run."""
+        return int(np.count_nonzero(np.diff(self.mode[: self.n_steps_run])))
 
     @property
     def total_seconds(self) -> float:

@@ -8,10 +8,18 @@
   linearisation at the origin (section 5.6) and their simulation.
 
 * :mod:`~.identification`: the N^p-model identification set-up (section 5.5.2).
+* :mod:`~.file_format`: the JSON files of ``pwaopt transition`` (a switched
+  system in, its models out).
 
 Control with these models (section 5.5.1) is :mod:`pwaopt.control.transition_control`.
 """
 
+from pwaopt.transition.file_format import (
+    SwitchedSystem,
+    read_switched_system,
+    read_transition_models,
+    write_transition_models,
+)
 from pwaopt.transition.identification import NpModelMatch, NpModelSetup, np_model_setup
 from pwaopt.transition.linear import (
     DEFAULT_TOL,
@@ -34,15 +42,19 @@ __all__ = [
     "NonlinearTransitionModel",
     "NpModelMatch",
     "NpModelSetup",
+    "SwitchedSystem",
     "TransitionModel",
     "linearize_switched",
     "local_transition_models",
     "nonlinear_transition_models",
     "np_model_setup",
     "observability_matrix",
+    "read_switched_system",
+    "read_transition_models",
     "simulate_switched",
     "simulate_switched_nonlinear",
     "symbolic_observable_canonical",
     "transition_models",
     "verify_transition_models",
+    "write_transition_models",
 ]
