@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from pwaopt._validation import check_limits
+from pwaopt._validation import check_limits, check_real
 from pwaopt.exceptions import DataError, NotFittedError
 from pwaopt.pwarx.kernels import (
     check_free_run,
@@ -41,7 +41,12 @@ from pwaopt.pwarx.model_file import model_to_dict, read_model, write_json
 if TYPE_CHECKING:
     from typing_extensions import Self
 
-__all__ = ["PWARXModelBase"]
+__all__ = ["PWARXModelBase", "check_divergence_bound"]
+
+
+def check_divergence_bound(value: Any) -> float | None:
+    """A model's ``divergence_bound_``: ``None`` (unknown) or a positive float, else a TypeError/ValueError."""
+    return None if value is None else check_real(value, "divergence_bound", minimum=0.0, strict=True)
 
 
 class PWARXModelBase:

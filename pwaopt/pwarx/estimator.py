@@ -52,14 +52,13 @@ from pwaopt._validation import (
     as_array,
     as_generator,
     as_signal,
-    check_real,
     check_samples_per_model,
     divergence_bound,
 )
 from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import DataError
 from pwaopt.identification import Method, as_method
-from pwaopt.pwarx.base import PWARXModelBase
+from pwaopt.pwarx.base import PWARXModelBase, check_divergence_bound
 from pwaopt.pwarx.joint import JointResult, joint_identify
 from pwaopt.pwarx.kernels import (
     SCORE_KINDS,
@@ -385,10 +384,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         model.fit_ = None
         model.labels_ = None
         model.joint_ = None
-        model.divergence_bound_ = (
-            None if divergence_bound is None
-            else check_real(divergence_bound, "divergence_bound", minimum=0.0, strict=True)
-        )
+        model.divergence_bound_ = check_divergence_bound(divergence_bound)
         model.n_u_ = layout.n_u
         model.n_iter_ = 0
         return model

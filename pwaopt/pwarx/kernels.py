@@ -74,7 +74,7 @@ def affine_classifier(W: Any, b: Any, n_models: int, n_features: int) -> Classif
 
 
 def partition_from_parts(classifier: Any, n_models: int, layout: RegressorLayout) -> Classifier:
-    """The fitted classifier of ``PWARX.from_parts``: a Classifier, affine scores ``(W, b)``, or None (N = 1)."""
+    """The fitted classifier of ``PWARX.from_parts`` and ``SmoothPWARX``: a Classifier, affine scores ``(W, b)``, or None (N = 1)."""
     if classifier is None:
         if n_models != 1:
             raise TypeError("classifier may be None only for a single model (N = 1)")
@@ -85,7 +85,7 @@ def partition_from_parts(classifier: Any, n_models: int, layout: RegressorLayout
         clf = affine_classifier(classifier[0], classifier[1], n_models, layout.n_classifier)
     elif isinstance(classifier, Classifier):
         if not hasattr(classifier, "score_weights_"):
-            raise NotFittedError("from_parts needs a fitted classifier")
+            raise NotFittedError("the model needs a fitted classifier: fit it first (or pass (W, b) scores)")
         clf = classifier
     else:
         raise TypeError(

@@ -51,11 +51,16 @@ from pwaopt import classifiers as _classifiers
 from pwaopt._validation import as_array, as_signal, check_limits, check_real
 from pwaopt.classifiers.base import EMPTY_SCORE, Classifier
 from pwaopt.classifiers.mlp import _act_casadi
-from pwaopt.exceptions import DataError, NotFittedError
+from pwaopt.exceptions import DataError
 from pwaopt.identification import Method
-from pwaopt.pwarx.base import PWARXModelBase
+from pwaopt.pwarx.base import PWARXModelBase, check_divergence_bound
 from pwaopt.pwarx.estimator import PWARX
-from pwaopt.pwarx.kernels import check_free_run, check_theta, saturate
+from pwaopt.pwarx.kernels import (
+    check_free_run,
+    check_theta,
+    partition_from_parts,
+    saturate,
+)
 from pwaopt.pwarx.layout import regressor_layout
 from pwaopt.pwarx.model_file import (
     SMOOTH_FILE_FORMAT,
@@ -176,19 +181,6 @@ def _classifier_with(clf: Classifier, values: list[np.ndarray]) -> Classifier:
     return _classifiers.from_dict(d)
 
 
-def _check_classifier(clf: Any, n_models: int, n_features: int) -> Classifier:
-    if not isinstance(clf, Classifier):
-        raise TypeError(f"classifier must be a fitted pwaopt Classifier, got {type(clf).__name__}")
-    if not hasattr(clf, "score_weights_"):
-        raise NotFittedError("SmoothPWARX needs a fitted classifier")
-    if clf.n_classes_ != n_models or clf.n_features_in_ != n_features:
-        raise DataError(
-            f"the classifier must have {n_models} classes and {n_features} input features, "
-            f"got {clf.n_classes_} and {clf.n_features_in_}"
-        )
-    return clf
-
-
 # --------------------------------------------------------------------- the model
 @model_class(SMOOTH_FILE_FORMAT)
 class SmoothPWARX(PWARXModelBase):
@@ -252,7 +244,9 @@ class SmoothPWARX(PWARXModelBase):
         layout = regressor_layout(na, nb, n_u, regressor)
         th = check_theta(theta, layout)
         self.temperature = check_real(temperature, "temperature", minimum=0.0, strict=True)
-        self.classifier_ = _check_classifier(classifier, th.shape[0], layout.n_classifier)
+        if not isinstance(classifier, Classifier):
+            raise TypeError(f"classifier must be a fitted pwaopt Classifier, got {type(classifier).__name__}")
+        self.classifier_ = partition_from_parts(classifier, th.shape[0], layout)
         self.theta_ = th
         self.n_models = int(th.shape[0])
         self.na = layout.na
@@ -263,10 +257,7 @@ class SmoothPWARX(PWARXModelBase):
         self.random_state = json_seed(random_state)  # only an int seed has a JSON form
         limits = check_limits(output_limits, "output_limits")
         self.output_limits = None if output_limits is None else limits
-        self.divergence_bound_ = (
-            None if divergence_bound is None
-            else check_real(divergence_bound, "divergence_bound", minimum=0.0, strict=True)
-        )
+        self.divergence_bound_ = check_divergence_bound(divergence_bound)
 
     def __repr__(self) -> str:
         return (
