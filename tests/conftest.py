@@ -19,23 +19,20 @@ import pytest
 from hypothesis import settings
 from scipy.optimize import linear_sum_assignment
 
+import pwaopt.models as models
+
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
-# system (2.54): rows [a_m1, a_m2, b_m1, b_m2] of y(t+1) = a1 y(t) + a2 y(t-1) + b1 u(t) + b2 u(t-1)
-_THETA_254 = np.array(
-    [
-        [-0.5, -0.9, 0.8, 0.3],
-        [-0.7, -0.3, 0.2, 0.4],
-        [-0.3, -0.2, 0.6, 0.2],
-        [-0.6, -0.8, 0.2, 0.1],
-    ]
-)
+_PLANT_254 = models.get("switched-linear")
+# rows [a_m1, a_m2, b_m1, b_m2] of y(t+1) = a1 y(t) + a2 y(t-1) + b1 u(t) + b2 u(t-1)
+_THETA_254 = _PLANT_254.true_theta
 
 
 def _simulate_254(T: int = 100, noise: float = 0.0, seed: int = 0):
-    """Data of (2.54): u ~ U[0, 10], equiprobable random modes, zero initial conditions.
+    """Data of (2.54) from the plant catalogue's ``switched-linear``: u ~ U[0, 10], equiprobable random modes,
+    zero initial conditions.
 
     ``noise`` is the standard deviation of white noise added to the measured
     outputs y(1..T) (which then also enter the regressors).
@@ -44,12 +41,8 @@ def _simulate_254(T: int = 100, noise: float = 0.0, seed: int = 0):
     rng = np.random.default_rng(seed)
     u = rng.uniform(0.0, 10.0, T)
     modes = rng.integers(0, 4, T)
-    y = np.zeros(T + 1)  # y[t] = y(t), y(0) = 0, y(-1) = u(-1) = 0
-    for t in range(T):
-        y_prev = y[t - 1] if t >= 1 else 0.0
-        u_prev = u[t - 1] if t >= 1 else 0.0
-        y[t + 1] = _THETA_254[modes[t]] @ np.array([y[t], y_prev, u[t], u_prev])
-    ym = y.copy()
+    # y(0..T): mode sigma(t) and u(t) make y(t+1); the last input and mode act after the record
+    ym = np.asarray(_PLANT_254.simulate(np.r_[u, 0.0], modes=np.r_[modes, 0]), dtype=float)
     ym[1:] += noise * rng.standard_normal(T)
     Phi = np.column_stack([ym[:-1], np.r_[0.0, ym[:-2]], u, np.r_[0.0, u[:-1]]])
     return Phi, ym[1:], modes
