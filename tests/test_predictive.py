@@ -204,7 +204,7 @@ def test_infeasible_output_bounds_fall_back(model, solver):
     assert np.all(np.isfinite(info.plan_u)) and np.isfinite(info.cost)
 
 
-@pytest.mark.parametrize("solver", ["enumerate", "milp"])
+@pytest.mark.parametrize("solver", ["enumerate", "milp", "miqp"])
 def test_time_out_is_flagged(model, solver):
     ctrl = PredictiveControl(model, horizon=6, solver=solver, u_bounds=UB, rate_limit=DU, time_limit=1e-7,
                              fallback="hold")
