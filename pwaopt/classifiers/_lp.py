@@ -49,8 +49,8 @@ __all__ = [
 INTERIOR_TOL: float = 1e-7
 
 
-def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, **eq: Any) -> Any:
-    return linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs", **eq)
+def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, presolve: bool = True, **eq: Any) -> Any:
+    return linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs", options={"presolve": presolve}, **eq)
 
 
 def _checked(res: Any, what: str) -> np.ndarray:
@@ -60,7 +60,7 @@ def _checked(res: Any, what: str) -> np.ndarray:
 
 
 def _rlp_dual(
-    G: sp.csr_matrix, B: sp.csr_matrix, cost: np.ndarray, alpha: float, what: str
+    G: Any, B: Any, cost: np.ndarray, alpha: float, what: str
 ) -> tuple[np.ndarray, np.ndarray]:
     """Solve a robust LP through its dual; return the primal ``(w, b)``.
 
@@ -73,15 +73,20 @@ def _rlp_dual(
     has one variable per margin constraint but only ``2 dim(w) + dim(b)``
     rows, and dual simplex solves it an order of magnitude faster than the
     primal when many samples violate their margins (measured: 0.7 s against
-    10 s for 4000 samples, 8 classes, d = 4, 10 % wrong labels).  The primal
+    10 s for 4000 samples, 8 classes, d = 4, 10 % wrong labels).  ``G`` and
+    ``B`` are sparse (the multicategory LP) or dense (the two-set LP, a few
+    dense rows: solved without presolve, which on those only costs time,
+    measured 15-19 ms against 30-37 ms per LP of 1000 samples, d = 2, with
+    the same solution).  The primal
     solution is read from the constraint marginals (HiGHS returns an optimal
     primal-dual pair): ``w = mu_lower - mu_upper``, ``b = -nu``.
     """
     n_w = G.shape[0]
-    A_ub = sp.vstack([G, -G], format="csr")
+    dense = isinstance(G, np.ndarray)
+    A_ub = np.vstack([G, -G]) if dense else sp.vstack([G, -G], format="csr")
     b_ub = np.full(2 * n_w, float(alpha))
     bounds = np.column_stack([np.zeros(cost.shape[0]), cost])
-    res = _solve(-np.ones(cost.shape[0]), A_ub, b_ub, bounds, A_eq=B, b_eq=np.zeros(B.shape[0]))
+    res = _solve(-np.ones(cost.shape[0]), A_ub, b_ub, bounds, presolve=not dense, A_eq=B, b_eq=np.zeros(B.shape[0]))
     _checked(res, what)
     mu = np.asarray(res.ineqlin.marginals, dtype=np.float64)
     w = mu[n_w:] - mu[:n_w]
@@ -185,8 +190,8 @@ def binary_rlp(
     SolverError
         If HiGHS does not report an optimal solution.
     """
-    G = sp.csr_matrix((sign[:, None] * Z).T)
-    B = sp.csr_matrix(sign.astype(np.float64)[None, :])
+    G = np.ascontiguousarray((sign[:, None] * Z).T)
+    B = sign.astype(np.float64)[None, :]
     a, beta = _rlp_dual(G, B, cost, alpha, "pairwise RLP")
     return a, float(beta[0])
 

@@ -2,8 +2,8 @@
 
 :class:`PieceFitter` holds the convex pieces of every mode, fits one robust LP
 hyperplane per pair of pieces of different modes (:func:`~._lp.binary_rlp`),
-assigns points by the decision DAG, and splits pieces by weighted 2-means;
-:func:`dag_leaves` enumerates the non-empty cells of the DAG by HiGHS
+assigns points by the decision DAG (:func:`dag_assign`), and splits pieces by
+weighted 2-means; :func:`dag_leaves` enumerates the non-empty cells of the DAG by HiGHS
 feasibility LPs and :func:`irredundant` removes their redundant rows.  The
 scheme is described in :mod:`pwaopt.classifiers.polyhedral`.
 """
@@ -23,7 +23,7 @@ from pwaopt.classifiers._lp import (
     sample_costs,
 )
 
-__all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_leaves", "irredundant", "piece_pairs", "weighted_kmeans"]
+__all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_assign", "dag_leaves", "irredundant", "piece_pairs", "weighted_kmeans"]
 
 #: Normals shorter than this (relative) count as zero: the LP put every sample
 #: on one side, and the pair's "hyperplane" is the constant sign of its offset.
@@ -38,6 +38,46 @@ def cmin(terms: list[Any]) -> Any:
 
 def cmax(terms: list[Any]) -> Any:
     return terms[0] if len(terms) == 1 else ca.mmax(ca.vertcat(*terms))
+
+
+def dag_assign(modes: np.ndarray, normals: np.ndarray, offsets: np.ndarray, Z: np.ndarray) -> np.ndarray:
+    """Piece (index into ``modes``) that the decision DAG gives every row of ``Z``.
+
+    The DAG of :mod:`pwaopt.classifiers.polyhedral` over the pieces sorted by
+    mode: the remaining pieces are a run ``[lo, hi]``; while ``modes[lo] !=
+    modes[hi]``, ``lo`` wins (``hi`` is dropped) where ``h_{lo,hi}(z) >= 0``,
+    else ``lo`` is dropped.  Vectorised over the rows, at most ``P - 1`` steps;
+    no LP, so it is what ``predict`` uses (the leaves of :func:`dag_leaves`
+    are the cells of these paths, needed only for scores and regions).
+
+    Parameters
+    ----------
+    modes : ndarray of int, shape (P,)
+        Mode of each piece, non-decreasing.
+    normals, offsets : ndarrays of shape (n_pairs, d) and (n_pairs,)
+        Hyperplanes ``h_pq(z) = normals[k] @ z + offsets[k]`` of the pairs
+        :func:`piece_pairs` ``(modes)``, in that order.
+    Z : ndarray of shape (n, d)
+        Standardised points.
+    """
+    P, n = modes.size, Z.shape[0]
+    lo = np.zeros(n, dtype=np.int64)
+    if P < 2:
+        return lo
+    pairs = piece_pairs(modes)
+    index = np.full((P, P), -1, dtype=np.int64)
+    index[pairs[:, 0], pairs[:, 1]] = np.arange(pairs.shape[0])
+    Hall = Z @ normals.T + offsets
+    hi = np.full(n, P - 1, dtype=np.int64)
+    rows = np.arange(n)
+    for _ in range(P - 1):
+        active = modes[lo] != modes[hi]
+        if not np.any(active):
+            break
+        a_wins = Hall[rows, np.maximum(index[lo, hi], 0)] >= 0
+        hi = np.where(active & a_wins, hi - 1, hi)
+        lo = np.where(active & ~a_wins, lo + 1, lo)
+    return lo
 
 
 def dag_leaves(
@@ -211,28 +251,8 @@ class PieceFitter:
     def assign(self) -> np.ndarray:
         """Piece that the decision DAG over the alive pieces gives every sample."""
         order = sorted(self.alive, key=lambda p: (self.mode[p], p))
-        modes = np.array([self.mode[p] for p in order])
-        P, n = len(order), self.Z.shape[0]
-        # Hm[:, a, b] = h_{order[a], order[b]}(z) for pieces of different modes
-        Hm = np.zeros((n, P, P))
-        for a in range(P):
-            for b in range(a + 1, P):
-                if modes[a] != modes[b]:
-                    p, q = order[a], order[b]
-                    nrm, o = self._pair(min(p, q), max(p, q))
-                    h = self.Z @ nrm + o
-                    Hm[:, a, b] = h if p < q else -h
-        lo = np.zeros(n, dtype=np.int64)
-        hi = np.full(n, P - 1)
-        rows = np.arange(n)
-        for _ in range(P - 1):
-            active = modes[lo] != modes[hi]
-            if not np.any(active):
-                break
-            a_wins = Hm[rows, lo, hi] >= 0
-            hi = np.where(active & a_wins, hi - 1, hi)
-            lo = np.where(active & ~a_wins, lo + 1, lo)
-        return np.asarray(order, dtype=np.int64)[lo]
+        modes, normals, offsets = self.export()
+        return np.asarray(order, dtype=np.int64)[dag_assign(modes, normals, offsets, self.Z)]
 
     def error(self) -> float:
         """Weighted training error of the decision DAG."""

@@ -91,7 +91,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.classifiers._decode import decode_array
 from pwaopt.classifiers._inputs import sklearn_seed
 from pwaopt.classifiers._lp import (
@@ -100,10 +100,10 @@ from pwaopt.classifiers._lp import (
     multicategory_rlp,
     sample_costs,
 )
-from pwaopt.classifiers._pieces import PieceFitter, cmax, cmin, dag_leaves, piece_pairs
+from pwaopt.classifiers._pieces import PieceFitter, cmax, cmin, dag_assign, dag_leaves, piece_pairs
 from pwaopt.classifiers.base import Classifier
 from pwaopt.classifiers.linear import LinearClassifier
-from pwaopt.exceptions import ModelFileError
+from pwaopt.exceptions import DataError, ModelFileError
 
 __all__ = [
     "DEFAULT_ALPHA",
@@ -263,10 +263,12 @@ class PairwiseClassifier(Classifier):
     offsets_ : ndarray of shape (n_pairs,)
         Their offsets: ``h_pq(z) = normals_[k] @ z + offsets_[k]``.
     leaf_modes_ : ndarray of int, shape (n_leaves,)
-        Mode of each leaf (cell of the decision DAG).
+        Mode of each leaf (cell of the decision DAG); enumerated on first
+        use, not by :meth:`fit` (see ``_set_pieces``).
     leaf_conditions_ : list of ndarray of int, shape (m_l, 2)
         Rows ``(k, s)`` of each leaf: the cell is ``s * h_pairs_[k](z) >= 0``
-        for all its rows (redundant rows removed).
+        for all its rows (redundant rows removed); enumerated with
+        ``leaf_modes_``.
     See :class:`pwaopt.classifiers.base.Classifier` for the others;
     ``estimator_`` is None.
     """
@@ -336,7 +338,7 @@ class PairwiseClassifier(Classifier):
             fitter.fit_pairs()
 
         modes, normals, offsets = fitter.export()
-        self._set_pieces(present[modes], normals, offsets, *dag_leaves(modes, normals, offsets))
+        self._set_pieces(present[modes], normals, offsets)
         return None, np.eye(K), np.zeros(K)
 
     def _set_pieces(
@@ -344,16 +346,65 @@ class PairwiseClassifier(Classifier):
         piece_modes: np.ndarray,
         normals: np.ndarray,
         offsets: np.ndarray,
-        leaf_pieces: np.ndarray,
-        leaf_conditions: list[np.ndarray],
+        leaves: tuple[np.ndarray, list[np.ndarray]] | None = None,
     ) -> None:
-        """Store the pieces, hyperplanes and leaves (``leaf_pieces`` index ``piece_modes``)."""
+        """Store the pieces and hyperplanes, and the leaves ``(modes, conditions)`` if known.
+
+        Without ``leaves`` they are enumerated (:func:`dag_leaves`, one HiGHS
+        LP per candidate cell and per row) on first use of the scores, the
+        CasADi graph, :meth:`regions` or :meth:`to_dict`, never for
+        :meth:`predict`: a fit inside a refinement loop that only predicts
+        skips them (measured on nonlinear system 1, N = 8: 60 % of the
+        partition fits' time).
+        """
         self.piece_modes_ = np.asarray(piece_modes, dtype=np.int64)
         self.pairs_ = piece_pairs(self.piece_modes_)
         self.normals_ = normals
         self.offsets_ = offsets
-        self.leaf_modes_ = self.piece_modes_[leaf_pieces] if leaf_pieces.size else np.zeros(0, np.int64)
-        self.leaf_conditions_ = leaf_conditions
+        self._leaves = leaves
+
+    @property
+    def leaf_modes_(self) -> np.ndarray:
+        """Mode of each leaf (enumerated on first use)."""
+        return self._fitted_leaves()[0]
+
+    @property
+    def leaf_conditions_(self) -> list[np.ndarray]:
+        """Irredundant rows ``(pair index, sign)`` of each leaf (enumerated on first use)."""
+        return self._fitted_leaves()[1]
+
+    def _fitted_leaves(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        if getattr(self, "piece_modes_", None) is None:
+            raise AttributeError("leaves exist only on a fitted classifier")
+        if self._leaves is None:
+            ends, conds = dag_leaves(self.piece_modes_, self.normals_, self.offsets_)
+            modes = self.piece_modes_[ends] if ends.size else np.zeros(0, np.int64)
+            self._leaves = (modes, conds)
+        return self._leaves
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Mode of each regressor by the decision DAG (equal to the argmax of the scores).
+
+        The DAG walk of :func:`~pwaopt.classifiers._pieces.dag_assign` needs no
+        leaves and no LP; off the region boundaries (a set of measure zero)
+        it equals ``argmax(scores(X))``, the definition of the base class.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features_in_)
+
+        Returns
+        -------
+        ndarray of int64, shape (n_samples,)
+        """
+        self._check_fitted()
+        X = as_array(X, "X", ndim=2)
+        if X.shape[1] != self.n_features_in_:
+            raise DataError(f"X must have {self.n_features_in_} columns (n_features_in_), got shape {X.shape}")
+        if self.piece_modes_.size == 0:
+            return np.full(X.shape[0], int(self.present_classes_[0]), dtype=np.int64)
+        Z = (X - self.mean_) / self.scale_
+        return self.piece_modes_[dag_assign(self.piece_modes_, self.normals_, self.offsets_, Z)]
 
     def _split_auto(self, fitter: PieceFitter, K: int) -> None:
         """Greedy splits: each round tries a 2-means split of the ``_MAX_TRIALS`` pieces most
@@ -398,7 +449,7 @@ class PairwiseClassifier(Classifier):
 
     def _fit_constant(self, Z: np.ndarray) -> int:
         d = Z.shape[1]
-        self._set_pieces(np.zeros(0, np.int64), np.zeros((0, d)), np.zeros(0), np.zeros(0, np.int64), [])
+        self._set_pieces(np.zeros(0, np.int64), np.zeros((0, d)), np.zeros(0), (np.zeros(0, np.int64), []))
         return 0
 
     # --------------------------------------------------------------- features
@@ -495,12 +546,7 @@ class PairwiseClassifier(Classifier):
                 )
             leaf_modes.append(int(m))
             leaf_conds.append(cond.astype(np.int64))
-        self.piece_modes_ = modes
-        self.pairs_ = pairs
-        self.normals_ = normals
-        self.offsets_ = offsets
-        self.leaf_modes_ = np.asarray(leaf_modes, dtype=np.int64)
-        self.leaf_conditions_ = leaf_conds
+        self._set_pieces(modes, normals, offsets, (np.asarray(leaf_modes, dtype=np.int64), leaf_conds))
         return 0 if modes.size == 0 else int(present.size)
 
     # -------------------------------------------------------------- regions
