@@ -17,7 +17,6 @@ import pytest
 
 import pwaopt as po
 from pwaopt.cli import main
-from pwaopt.signals import parse_reference
 
 SUBCOMMANDS = ("demo", "identify", "simulate", "predict", "control", "transition", "study", "report")
 
@@ -153,23 +152,12 @@ def test_control_tracks_reference(capsys, session, tmp_path):
 
 
 def test_control_several_methods_and_csv_reference(capsys, session, tmp_path):
-    (tmp_path / "ref.csv").write_text("r\n" + "\n".join(str(v) for v in parse_reference("square:1:20", 40)) + "\n")
+    (tmp_path / "ref.csv").write_text("r\n" + "\n".join(str(v) for v in po.signals.square_wave(40, period=20)) + "\n")
     code, out, err = run(capsys, "control", session / "model.json", "--plant", "nl2", "--reference",
                          f"{tmp_path / 'ref.csv'}:r", "--method", "I,IV", "-o", tmp_path / "two.csv")
     assert code == 0, err
     assert "| I |" in out and "| IV (exact) |" in out
     assert {"y_I", "y_IV", "u_I", "u_IV"} <= set(read_rows(tmp_path / "two.csv")[0])
-
-
-def test_parse_reference():
-    np.testing.assert_allclose(parse_reference("4.21", 50), po.signals.reference_4_21(50))
-    sq = parse_reference("square:2:10", 20)
-    assert set(sq) == {-2.0, 2.0} and sq[0] == 2.0 and sq[5] == -2.0
-    np.testing.assert_allclose(parse_reference("sine:1:4", 4), [0, 1, 0, -1], atol=1e-12)
-    np.testing.assert_allclose(parse_reference("const:0.5", 3), 0.5)
-    for bad in ("4.99", "square:1", "square:a:b", "sine:1:1", "wave:1:2", "x.csv"):
-        with pytest.raises(ValueError):
-            parse_reference(bad, 10)
 
 
 def test_transition_numeric_matches_thesis(capsys, tmp_path):

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import pwaopt as po
 from pwaopt import classifiers
-from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.control import PID, OneStepAhead, tune_pid
+from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.exceptions import DataError, SolverError
-
 
 
 def make_model(theta, clf, na, nb, regressor):
@@ -157,3 +158,37 @@ def test_pid_bounds_and_tuning():
     assert var == pytest.approx(tuned.tuned_variance_, rel=1e-9)
     with pytest.raises(DataError):
         PID(0.1).step([np.nan], [], 1.0)
+
+
+# --------------------------------------------------------------------------- tracking measures
+def _result(y, u, mode, reference, diverged_at=None):
+    T = len(reference)
+    return ClosedLoopResult(np.asarray(y, float), np.asarray(u, float), np.asarray(mode), None, np.ones(T, bool),
+                            np.full(T, 1e-3), np.asarray(reference, float), diverged_at)
+
+
+def test_tracking_measures_by_hand():
+    res = _result(y=[5.0, 1.0, 0.0, 4.0], u=[1.0, -3.0, 2.0, 0.5], mode=[0, 0, 1, 1], reference=[0.0, 2.0, 2.0, 2.0])
+    e = np.array([1.0, 2.0, -2.0])  # reference - y from t = 1 (y(0) is not controlled)
+    assert res.tracking_error_variance() == pytest.approx(np.var(e))
+    assert res.rms_error() == pytest.approx(np.sqrt(np.mean(e**2)))
+    assert res.max_abs_error() == 2.0 and res.max_abs_error(start=0) == 5.0
+    assert res.rms_error(start=0) == pytest.approx(np.sqrt((25 + 1 + 4 + 4) / 4))
+    assert res.max_abs_input == 3.0 and res.n_mode_switches == 1 and res.n_steps_run == 4
+
+
+def test_tracking_measures_of_a_diverged_run_count_the_steps_run():
+    res = _result(y=[0.0, 1.0, 1e9, np.nan], u=[1.0, -2.0, np.nan, np.nan], mode=[0, 1, 0, -1],
+                  reference=[0.0, 0.0, 0.0, 0.0], diverged_at=2)
+    assert res.n_steps_run == 2 and res.max_abs_input == 2.0 and res.n_mode_switches == 1
+    assert np.isnan(res.rms_error()) and np.isnan(res.tracking_error_variance())
+    early = _result(y=[1e9, np.nan], u=[np.nan, np.nan], mode=[-1, -1], reference=[0.0, 0.0], diverged_at=0)
+    assert np.isnan(early.max_abs_input) and early.n_mode_switches == 0
+
+
+@given(st.lists(st.floats(-1e3, 1e3), min_size=2, max_size=40), st.floats(-10, 10))
+def test_rms_error_bounds_the_variance_and_the_max_bounds_the_rms(ys, r):
+    T = len(ys)
+    res = _result(y=ys, u=np.zeros(T), mode=np.zeros(T, int), reference=np.full(T, r))
+    assert res.tracking_error_variance() <= res.rms_error() ** 2 * (1 + 1e-9) + 1e-9
+    assert res.rms_error() <= res.max_abs_error() * (1 + 1e-9) + 1e-12

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from pwaopt import signals as sg
 
@@ -92,3 +94,56 @@ def test_signals_are_fresh_arrays():
     a[:] = 0
     assert np.any(sg.input_3_26(5) != 0)
     assert sg.reference_4_15(0).shape == (0,)
+
+
+# --------------------------------------------------------------------------- reference specifications
+@pytest.mark.parametrize("name", sg.NAMED_REFERENCES)
+def test_parse_reference_by_equation_number(name):
+    func = getattr(sg, "reference_" + name.replace(".", "_"))
+    if name == "3.49":  # random (its eps(t) is drawn unseeded): only the length is fixed
+        assert sg.parse_reference(name, 30).shape == (30,)
+    else:
+        np.testing.assert_allclose(sg.parse_reference(f" {name} ", 50), func(50))
+
+
+def test_parse_reference_generated_waves():
+    sq = sg.parse_reference("square:2:10", 20)
+    assert set(sq) == {-2.0, 2.0} and sq[0] == 2.0 and sq[5] == -2.0
+    np.testing.assert_array_equal(sq, sg.square_wave(20, period=10, low=-2.0, high=2.0))
+    np.testing.assert_allclose(sg.parse_reference("sine:1:4", 4), [0, 1, 0, -1], atol=1e-12)
+    np.testing.assert_allclose(sg.parse_reference("const:0.5", 3), 0.5)
+
+
+@pytest.mark.parametrize("bad", ["4.99", "square:1", "square:a:b", "sine:1:1", "wave:1:2", "x.csv",
+                                 "square:1:2.5", "const:nan", "const:1_000", "sine:0x10:4", ""])
+def test_parse_reference_refuses_malformed_specs(bad):
+    with pytest.raises(ValueError):
+        sg.parse_reference(bad, 10)
+
+
+def test_parse_reference_checks_steps():
+    with pytest.raises(ValueError, match="steps must be >= 2"):
+        sg.parse_reference("4.21", 1)
+    with pytest.raises(TypeError, match="steps must be an integer"):
+        sg.parse_reference("4.21", 2.5)
+
+
+def test_parse_reference_reads_a_csv_column(tmp_path):
+    path = tmp_path / "ref.csv"
+    path.write_text("t,r\n0,1.5\n1,-0.5\n2,2\n")
+    assert sg.reference_file(f"{path}:r") == path and sg.reference_file("4.21") is None
+    np.testing.assert_array_equal(sg.parse_reference(f"{path}:r", 99), [1.5, -0.5, 2.0])
+    with pytest.raises(ValueError, match="FILE.csv:COLUMN"):
+        sg.parse_reference(str(path), 10)
+    with pytest.raises(ValueError, match="nope"):
+        sg.parse_reference(f"{path}:nope", 10)
+    with pytest.raises(FileNotFoundError):
+        sg.parse_reference(f"{tmp_path / 'missing.csv'}:r", 10)
+
+
+@given(st.floats(0.01, 100), st.integers(2, 50), st.integers(2, 200))
+def test_parse_reference_sine_amplitude_and_period(amp, period, steps):
+    r = sg.parse_reference(f"sine:{amp!r}:{period}", steps)
+    assert r.shape == (steps,) and np.all(np.abs(r) <= amp * (1 + 1e-12))
+    if steps > period:
+        np.testing.assert_allclose(r[period:], r[:-period], atol=1e-9 * amp)
