@@ -118,7 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     ide = sub.add_parser(
         "identify", parents=[common], help="fit a PWARX model to input-output data in a CSV file",
         description="Identify a PWARX model in two steps (thesis chapter 3): the N local ARX models by "
-        "LGM/LHM, then a classifier of the regressor space.  Prints the one-step and free-run Fit (3.27) "
+        "LGM/LHM, then a classifier of the regressor space, by default followed by the joint refinement of "
+        "both (--refinement).  Prints the one-step and free-run Fit (3.27) "
         "and RMS error on the data (and on the validation record), saves the model as JSON and a figure.",
     )
     ide.add_argument("data", type=Path, metavar="DATA.csv", help="estimation data")
