@@ -43,6 +43,21 @@ submodel's autoregressive part Schur-stable with margin 0.02); chosen by the
 same 2-fold cross-validation, re-identified on the whole estimation record,
 validated once.  Every cross-validation free run is checked to be finite.
 
+Hard PWARX model (pwaopt 0.3, issue 12; rule written before its first
+run, after the 0.2 numbers below had been seen): candidates (na, nb, N,
+repartition) with na = nb in {2, 3}, N in {2, 3}, the partition fixed or
+re-fitted to the free run's best submodels after every round
+(``refine_hard(repartition=...)``), all with the 10 V limit (the issue's
+target is stated for those); each identified by the defaults and refined by
+:func:`pwaopt.pwarx.hard.refine_hard` with its early stopping on the last
+quarter of its own fitting record (``holdout=0.25``: it trains on the first
+three quarters, accepts no step that raises the free-run error on the last
+quarter, and stops at the first round without an acceptable step), reg,
+margin and rounds as in 0.2; chosen by the same 2-fold cross-validation
+(held-out parts outside the fitting record, so outside the early-stopping
+quarter too); re-identified on the whole estimation record (refine_hard then
+trains on 0..767 and early-stops on 768..1023) and validated once.
+
 Fresh check (issue 16, rule frozen before its first run): every chosen
 pipeline, with the settings the cross-validation chose (not chosen again),
 is identified on estimation samples 0..511 and scored by its free-run RMS on
@@ -69,6 +84,12 @@ validation record):
 * 887b209: reporting only (convergence column, inf for a failing candidate).
 * pwaopt 0.2: the hard-model search and the fresh check above added; the
   earlier protocol is unchanged.
+* pwaopt 0.3 (issue 12): the hard search changed as described above, after
+  its 0.2 numbers had been seen (chosen N=3, na=nb=2: validation 1.317 V from
+  the defaults, 1.156 V after refine_hard, which had no early stopping and
+  reached 0.244 V on the estimation record; fresh check 1.587 / 0.451 V);
+  the no-limit hard search dropped to keep the study's time (the
+  repartition candidates double it).  The smooth search is unchanged.
 """
 
 from __future__ import annotations
@@ -107,6 +128,8 @@ _FOLDS = ((0, 768, 768, 1024), (256, 1024, 0, 256))
 #: Hard PWARX search (pwaopt 0.2): stability margin of refine_hard, and its rounds (full, quick).
 _HARD_MARGIN = 0.02
 _HARD_ROUNDS = {False: 5, True: 1}
+#: Hard PWARX search (pwaopt 0.3): refine_hard early-stops on this last share of its fitting record.
+_HARD_HOLDOUT = 0.25
 #: Fresh check (issue 16): fit on estimation samples 0..511, score the free run on 512..767.
 _FRESH = (0, 512, 512, 768)
 #: Targets of issue 12 (validation RMS, V, models with the 10 V limit).
@@ -138,6 +161,7 @@ class _Candidate:
     n_models: int
     temperature: float
     limited: bool
+    repartition: bool = False
 
     @property
     def label(self) -> str:
@@ -213,12 +237,13 @@ def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[
 
 
 def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, rounds: int) -> tuple[PWARX, PWARX]:
-    """Hard PWARX by the defaults (pairwise + joint) and its refine_hard refinement on the same record."""
+    """Hard PWARX by the defaults (pairwise + joint) and its refine_hard refinement, early-stopped on the record's tail."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         start = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, random_state=seed,
                       output_limits=_limits(cand.limited)).fit(u, y)
-        res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=_HARD_MARGIN)
+        res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=_HARD_MARGIN, holdout=_HARD_HOLDOUT,
+                          repartition=cand.repartition)
     return start, res.model
 
 
@@ -278,8 +303,8 @@ def _candidates(quick: bool) -> list[_Candidate]:
 def _hard_candidates(quick: bool) -> list[_Candidate]:
     if quick:
         return [_Candidate(2, 2, 2, float("nan"), True)]
-    return [_Candidate(na, nb, N, float("nan"), limited) for limited in (True, False) for na, nb in _ORDERS
-            for N in _N_MODELS]
+    return [_Candidate(na, nb, N, float("nan"), True, part) for na, nb in _ORDERS for N in _N_MODELS
+            for part in (False, True)]
 
 
 @study("tanks", title="Cascaded Tanks benchmark: free-run validation RMS of ARX, PWARX, refined and hard PWARX")
@@ -353,6 +378,7 @@ def run(ctx: StudyContext) -> StudyResult:
         score = float(np.mean(r["hard"]))
         for what, vals in (("hard PWARX, defaults (pairwise + joint)", r["joint"]), ("hard PWARX, refine_hard", r["hard"])):
             sel_rows.append({"model": f"{what}, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+                             "repartition": "yes" if c.repartition else "no",
                              "CV RMS (V)": float(np.mean(vals)), "fold A (V)": vals[0], "fold B (V)": vals[1],
                              **({"seconds": r["seconds"]} if what.endswith("refine_hard") else {}),
                              **({"error": r["error"]} if r["error"] else {})})
@@ -368,7 +394,6 @@ def run(ctx: StudyContext) -> StudyResult:
 
     # ---- final models (chosen above), identified on the whole record, validated once
     rows: list[dict[str, Any]] = []
-    finals: list[tuple[str, Any]] = []
     for limited in (True, False):
         if limited not in best:
             continue
@@ -395,20 +420,21 @@ def run(ctx: StudyContext) -> StudyResult:
             f"estimation samples: {res.iterations} IPOPT iterations, {res.seconds:.1f} s, status {res.status}, "
             f"cost {res.initial_cost:.4g} -> {res.final_cost:.4g}, free-run RMS {res.initial_rmse:.4g} -> "
             f"{res.final_rmse:.4g} V.")
-        hard_score, hc = best_hard[limited]
-        start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
-        rows += [
-            {"model": f"hard PWARX, defaults (pairwise + joint), {label}", "na": hc.na, "nb": hc.nb,
-             "N": hc.n_models, "est RMS (V)": _rms_sim(start, uE, yE), "val RMS (V)": _rms_sim(start, uV, yV)},
-            {"model": f"hard PWARX, refine_hard, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
-             "est RMS (V)": _rms_sim(refined_hard, uE, yE), "val RMS (V)": _rms_sim(refined_hard, uV, yV)},
-        ]
-        notes.append(f"Chosen hard PWARX ({label}): N={hc.n_models}, na={hc.na}, nb={hc.nb} (CV RMS {hard_score:.4g} V); "
-                     f"validation RMS {rows[-2]['val RMS (V)']:.4g} V (defaults), {rows[-1]['val RMS (V)']:.4g} V "
-                     "(refine_hard).")
-        if limited:
+        if limited in best_hard:  # the hard search covers the models with the limit (module docstring)
+            hard_score, hc = best_hard[limited]
+            start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
+            rows += [
+                {"model": f"hard PWARX, defaults (pairwise + joint), {label}", "na": hc.na, "nb": hc.nb,
+                 "N": hc.n_models, "est RMS (V)": _rms_sim(start, uE, yE), "val RMS (V)": _rms_sim(start, uV, yV)},
+                {"model": f"hard PWARX, refine_hard, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
+                 "repartition": "yes" if hc.repartition else "no", "est RMS (V)": _rms_sim(refined_hard, uE, yE),
+                 "val RMS (V)": _rms_sim(refined_hard, uV, yV)},
+            ]
+            notes.append(f"Chosen hard PWARX ({label}): N={hc.n_models}, na={hc.na}, nb={hc.nb}, partition "
+                         f"{'re-fitted' if hc.repartition else 'fixed'} (CV RMS {hard_score:.4g} V); validation RMS "
+                         f"{rows[-2]['val RMS (V)']:.4g} V (defaults), {rows[-1]['val RMS (V)']:.4g} V (refine_hard).")
             fresh = _fresh_check(uE, yE, (na_l, nb_l, limited), c, hc, ctx.seed, max_iter, rounds)
-        finals.append((label, (lin, plain, res.model, hard, refined_hard)))
+            figure_models = (lin, plain, res.model, hard, refined_hard)
         by_name = {r["model"]: r["val RMS (V)"] for r in rows}
         v_ref = by_name[f"refined PWARX, smooth gate (SmoothPWARX), {label}"]
         better = [name for name, v in _PUBLISHED if v_ref < v]
@@ -450,7 +476,7 @@ def run(ctx: StudyContext) -> StudyResult:
     reference = [{"model": name, "val RMS (V)": v, "source": "published (data README)"}
                  for name, v in _PUBLISHED]
     return StudyResult(table=rows + sel_rows, reference=reference, verdicts=verdicts,
-                       figures={"tanks-validation.png": _figure(data, finals[0][1])}, notes=notes)
+                       figures={"tanks-validation.png": _figure(data, figure_models)}, notes=notes)
 
 
 def _figure(data: Any, models: tuple[Any, ...]) -> Figure:

@@ -49,3 +49,26 @@ def test_fresh_check_scores_a_window_no_earlier_version_held_out():
     assert not set(fresh) & set(range(768, 1024))
     # and its fitting part ends where the scored part starts
     assert tanks._FRESH[1] == tanks._FRESH[2] and tanks._FRESH[0] == 0
+
+
+def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
+    # pwaopt 0.3: every hard candidate has the 10 V limit, both partition variants are searched, and
+    # refine_hard early-stops on the last quarter of the record it is given (never on a scored part)
+    cands = tanks._hard_candidates(quick=False)
+    assert all(c.limited for c in cands) and {c.repartition for c in cands} == {False, True}
+    assert len({(c.na, c.n_models, c.repartition) for c in cands}) == len(cands) == 8
+    seen = {}
+
+    def fake_refine_hard(start, u, y, **kwargs):
+        seen.update(kwargs, n=len(y))
+
+        class Result:
+            model = start
+
+        return Result()
+
+    monkeypatch.setattr(tanks, "refine_hard", fake_refine_hard)
+    u = np.sin(np.arange(300) / 7.0)
+    y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
+    tanks._identify_hard(u, y, tanks._Candidate(1, 1, 2, float("nan"), True, True), 0, 1)
+    assert seen["holdout"] == tanks._HARD_HOLDOUT == 0.25 and seen["repartition"] is True and seen["n"] == 300
