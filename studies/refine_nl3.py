@@ -16,14 +16,24 @@ the training distribution, seed + 1, outside the training data):
 * ``refine`` (smooth gate at temperature 0.1, where the smooth start is
   nearly the hard two-step model), gate free and gate fixed; the variant with
   the lower early-stopping error is reported, with its hard limit;
-* ``refine_hard`` (the hard model's own free-run error, partition fixed),
-  returning the round of lowest early-stopping error.
+* ``refine_hard`` (the hard model's own free-run error), once with the
+  partition fixed and once with it re-fitted to the free run's best
+  submodels after every round (``repartition=True``); each accepts no step
+  that raises the early-stopping error and stops at the first round without
+  an acceptable step, so neither is worse than the two-step model on that
+  record.  The variant with the lower early-stopping error is "the"
+  refine_hard model of the verdict (rule written before either was run on
+  the test input).
 
 A third record (seed + 2, the training distribution) that no step has seen
 gives the "fresh record" free-run Fit.  The thesis test input is used only
 for the reported numbers.
 
-History: before pwaopt 0.2 this study covered NL3 only and early-stopped on
+History: pwaopt 0.3 (issue 12, after the 0.2 numbers: NL3 free-run Fit
+52.5 % before and 12.0 % after refine_hard, which then returned the round of
+lowest early-stopping error after rounds that had raised it) made refine_hard
+monotone on the early-stopping record and added the repartition variant and
+the rule choosing between the two.  Before pwaopt 0.2 this study covered NL3 only and early-stopped on
 training samples n_ref..2 n_ref-1, which were part of the two-step model's
 training data (issue 16); the settings (temperature 0.1, 200 IPOPT
 iterations, n_ref = 1000) are those of that version, not re-chosen.
@@ -93,14 +103,20 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
         t_fit = time.perf_counter() - t0
         runs = {gate: refine(model, u[:n_ref], y[:n_ref], temperature=_TEMPERATURE, max_iter=max_iter,
                              refine_gate=gate, validation=val) for gate in (True, False)}
-        hard = refine_hard(model, u[:n_ref], y[:n_ref], validation=val, rounds=2 if ctx.quick else 5)
+        hards = {part: refine_hard(model, u[:n_ref], y[:n_ref], validation=val, rounds=2 if ctx.quick else 5,
+                                   repartition=part) for part in (False, True)}
     gate = min(runs, key=lambda g: runs[g].validation_cost)
     res = runs[gate]
+    part = min(hards, key=lambda p: hards[p].validation_cost)  # a tie keeps the fixed partition
+    hard = hards[part]
     models = [("two-step PWARX (hard)", model, t_fit),
               (f"refine, smooth (tau={_TEMPERATURE:g}), gate {'free' if gate else 'fixed'}", res.model,
                sum(r.seconds for r in runs.values())),
               ("refine, its hard limit", res.pwarx, float("nan")),
-              ("refine_hard (hard, partition fixed)", hard.model, hard.seconds)]
+              (f"refine_hard (hard, partition {'re-fitted' if part else 'fixed'}; chosen)", hard.model,
+               hard.seconds),
+              (f"refine_hard (hard, partition {'fixed' if part else 're-fitted'}; not chosen)",
+               hards[not part].model, hards[not part].seconds)]
     rows = []
     for label, m, sec in models:
         rows.append({"system": name, "model": label, "N": 4, "one-step Fit (%)": m.score(ut, yt),
@@ -114,8 +130,9 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
         *[f"{name}, gate {'free' if g else 'fixed'}: early-stopping RMS {np.sqrt(r.initial_validation_cost):.4g} -> "
           f"{np.sqrt(r.validation_cost):.4g} (iterate {r.best_iteration} of {r.iterations}, {r.seconds:.1f} s, "
           f"status {r.status})." for g, r in runs.items()],
-        (f"{name}, refine_hard: early-stopping RMS {np.sqrt(hard.initial_validation_cost):.4g} -> "
-        f"{np.sqrt(hard.validation_cost):.4g} ({hard.rounds} rounds, {hard.seconds:.1f} s)."),
+        *[f"{name}, refine_hard, partition {'re-fitted' if p else 'fixed'}: early-stopping RMS "
+          f"{np.sqrt(h.initial_validation_cost):.4g} -> {np.sqrt(h.validation_cost):.4g} ({h.rounds} rounds, "
+          f"{h.repartitions} partition re-fits accepted, {h.seconds:.1f} s)." for p, h in hards.items()],
         f"{name}: hard model on the test input, one-step Fit {before['one-step Fit (%)']:.1f} % ({table}: {thesis} %), "
         f"free-run Fit {before['free-run Fit (%)']:.1f} % before and {after['free-run Fit (%)']:.1f} % after "
         f"refine_hard (one-step {after['one-step Fit (%)']:.1f} %); "
