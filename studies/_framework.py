@@ -30,11 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from matplotlib.figure import Figure
 from pwaopt.studies._parallel import BACKENDS, StudyContext, close_dask, dask_client, parallel_map
 from pwaopt.studies._verdicts import Verdict, check, combine, compare, jsonable, ordering
-from pwaopt.studies.report import format_float, table_columns
+from pwaopt.studies.report import markdown_table
 
 from pwaopt._registry import Registry
 from pwaopt.output import write_bytes, write_text
@@ -164,22 +163,6 @@ def get(name: str) -> _Study:
     if name not in _REGISTRY:
         raise ValueError(f"unknown study {name!r}; `pwaopt study --list` lists them")
     return _REGISTRY.get(name)
-
-
-def _cell(value: Any) -> str:
-    if isinstance(value, (float, np.floating)):
-        return format_float(value)
-    return str(value)
-
-
-def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Render rows (dicts sharing most keys) as a GitHub markdown table."""
-    if not rows:
-        return "_(no rows)_\n"
-    cols = table_columns(rows)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    lines += ["| " + " | ".join(_cell(r.get(c, "")) for c in cols) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,7 @@ __all__ = [
     "compare",
     "differences",
     "format_cell",
+    "markdown_table",
     "format_float",
     "load_documents",
     "summary_row",
@@ -288,7 +289,8 @@ def load_documents(folder: str | os.PathLike[str], names: Sequence[str] | None =
 
 
 # --------------------------------------------------------------------------- markdown
-def _md_table(rows: Sequence[dict[str, Any]]) -> str:
+def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
+    """Rows (dicts sharing most keys) as a GitHub markdown table: cells by :func:`format_cell`, ``|`` escaped."""
     if not rows:
         return "_(no rows)_\n"
     cols = table_columns(rows)
@@ -301,26 +303,29 @@ def _md_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+_md_table = markdown_table  # TODO(lead): the CLI switches to markdown_table, then this goes
+
+
 def _anchor(name: str) -> str:
     return "study-" + "".join(ch if ch.isalnum() else "-" for ch in name.lower())
 
 
 def _markdown(docs: Sequence[dict[str, Any]], header: list[str]) -> str:
     parts = ["# pwaopt studies: thesis vs pwaopt\n", *header, "",
-             "## Summary\n", _md_table([summary_row(d) for d in docs]), ""]
+             "## Summary\n", markdown_table([summary_row(d) for d in docs]), ""]
     for d in docs:
         parts.append(f"## {d['study']}: {d.get('title', '')}\n")
         parts.append(f"{format_cell(d.get('seconds'))} s, seed {d.get('seed', '')}"
                      f"{', quick version' if d.get('quick') else ''}.\n")
         if d.get("error"):
             parts.append(f"**failed**: {d['error']}\n")
-        parts += ["### pwaopt\n", _md_table(d.get("table") or [])]
+        parts += ["### pwaopt\n", markdown_table(d.get("table") or [])]
         if d.get("reference"):
-            parts += ["### Thesis\n", _md_table(d["reference"])]
+            parts += ["### Thesis\n", markdown_table(d["reference"])]
             rows, _ = compare(d)
-            parts += ["### Side by side\n", _md_table(rows)]
+            parts += ["### Side by side\n", markdown_table(rows)]
         if d.get("verdicts"):
-            parts += ["### Verdicts\n", _md_table(_verdict_rows(d))]
+            parts += ["### Verdicts\n", markdown_table(_verdict_rows(d))]
         if d.get("notes"):
             parts += ["### Notes\n"] + [f"- {n}" for n in d["notes"]] + [""]
         parts += [f"![{f}]({f})\n" for f in d.get("figures", [])]
