@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
+from pwaopt.classifiers._pieces import piece_pairs
 from pwaopt.exceptions import ModelFileError
 
-__all__ = ["decode_array", "decode_fitted", "decode_int", "decode_real"]
+__all__ = ["decode_array", "decode_fitted", "decode_int", "decode_pieces", "decode_real"]
 
 
 def _check_numeric_tree(value: Any, key: str) -> None:
@@ -119,3 +120,62 @@ def decode_fitted(
     if np.any(weights[:, empty] != 0):
         raise ModelFileError("modes without training samples must have zero score weights")
     return n_classes, present, mean, scale, weights, bias
+
+def decode_pieces(
+    d: Mapping[str, Any], n_features: int, kind: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, list[np.ndarray]]]:
+    """The entries of a pairwise/polyhedral classifier, checked: piece modes, normals, offsets, leaves.
+
+    Returns ``(piece_modes, normals, offsets, (leaf_modes, leaf_conditions))``
+    (see :class:`pwaopt.classifiers.PairwiseClassifier`).
+
+    Raises
+    ------
+    ModelFileError
+        On a missing entry, piece modes that are not exactly the present
+        classes in order, hyperplanes of the wrong shape, or leaves whose
+        mode or condition rows are out of range.
+    """
+    if "pieces" not in d:
+        raise ModelFileError(f"{kind!r} classifier dict lacks the entry 'pieces'")
+    modes = decode_array(d, "pieces", (None,))
+    present = decode_array(d, "present_classes", (None,))
+    if not np.all(modes == np.round(modes)) or np.any(np.diff(modes) < 0):
+        raise ModelFileError("'pieces' must be non-decreasing mode indices")
+    modes = modes.astype(np.int64)
+    if modes.size == 0:
+        if present.size != 1:
+            raise ModelFileError("'pieces' may be empty only for a one-mode classifier")
+    elif not np.array_equal(np.unique(modes), present) or present.size < 2:
+        raise ModelFileError("the modes of 'pieces' must be exactly 'present_classes' (two or more)")
+    pairs = piece_pairs(modes)
+    normals = decode_array(d, "normals", (pairs.shape[0], n_features))
+    offsets = decode_array(d, "offsets", (pairs.shape[0],))
+    leaves = d.get("leaves")
+    if not isinstance(leaves, list):
+        raise ModelFileError(f"{kind!r} classifier dict needs a list 'leaves'")
+    if modes.size and not leaves:
+        raise ModelFileError("'leaves' must not be empty for a classifier of two or more modes")
+    if not modes.size and leaves:
+        raise ModelFileError("a one-mode classifier has no 'leaves'")
+    leaf_modes, leaf_conds = [], []
+    for i, leaf in enumerate(leaves):
+        if not isinstance(leaf, Mapping) or set(leaf) != {"mode", "conditions"}:
+            raise ModelFileError(f"'leaves'[{i}] must be a mapping with 'mode' and 'conditions'")
+        m = leaf["mode"]
+        if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m not in set(modes.tolist()):
+            raise ModelFileError(f"'leaves'[{i}] has mode {m!r}, not a mode of 'pieces'")
+        cond = decode_array(leaf, "conditions", (None, 2))
+        if (
+            cond.shape[0] == 0
+            or not np.all(cond == np.round(cond))
+            or np.any(cond[:, 0] < 0)
+            or np.any(cond[:, 0] >= pairs.shape[0])
+            or not np.all(np.isin(cond[:, 1], (-1, 1)))
+        ):
+            raise ModelFileError(
+                f"'leaves'[{i}] conditions must be rows [pair index < {pairs.shape[0]}, +1 or -1]"
+            )
+        leaf_modes.append(int(m))
+        leaf_conds.append(cond.astype(np.int64))
+    return modes, normals, offsets, (np.asarray(leaf_modes, dtype=np.int64), leaf_conds)

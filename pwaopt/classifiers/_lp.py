@@ -23,6 +23,7 @@ programming", *Optimization Methods and Software* 3 (1994) 27-39.
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
@@ -44,13 +45,33 @@ __all__ = [
     "sample_costs",
 ]
 
+logger = logging.getLogger(__name__)
+
 #: Radius (in the coordinates of the LP) below which a polyhedron counts as
 #: having no interior (a boundary or an empty set).
 INTERIOR_TOL: float = 1e-7
 
 
+#: ``linprog`` status of HiGHS's numerical failures ("model status Unknown" and the like).
+_NUMERICAL: int = 4
+
+
 def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, presolve: bool = True, **eq: Any) -> Any:
-    return linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs", options={"presolve": presolve}, **eq)
+    """``linprog`` by HiGHS: simplex first, its interior-point method if simplex fails numerically.
+
+    HiGHS's simplex can end with model status "Unknown" on small, feasible,
+    bounded LPs over free variables whose polyhedron is long and thin in
+    some direction (found on nonlinear system 2, N = 8: a support-function LP
+    of 6 unit rows in 4 dimensions, one coordinate with coefficients of
+    0.01-0.04, failed with and without presolve and dual simplex; the
+    interior-point method with crossover solved it).  Both are tried, in
+    that order; the caller decides what a remaining failure means.
+    """
+    res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs", options={"presolve": presolve}, **eq)
+    if res.status == _NUMERICAL:
+        logger.debug("HiGHS simplex: %s; retried with the interior-point method", res.message)
+        res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs-ipm", options={"presolve": presolve}, **eq)
+    return res
 
 
 def _checked(res: Any, what: str) -> np.ndarray:
@@ -197,11 +218,15 @@ def binary_rlp(
 
 
 # ------------------------------------------------------------ polyhedra
-def chebyshev(H: np.ndarray, h: np.ndarray, cap: float = 1.0) -> tuple[float, np.ndarray | None]:
+def chebyshev(
+    H: np.ndarray, h: np.ndarray, cap: float = 1.0, *, on_failure: float | None = None
+) -> tuple[float, np.ndarray | None]:
     """Largest ball in ``{z : H z <= h}``: radius (capped at ``cap``) and centre.
 
     Returns ``(0.0, None)`` for an empty polyhedron; rows with a zero normal
-    count as ``0 <= h_k``.  Without rows the centre is the origin.
+    count as ``0 <= h_k``.  Without rows the centre is the origin.  If
+    HiGHS fails (both methods of :func:`_solve`), returns ``(on_failure,
+    None)``, or raises :class:`SolverError` when ``on_failure`` is None.
     """
     d = H.shape[1]
     norms = np.linalg.norm(H, axis=1)
@@ -217,17 +242,24 @@ def chebyshev(H: np.ndarray, h: np.ndarray, cap: float = 1.0) -> tuple[float, np
     res = _solve(c, np.column_stack([H, norms]), h, bounds)
     if res.status == 2:  # infeasible
         return 0.0, None
+    if res.status != 0 and on_failure is not None:
+        logger.info("HiGHS failed on a Chebyshev-ball LP (%s); radius taken as %g", res.message, on_failure)
+        return float(on_failure), None
     x = _checked(res, "Chebyshev-ball")
     return max(float(x[-1]), 0.0), x[:d]
 
 
-def interior_radius(H: np.ndarray, h: np.ndarray, cap: float = 1.0) -> float:
-    """Radius of the largest ball in ``{z : H z <= h}``, capped at ``cap`` (0 if empty)."""
-    return chebyshev(H, h, cap)[0]
+def interior_radius(H: np.ndarray, h: np.ndarray, cap: float = 1.0, *, on_failure: float | None = None) -> float:
+    """Radius of the largest ball in ``{z : H z <= h}``, capped at ``cap`` (0 if empty; see :func:`chebyshev`)."""
+    return chebyshev(H, h, cap, on_failure=on_failure)[0]
 
 
-def max_linear(g: np.ndarray, H: np.ndarray, h: np.ndarray) -> float:
-    """``max g^T z`` over ``{z : H z <= h}``: ``inf`` if unbounded, ``-inf`` if empty."""
+def max_linear(g: np.ndarray, H: np.ndarray, h: np.ndarray, *, on_failure: float | None = None) -> float:
+    """``max g^T z`` over ``{z : H z <= h}``: ``inf`` if unbounded, ``-inf`` if empty.
+
+    If HiGHS fails (both methods of :func:`_solve`), returns ``on_failure``,
+    or raises :class:`SolverError` when it is None.
+    """
     d = g.shape[0]
     bounds = np.array([[-np.inf, np.inf]] * d)
     if H.shape[0] == 0:
@@ -237,6 +269,9 @@ def max_linear(g: np.ndarray, H: np.ndarray, h: np.ndarray) -> float:
         return -np.inf
     if res.status == 3:
         return np.inf
+    if res.status != 0 and on_failure is not None:
+        logger.info("HiGHS failed on a support-function LP (%s); value taken as %g", res.message, on_failure)
+        return float(on_failure)
     x = _checked(res, "support-function")
     return float(g @ x)
 
@@ -247,6 +282,8 @@ def reduce_rows(H: np.ndarray, h: np.ndarray, tol: float = 1e-9) -> tuple[np.nda
     Duplicate rows (equal after scaling to unit normal) are merged first; a
     row is redundant when the others imply it, i.e. ``max H_k z`` over the
     other rows (and ``H_k z <= h_k + 1``) does not exceed ``h_k + tol``.
+    A row whose LP HiGHS cannot solve is kept: a redundant row kept leaves
+    the polyhedron as it is, a needed row dropped would enlarge it.
     """
     if H.shape[0] <= 1:
         return H, h
@@ -269,7 +306,7 @@ def reduce_rows(H: np.ndarray, h: np.ndarray, tol: float = 1e-9) -> tuple[np.nda
         others[k] = False
         A = np.vstack([Hn[others], Hn[k]])
         b = np.concatenate([hn[others], [hn[k] + 1.0]])
-        if max_linear(Hn[k], A, b) <= hn[k] + tol:
+        if max_linear(Hn[k], A, b, on_failure=np.inf) <= hn[k] + tol:
             alive[k] = False
     return H[alive], h[alive]
 
@@ -291,13 +328,15 @@ def finish_piece(
 
     The LPs run in standardised coordinates ``z = (x - mean) / scale`` (rows
     ``H diag(scale) z <= h - H mean``), where they are well scaled.  Returns
-    ``None`` if ``reduce`` and the piece has no interior.
+    ``None`` if ``reduce`` and the piece has no interior (a piece whose
+    Chebyshev LP HiGHS cannot solve is kept: an empty piece in the list of
+    a mode holds no point, a non-empty one dropped would leave a hole).
     """
     if not reduce:
         return H.copy(), h.copy()
     Hz = H * scale
     hz = h - H @ mean
-    if interior_radius(Hz, hz) <= INTERIOR_TOL:
+    if interior_radius(Hz, hz, on_failure=np.inf) <= INTERIOR_TOL:
         return None
     Hz, hz = reduce_rows(Hz, hz)
     return Hz / scale, hz + (Hz / scale) @ mean

@@ -91,6 +91,9 @@ def dag_leaves(
     dropped) and ``h_ab <= 0`` (``a`` dropped), each kept if it has an
     interior (Chebyshev LP, in standardised coordinates).  Returns the piece
     that ends each leaf and its irredundant rows ``(pair index, sign)``.
+    A cell whose LP HiGHS cannot solve is kept (at worst an empty leaf, which
+    holds no point and has no positive score; dropping a non-empty one would
+    leave a hole in the partition).
     """
     P = modes.size
     if P == 0:
@@ -111,7 +114,7 @@ def dag_leaves(
         for sign, na, nb in ((-1, a + 1, b), (1, a, b - 1)):  # pushed so that "a wins" is explored first
             new = cond + [(k, sign)]
             H, h = cond_rows(new, normals, offsets, d)
-            if chebyshev(H, h)[0] > INTERIOR_TOL:
+            if chebyshev(H, h, on_failure=np.inf)[0] > INTERIOR_TOL:
                 stack.append((na, nb, new))
     order = np.argsort(np.asarray(ends), kind="stable")
     return np.asarray(ends, dtype=np.int64)[order], [conds[i] for i in order]
@@ -131,7 +134,11 @@ def cond_rows(
 def irredundant(
     cond: list[tuple[int, int]], normals: np.ndarray, offsets: np.ndarray, d: int
 ) -> np.ndarray:
-    """The conditions of a cell without those the others imply (at least one kept)."""
+    """The conditions of a cell without those the others imply (at least one kept).
+
+    A condition whose support-function LP HiGHS cannot solve is kept: a
+    redundant row kept leaves the cell as it is.
+    """
     alive = list(range(len(cond)))
     for i in range(len(cond)):
         others = [cond[j] for j in alive if j != i]
@@ -144,7 +151,7 @@ def irredundant(
         if not np.any(g):
             redundant = o >= 0  # a constant row: always true (an empty cell never gets here)
         else:
-            top = max_linear(g, np.vstack([H, g]), np.concatenate([h, [o + 1.0]]))
+            top = max_linear(g, np.vstack([H, g]), np.concatenate([h, [o + 1.0]]), on_failure=np.inf)
             redundant = top <= o + _IMPLIED_TOL
         if redundant:
             alive.remove(i)

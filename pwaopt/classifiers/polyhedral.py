@@ -92,7 +92,7 @@ import casadi as ca
 import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
-from pwaopt.classifiers._decode import decode_array
+from pwaopt.classifiers._decode import decode_pieces
 from pwaopt.classifiers._inputs import sklearn_seed
 from pwaopt.classifiers._lp import (
     box_rows,
@@ -100,10 +100,17 @@ from pwaopt.classifiers._lp import (
     multicategory_rlp,
     sample_costs,
 )
-from pwaopt.classifiers._pieces import PieceFitter, cmax, cmin, dag_assign, dag_leaves, piece_pairs
+from pwaopt.classifiers._pieces import (
+    PieceFitter,
+    cmax,
+    cmin,
+    dag_assign,
+    dag_leaves,
+    piece_pairs,
+)
 from pwaopt.classifiers.base import Classifier
 from pwaopt.classifiers.linear import LinearClassifier
-from pwaopt.exceptions import DataError, ModelFileError
+from pwaopt.exceptions import DataError
 
 __all__ = [
     "DEFAULT_ALPHA",
@@ -318,6 +325,13 @@ class PairwiseClassifier(Classifier):
         present: np.ndarray,
         sample_weight: np.ndarray | None = None,
     ) -> tuple[Any, np.ndarray, np.ndarray]:
+        self._fit_pieces(self.pieces, Z, y, present, sample_weight)
+        return None, np.eye(present.size), np.zeros(present.size)
+
+    def _fit_pieces(
+        self, pieces: int | str, Z: np.ndarray, y: np.ndarray, present: np.ndarray, sample_weight: np.ndarray | None
+    ) -> None:
+        """Fit and store the pieces and hyperplanes with ``pieces`` (an int or ``"auto"``)."""
         K = present.size
         cls = np.searchsorted(present, y)  # 0..K-1
         w = np.ones(y.shape[0]) if sample_weight is None else sample_weight
@@ -326,20 +340,18 @@ class PairwiseClassifier(Classifier):
             seed = int(seed.randint(0, 2**31 - 1))
         fitter = PieceFitter(Z, cls, w, float(self.alpha), self.class_weight, seed)
 
-        if self.pieces == "auto":
+        if pieces == "auto":
             for c in range(K):
                 fitter.add_piece(c, np.flatnonzero(cls == c))
             fitter.fit_pairs()
             self._split_auto(fitter, K)
         else:
             for c in range(K):
-                for idx in fitter.kmeans(np.flatnonzero(cls == c), int(self.pieces)):
+                for idx in fitter.kmeans(np.flatnonzero(cls == c), int(pieces)):
                     fitter.add_piece(c, idx)
             fitter.fit_pairs()
-
         modes, normals, offsets = fitter.export()
         self._set_pieces(present[modes], normals, offsets)
-        return None, np.eye(K), np.zeros(K)
 
     def _set_pieces(
         self,
@@ -383,19 +395,11 @@ class PairwiseClassifier(Classifier):
         return self._leaves
 
     def predict(self, X: Any) -> np.ndarray:
-        """Mode of each regressor by the decision DAG (equal to the argmax of the scores).
+        """Mode of each row of ``X`` (n, n_features_in_) by the decision DAG, int64 (n,).
 
-        The DAG walk of :func:`~pwaopt.classifiers._pieces.dag_assign` needs no
+        The DAG walk (:func:`~pwaopt.classifiers._pieces.dag_assign`) needs no
         leaves and no LP; off the region boundaries (a set of measure zero)
         it equals ``argmax(scores(X))``, the definition of the base class.
-
-        Parameters
-        ----------
-        X : array_like of shape (n_samples, n_features_in_)
-
-        Returns
-        -------
-        ndarray of int64, shape (n_samples,)
         """
         self._check_fitted()
         X = as_array(X, "X", ndim=2)
@@ -504,50 +508,9 @@ class PairwiseClassifier(Classifier):
         }
 
     def _kind_from_dict(self, d: Mapping[str, Any], n_features: int) -> int:
-        if "pieces" not in d:
-            raise ModelFileError(f"{self.kind!r} classifier dict lacks the entry 'pieces'")
-        modes = decode_array(d, "pieces", (None,))
-        present = decode_array(d, "present_classes", (None,))
-        if not np.all(modes == np.round(modes)) or np.any(np.diff(modes) < 0):
-            raise ModelFileError("'pieces' must be non-decreasing mode indices")
-        modes = modes.astype(np.int64)
-        if modes.size == 0:
-            if present.size != 1:
-                raise ModelFileError("'pieces' may be empty only for a one-mode classifier")
-        elif not np.array_equal(np.unique(modes), present) or present.size < 2:
-            raise ModelFileError("the modes of 'pieces' must be exactly 'present_classes' (two or more)")
-        pairs = piece_pairs(modes)
-        normals = decode_array(d, "normals", (pairs.shape[0], n_features))
-        offsets = decode_array(d, "offsets", (pairs.shape[0],))
-        leaves = d.get("leaves")
-        if not isinstance(leaves, list):
-            raise ModelFileError(f"{self.kind!r} classifier dict needs a list 'leaves'")
-        if modes.size and not leaves:
-            raise ModelFileError("'leaves' must not be empty for a classifier of two or more modes")
-        if not modes.size and leaves:
-            raise ModelFileError("a one-mode classifier has no 'leaves'")
-        leaf_modes, leaf_conds = [], []
-        for i, leaf in enumerate(leaves):
-            if not isinstance(leaf, Mapping) or set(leaf) != {"mode", "conditions"}:
-                raise ModelFileError(f"'leaves'[{i}] must be a mapping with 'mode' and 'conditions'")
-            m = leaf["mode"]
-            if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m not in set(modes.tolist()):
-                raise ModelFileError(f"'leaves'[{i}] has mode {m!r}, not a mode of 'pieces'")
-            cond = decode_array(leaf, "conditions", (None, 2))
-            if (
-                cond.shape[0] == 0
-                or not np.all(cond == np.round(cond))
-                or np.any(cond[:, 0] < 0)
-                or np.any(cond[:, 0] >= pairs.shape[0])
-                or not np.all(np.isin(cond[:, 1], (-1, 1)))
-            ):
-                raise ModelFileError(
-                    f"'leaves'[{i}] conditions must be rows [pair index < {pairs.shape[0]}, +1 or -1]"
-                )
-            leaf_modes.append(int(m))
-            leaf_conds.append(cond.astype(np.int64))
-        self._set_pieces(modes, normals, offsets, (np.asarray(leaf_modes, dtype=np.int64), leaf_conds))
-        return 0 if modes.size == 0 else int(present.size)
+        modes, normals, offsets, leaves = decode_pieces(d, n_features, self.kind)
+        self._set_pieces(modes, normals, offsets, leaves)
+        return 0 if modes.size == 0 else int(np.unique(modes).size)
 
     # -------------------------------------------------------------- regions
     def regions(
@@ -628,6 +591,3 @@ class PolyhedralClassifier(PairwiseClassifier):
             class_weight=class_weight,
             random_state=random_state,
         )
-
-
-# ================================================================ helpers
