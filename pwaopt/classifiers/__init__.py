@@ -55,6 +55,7 @@ from pwaopt.classifiers.polyhedral import (
     PolyhedralClassifier,
     RLPClassifier,
 )
+from pwaopt.classifiers.selected import SelectedPairwiseClassifier
 from pwaopt.classifiers.svm import SVMClassifier
 from pwaopt.exceptions import ModelFileError
 
@@ -69,6 +70,7 @@ __all__ = [
     "PolyhedralClassifier",
     "RLPClassifier",
     "SVMClassifier",
+    "SelectedPairwiseClassifier",
     "clean_labels",
     "from_dict",
     "get",
@@ -105,6 +107,7 @@ for _cls in (
     RLPClassifier,
     PairwiseClassifier,
     PolyhedralClassifier,
+    SelectedPairwiseClassifier,
 ):
     register(_cls)
 

@@ -214,6 +214,20 @@ def _fit_partition(
     return make_classifier().fit(C, labels, R.shape[1], sample_weight=partition_weights(R, cap))
 
 
+def _keeping_choice(make_classifier: Callable[[], Classifier], fitted: Classifier) -> Callable[[], Classifier]:
+    """``make_classifier`` with the hyperparameters ``fitted`` chose at its fit (``selected_params_``), if any.
+
+    A kind that chooses its own structure when fitted (``"pairwise-select"``:
+    one piece per mode or several, by a held-out rule) makes that choice on
+    the run's first partition; the later refits keep it, so the rule runs
+    once per start and the partition steps compare partitions of one kind.
+    """
+    params = getattr(fitted, "selected_params_", None)
+    if not params:
+        return make_classifier
+    return lambda: make_classifier().set_params(**params)
+
+
 def _partition_step(
     make_classifier: Callable[[], Classifier], C: np.ndarray, Phi: np.ndarray, Y: np.ndarray,
     theta: np.ndarray, modes: np.ndarray, J: float, threshold: float, cap: float,
@@ -283,7 +297,9 @@ def joint_fit(
         Starting submodels (e.g. from LHM).
     classifier : Classifier or None
         Starting partition, fitted on ``C`` with N classes; ``None`` fits it
-        by the partition step (cost-weighted labels of ``theta``).
+        by the partition step (cost-weighted labels of ``theta``).  The
+        hyperparameters it chose when fitted (``selected_params_``, see
+        ``"pairwise-select"``) are kept for every later partition refit.
     make_classifier : callable
         Returns a new unfitted classifier (same kind and seed) for each partition refit.
     loss : {"huber", "squared"}, default "huber"
@@ -346,6 +362,7 @@ def joint_fit(
         R0 = loss_values(E0, threshold)
         classifier = _fit_partition(make_classifier, C, R0, np.argmin(R0, axis=1), cap)
     clf = classifier
+    make_classifier = _keeping_choice(make_classifier, clf)
     modes = clf.predict(C)
     J = _cost(Phi, Y, theta, modes, threshold)
     history = [J]
