@@ -9,9 +9,10 @@ Three parts, each run in turn (no parallel cases, so the times compare):
    sum-of-sines test input of that study.
 2. **Nonlinear system 1**, (3.24), T = 4000 samples of u uniform in [-2, 2],
    N = 8, x = [y(t), u(t)]: the thesis's pipeline (LHM + MLP on x(t),
-   pwaopt 0.1's classifier), the two steps with the logistic partition, and
-   the defaults; one-step Fit (3.27) on the test input (3.26), 300 samples,
-   and wall time.
+   pwaopt 0.1's classifier), the two steps with the logistic partition, the
+   defaults, and the joint refinement with the ``"pairwise-select"``
+   partition; one-step Fit (3.27) on the test input (3.26), 300 samples, and
+   wall time.
 3. **Simulation-error refinement of 4000 samples** (:func:`pwaopt.pwarx.refine`,
    its default settings) of a two-step model of nonlinear system 2 (N = 4,
    na = nb = 2, u uniform in [-2.2, 2.2]) with each classifier as the gate;
@@ -88,7 +89,8 @@ def _part_nl1(n: int, n_models: int, seed: int, quick: bool) -> list[dict[str, A
     mlp = {"max_iter": 200} if quick else None
     cases = (("thesis: LHM + MLP (pwaopt 0.1)", {"classifier": "mlp", "refinement": "none", "classifier_options": mlp}),
              ("two steps, logistic", {"classifier": "logistic", "refinement": "none"}),
-             ("defaults (pairwise + joint)", {}))
+             ("defaults (pairwise + joint)", {}),
+             ("pairwise-select + joint", {"classifier": "pairwise-select"}))
     rows = []
     for label, kw in cases:
         m, sec = _timed(lambda kw=kw: po.PWARX(n_models=n_models, na=1, nb=1, regressor="standard",

@@ -29,7 +29,9 @@ amplitude 1) and random steps (levels uniform in [-1, 1], held 5-29 samples).
 Estimators: the thesis's two steps (LHM, then a classifier on x(t),
 ``refinement="none"``) with every classifier kind, the defaults
 (``PWARX(N, na, nb)``: pairwise LPs and the joint refinement), and the joint
-refinement with the several-pieces-per-mode ``"polyhedral"`` partition.
+refinement with the several-pieces-per-mode ``"polyhedral"`` partition and
+with ``"pairwise-select"`` (pairwise, or polyhedral pieces where a held-out
+quarter of the samples shows a non-convex mode).
 Metrics, on the test records: region accuracy (share of the true test
 trajectory's regressors whose region the model assigns to the submodel
 nearest the true mode's, in relative parameter distance), one-step and
@@ -66,6 +68,7 @@ ESTIMATORS: dict[str, dict[str, Any]] = {
        for k in ("mlp", "svm", "linear-svm", "logistic", "rlp", "pairwise", "polyhedral")},
     "defaults (pairwise + joint)": {},
     "polyhedral + joint": {"classifier": "polyhedral"},
+    "pairwise-select + joint": {"classifier": "pairwise-select"},
 }
 DEFAULTS = "defaults (pairwise + joint)"
 QUICK_ESTIMATORS = ("two-step, logistic", DEFAULTS)

@@ -40,9 +40,20 @@ def test_convex_modes_keep_one_piece() -> None:
     X, y = _half_spaces(800, 0)
     clf = classifiers.get("pairwise-select", random_state=0).fit(X, y, 4)
     assert clf.pieces_ == 1
+    e_pair, e_poly = clf.held_out_costs_
+    assert e_pair < selected.MIN_GAIN and np.isnan(e_poly)  # no candidate could win: the probe is not fitted
     ref = classifiers.get("pairwise", random_state=0).fit(X, y, 4)
     pts = np.random.default_rng(2).uniform(-1.5, 1.5, size=(3000, 3))
     assert np.array_equal(clf.predict(pts), ref.predict(pts))  # the pairwise fit itself
+
+
+def test_interleaved_convex_labels_keep_one_piece() -> None:
+    """Label noise on convex modes (no split helps on held-out samples): pairwise, after a probe."""
+    X, y = _half_spaces(1200, 5)
+    flip = np.random.default_rng(6).random(y.size) < 0.15
+    y[flip] = np.random.default_rng(7).integers(0, 4, int(flip.sum()))
+    clf = classifiers.get("pairwise-select", random_state=0).fit(X, y, 4)
+    assert clf.pieces_ == 1 and not np.isnan(clf.held_out_costs_[1])
 
 
 def test_too_few_samples_choose_pairwise() -> None:

@@ -284,6 +284,8 @@ class PairwiseClassifier(Classifier):
     is_linear = False
     is_polyhedral = True
     _binary_factor = 1.0
+    #: Whether a round of ``pieces="auto"`` keeps the first split that helps instead of the best of its trials.
+    _first_improvement: bool = False
 
     def __init__(
         self,
@@ -444,6 +446,8 @@ class PairwiseClassifier(Classifier):
                 if err - trial >= float(self.split_gain) * total and trial < err:
                     if best is None or trial < best[0]:
                         best = (trial, p, children)
+                    if self._first_improvement:
+                        break
                 else:
                     frozen.add(p)
             if best is None:

@@ -16,15 +16,28 @@ refinement):
 1. samples ``t`` with ``t % 4 == 3`` (every fourth, in the order given:
    interleaved in time for regressors of one record) are held out, the
    others are the estimation part;
-2. ``"pairwise"`` (``pieces=1``) and ``"polyhedral"`` (``pieces="auto"``,
-   same ``max_pieces``, ``split_gain``, ``alpha``, ``class_weight`` and seed)
-   are fitted to the estimation part;
+2. ``"pairwise"`` (``pieces=1``) and a *probe* of ``"polyhedral"``
+   (``pieces="auto"`` with at most :data:`PROBE_PIECES` pieces per mode,
+   each round keeping the first of its split trials, in order of the
+   pieces' training errors, that helps, instead of the best; same
+   ``split_gain``, ``alpha``, ``class_weight`` and seed) are fitted to the
+   estimation part;
 3. each one's region cost ``E`` is the weighted share of the held-out
    samples it assigns to a mode other than their label;
 4. ``"polyhedral"`` is chosen iff ``E_pairwise - E_polyhedral >= max(0.5
    E_pairwise, 0.01)``: it halves the held-out cost and lowers it by at least
    one percent of the held-out weight; otherwise ``"pairwise"``;
-5. the chosen setting is fitted to all samples (``pieces_`` records it).
+5. the chosen setting is fitted to all samples (``pieces_`` records it;
+   ``"auto"`` then with the full ``max_pieces`` and split trials).
+
+The probe keeps the rule cheap where every mode is convex but the labels
+interleave (nonlinear system 1, N = 8: the full ``"polyhedral"`` fit as the
+candidate made the joint refinement 3.5 times slower, 95.4 s against 27.3 s
+in one run, and the rule chose ``"pairwise"`` anyway); a non-convex mode
+shows already in its first split.  (The probe replaced the full candidate
+after that run and after the dead-zone runs of the ``pwa-regions`` study;
+the thresholds of step 4 were not changed.)  Step 3 is skipped, with the
+same outcome, when ``E_pairwise < MIN_GAIN``: no candidate could then win.
 
 With fewer than :data:`MIN_HELD_OUT` held-out samples, or a held-out or
 estimation part in which a mode has no sample, there is nothing to judge
@@ -49,7 +62,8 @@ from pwaopt.classifiers.polyhedral import (
     PairwiseClassifier,
 )
 
-__all__ = ["HELD_OUT_EVERY", "MIN_GAIN", "MIN_HELD_OUT", "MIN_RATIO", "SelectedPairwiseClassifier", "choose_pieces"]
+__all__ = ["HELD_OUT_EVERY", "MIN_GAIN", "MIN_HELD_OUT", "MIN_RATIO", "PROBE_PIECES", "SelectedPairwiseClassifier",
+           "choose_pieces"]
 
 #: Every ``HELD_OUT_EVERY``-th sample is held out (rule step 1).
 HELD_OUT_EVERY: int = 4
@@ -59,6 +73,14 @@ MIN_RATIO: float = 0.5
 MIN_GAIN: float = 0.01
 #: Fewest held-out samples for a choice.
 MIN_HELD_OUT: int = 20
+#: Largest number of pieces per mode of the rule's probe.
+PROBE_PIECES: int = 2
+
+
+class _Probe(PairwiseClassifier):
+    """The rule's cheap ``"polyhedral"`` candidate: each round keeps its first split that helps."""
+
+    _first_improvement = True
 
 
 def _held_out_cost(clf: PairwiseClassifier, Z: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
@@ -86,11 +108,13 @@ def choose_pieces(
     ):
         return 1, float("nan"), float("nan")
     params = {**template.get_params(deep=False), "n_classes": None}
-    costs = []
-    for pieces in (1, "auto"):
-        clf = PairwiseClassifier(**{**params, "pieces": pieces}).fit(X[est], y[est], n_classes, sample_weight=w[est])
-        costs.append(_held_out_cost(clf, X[held], y[held], w[held]))
-    e_pair, e_poly = costs
+    pair = PairwiseClassifier(**{**params, "pieces": 1}).fit(X[est], y[est], n_classes, sample_weight=w[est])
+    e_pair = _held_out_cost(pair, X[held], y[held], w[held])
+    if e_pair < MIN_GAIN:
+        return 1, e_pair, float("nan")
+    probe_params = {**params, "pieces": "auto", "max_pieces": min(PROBE_PIECES, int(params["max_pieces"]))}
+    probe = _Probe(**probe_params).fit(X[est], y[est], n_classes, sample_weight=w[est])
+    e_poly = _held_out_cost(probe, X[held], y[held], w[held])
     better = e_pair - e_poly >= max(MIN_RATIO * e_pair, MIN_GAIN)
     return ("auto" if better else 1), e_pair, e_poly
 
