@@ -9,9 +9,11 @@
   mode-sequence enumeration in :mod:`~.enumeration`, multiple-shooting NLPs in
   :mod:`~.shooting`), and :class:`OracleNMPC`, the same problem on the true plant.
 * :func:`closed_loop`: a plant and a controller in closed loop (:mod:`~.closed_loop`).
+* :func:`check_model`, :func:`as_box`: the checks every controller and :mod:`pwaopt.analysis` apply (:mod:`~.checks`).
 * :mod:`~.transition_control`: control with N^p transition models (section 5.4).
 """
 
+from pwaopt.control.checks import as_box, check_model
 from pwaopt.control.closed_loop import ClosedLoopResult, closed_loop
 from pwaopt.control.controller import (
     DEFAULT_MARGIN,
@@ -59,6 +61,8 @@ __all__ = [
     "StepInfo",
     "TransitionControlResult",
     "TransitionController",
+    "as_box",
+    "check_model",
     "closed_loop",
     "one_step_ahead",
     "one_step_cost",
