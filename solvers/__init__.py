@@ -28,6 +28,7 @@ __all__ = [
     "has_plugin",
     "nlp_solver",
     "qp_solver",
+    "root_solver",
     "solve_gram",
     "solve_qp",
     "weighted_gram",
@@ -35,7 +36,7 @@ __all__ = [
 ]
 
 #: Names of :mod:`pwaopt.solvers.plugins`, imported on first use (``import pwaopt.solvers`` does not load CasADi).
-_PLUGIN_NAMES = frozenset({"check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver"})
+_PLUGIN_NAMES = frozenset({"check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver", "root_solver"})
 
 
 def __getattr__(name: str) -> Any:

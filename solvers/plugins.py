@@ -1,7 +1,7 @@
-"""The one place where CasADi solvers are built: ``nlpsol``, ``conic`` and ``qpsol`` with the house defaults.
+"""The one place where CasADi solvers are built: ``nlpsol``, ``conic``, ``qpsol`` and ``rootfinder`` with the house defaults.
 
 Every CasADi solver of pwaopt is created by :func:`nlp_solver`,
-:func:`conic_solver` or :func:`qp_solver`.  They
+:func:`conic_solver`, :func:`qp_solver` or :func:`root_solver`.  They
 
 * check that the CasADi build has the plugin (:func:`has_plugin`,
   :func:`check_plugin`), so an unknown or missing plugin is a
@@ -36,10 +36,11 @@ __all__ = [
     "merge_options",
     "nlp_solver",
     "qp_solver",
+    "root_solver",
 ]
 
-#: Solver families: CasADi's ``nlpsol`` plugins and its ``conic`` (= ``qpsol``) plugins.
-KINDS: tuple[str, ...] = ("nlpsol", "conic")
+#: Solver families: CasADi's ``nlpsol`` plugins, its ``conic`` (= ``qpsol``) plugins and its ``rootfinder`` plugins.
+KINDS: tuple[str, ...] = ("nlpsol", "conic", "rootfinder")
 
 #: Defaults of each plugin, merged under the caller's options: every solver is silent.
 HOUSE_OPTIONS: dict[str, dict[str, Any]] = {
@@ -67,7 +68,8 @@ def has_plugin(kind: str, plugin: str) -> bool:
     if not isinstance(plugin, str):
         raise TypeError(f"plugin must be a str, got {type(plugin).__name__}")
     try:
-        return bool(ca.has_nlpsol(plugin) if kind == "nlpsol" else ca.has_conic(plugin))
+        has = {"nlpsol": ca.has_nlpsol, "conic": ca.has_conic, "rootfinder": ca.has_rootfinder}[kind]
+        return bool(has(plugin))
     except RuntimeError:
         return False
 
@@ -161,3 +163,13 @@ def qp_solver(name: str, plugin: str, qp: Mapping[str, Any], options: Mapping[st
     Raises :class:`SolverError` as :func:`nlp_solver` does.
     """
     return _build("conic", ca.qpsol, name, plugin, dict(qp), options)
+
+
+def root_solver(name: str, plugin: str, residual: ca.Function, options: Mapping[str, Any] | None = None
+                ) -> ca.Function:
+    """``casadi.rootfinder(name, plugin, residual, options)``: solves ``residual(x, p) = 0`` for ``x``.
+
+    ``plugin`` is a ``rootfinder`` plugin (``"newton"``, ``"kinsol"``, ``"fast_newton"``, ``"nlpsol"``).
+    Raises :class:`SolverError` as :func:`nlp_solver` does.
+    """
+    return _build("rootfinder", ca.rootfinder, name, plugin, residual, options)

@@ -11,7 +11,7 @@ REPO = Path(pwaopt.__file__).resolve().parent.parent
 #: The library's source folders: pwaopt/ and the subpackages installed from the repository's top
 #: (pwaopt.models, pwaopt.studies); solvers/ (pwaopt.solvers) is where the solvers are built.
 SOURCES = ("pwaopt", "models", "studies")
-SOLVER_BUILDERS = frozenset({"nlpsol", "qpsol", "conic"})
+SOLVER_BUILDERS = frozenset({"nlpsol", "qpsol", "conic", "rootfinder"})
 #: Known exceptions, not yet routed through pwaopt.solvers.plugins.nlp_solver (their owners were
 #: told in the report of issue #14, step 4).
 KNOWN = frozenset({"pwaopt/pwarx/hard.py"})

@@ -40,6 +40,7 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, SolverError
+from pwaopt.solvers import root_solver
 from pwaopt.transition.linear import DEFAULT_TOL, transition_models
 from pwaopt.transition.model import TransitionModel
 
@@ -407,7 +408,7 @@ def _build(
         res = ca.mtimes(ca.jacobian(H, xi).T, res)
     par = ca.vertcat(ca.vec(Y), ca.vec(U))
     g = ca.Function(f"g_{name}", [xi, par], [res])
-    rf = ca.rootfinder(f"rf_{name}", solver, g, {**options, "error_on_fail": False})
+    rf = root_solver(f"rf_{name}", solver, g, {**options, "error_on_fail": False})
     # Start: the linear state estimate (5.37) of the linearised system, or zero.
     if init == "linear":
         xi0 = _linear_state_estimate(lin_sys, seq, Y, U)
