@@ -45,6 +45,7 @@ __all__ = [
     "DEFAULT_ACTIVATION",
     "DEFAULT_ALPHA",
     "DEFAULT_HIDDEN_LAYER_SIZES",
+    "activation",
     "DEFAULT_MAX_ITER",
     "DEFAULT_SOLVER",
     "MLPClassifier",
@@ -83,7 +84,8 @@ def weighted_resample(
 ACTIVATIONS: tuple[str, ...] = ("tanh", "relu", "logistic", "identity")
 
 
-def _act_numpy(name: str, h: np.ndarray) -> np.ndarray:
+def activation(name: str, h: np.ndarray) -> np.ndarray:
+    """The hidden-layer activation ``name`` (``activation_`` of a fitted MLP: tanh, relu, logistic, identity) of ``h``."""
     if name == "tanh":
         return np.tanh(h)
     if name == "relu":
@@ -203,7 +205,7 @@ class MLPClassifier(Classifier):
     def _features(self, Z: np.ndarray) -> np.ndarray:
         h = Z
         for W, b in zip(self.hidden_weights_, self.hidden_biases_):
-            h = _act_numpy(self.activation_, h @ W + b)
+            h = activation(self.activation_, h @ W + b)
         return h
 
     def _features_casadi(self, z: Any) -> Any:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt.classifiers.mlp import _act_numpy as _act
+from pwaopt.classifiers.mlp import activation
 
 logger = logging.getLogger(__name__)
 
@@ -141,7 +141,7 @@ class FastScores:
     def _mlp_layers(self, h: np.ndarray, first: int) -> np.ndarray:
         """The hidden layers from number ``first`` on, then the output layer."""
         for W, b in self._layers[first:]:
-            h = _act(self._act, h @ W + b)
+            h = activation(self._act, h @ W + b)
         return h @ self._out[0] + self._out[1]
 
     def affine(self) -> tuple[np.ndarray, np.ndarray]:
@@ -207,7 +207,7 @@ class LineScores:
         if kind == "linear":
             return self._s0[None, :] + u[:, None] * self._su[None, :]
         if kind == "mlp":
-            h = _act(fast._act, self._h0[None, :] + u[:, None] * self._hu[None, :])
+            h = activation(fast._act, self._h0[None, :] + u[:, None] * self._hu[None, :])
             return fast._mlp_layers(h, 1)
         if kind == "svm":
             dz = u[:, None] * self._inv_scale - self._svk[None, :]
@@ -224,5 +224,5 @@ class LineScores:
         if kind == "linear":
             return self._s0 + u * self._su
         if kind == "mlp":
-            return fast._mlp_layers(_act(fast._act, self._h0 + u * self._hu), 1)
+            return fast._mlp_layers(activation(fast._act, self._h0 + u * self._hu), 1)
         return self.at(np.array([u]))[0]
