@@ -97,7 +97,7 @@ def cmd_control(args: argparse.Namespace) -> int:
         from pwaopt.control.closed_loop import closed_loop
         from pwaopt.io import write_csv
         from pwaopt.plotting import closed_loop_figure
-        from pwaopt.studies.report import _md_table
+        from pwaopt.studies.report import markdown_table
 
         model = _load_model(args.model)
         plant = models.get(args.plant)
@@ -111,7 +111,7 @@ def cmd_control(args: argparse.Namespace) -> int:
             rows.append(_row(label, res))
         print(f"closed loop: plant {args.plant}, model {args.model.name} (N={model.n_models}), "
               f"reference {args.reference}, lambda={args.lam:g}, noise std {args.noise:g}")
-        print(_md_table(rows))
+        print(markdown_table(rows))
         cols: dict[str, Any] = {"t": np.arange(len(reference)), "reference": reference}
         for method, res in runs.items():
             sfx = "" if len(runs) == 1 else f"_{method}"

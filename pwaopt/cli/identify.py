@@ -35,7 +35,7 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
 
     from pwaopt.exceptions import DataError
     from pwaopt.pwarx.selection import select_order
-    from pwaopt.studies.report import _md_table
+    from pwaopt.studies.report import markdown_table
 
     T = est.n
     if val is None:
@@ -70,7 +70,7 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
     print(f"order selection: candidates fitted on samples 0..{n_fit - 1} of {est.path.name}, scored on samples "
           f"{n_fit}..{n_fit + n_choose - 1} ({sel.kind} Fit chooses; these scores are the selection scores, "
           "biased upward for the chosen row):")
-    print(_md_table([{c: r.get(c) for c in cols} for r in sel.table]))
+    print(markdown_table([{c: r.get(c) for c in cols} for r in sel.table]))
     for note in sel.notes:
         print(f"note: {note}")
     chosen = sel.model

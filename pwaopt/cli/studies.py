@@ -14,6 +14,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     """Run ``pwaopt study``; returns the exit code (1 when some of several studies failed)."""
     from pwaopt import studies
     from pwaopt.studies import _framework as fw
+    from pwaopt.studies.report import markdown_table
 
     if args.list:
         for name in studies.names():
@@ -35,10 +36,10 @@ def cmd_study(args: argparse.Namespace) -> int:
             doc = studies.run_study(names[0], args.out, quick=args.quick, seed=args.seed, jobs=args.jobs,
                                     data_dir=args.data, backend=args.backend, scheduler=args.scheduler)
             print(f"{doc['study']}: {doc['title']}  ({doc['seconds']:.1f} s)")
-            print(fw.markdown_table(doc["table"]))
+            print(markdown_table(doc["table"]))
             if doc["reference"]:
                 print("thesis:")
-                print(fw.markdown_table(doc["reference"]))
+                print(markdown_table(doc["reference"]))
             for note in doc["notes"]:
                 print(f"note: {note}")
             for verdict in doc.get("verdicts", []):
