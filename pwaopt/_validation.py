@@ -8,6 +8,8 @@ with a message naming the argument, the expected and the received shape.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -304,3 +306,62 @@ def first_divergence(y: Any, bound: float) -> int | None:
         bad = bad.reshape(a.shape[0], -1).any(axis=1)
     idx = np.flatnonzero(bad)
     return int(idx[0]) if idx.size else None
+
+
+# --------------------------------------------------------------------------- declared constraints
+@dataclass(frozen=True)
+class Constraint:
+    """What one parameter must be: its kind, its lower bound, its choices.
+
+    Attributes
+    ----------
+    kind : {"int", "real", "choice", "reals"}
+        An integer, a finite real, one of ``choices``, or a sequence of reals.
+    minimum : float, optional
+        Lower bound of an ``"int"``, ``"real"`` or of every entry of ``"reals"``.
+    strict : bool, default False
+        ``value > minimum`` instead of ``value >= minimum`` (reals).
+    choices : tuple of str
+        The allowed values of a ``"choice"``.
+    """
+
+    kind: str
+    minimum: float | None = None
+    strict: bool = False
+    choices: tuple[str, ...] = ()
+
+    def check(self, value: Any, name: str) -> Any:
+        """``value`` checked (and converted: int, float, tuple of floats); errors name ``name``.
+
+        Raises
+        ------
+        TypeError
+            If ``value`` is of the wrong kind.
+        ValueError
+            If it is below the minimum or not one of the choices.
+        """
+        if self.kind == "int":
+            return check_int(value, name, minimum=None if self.minimum is None else int(self.minimum))
+        if self.kind == "real":
+            return check_real(value, name, minimum=self.minimum, strict=self.strict)
+        if self.kind == "choice":
+            return check_choice(value, name, self.choices)
+        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, np.ndarray)):
+            raise TypeError(f"{name} must be a sequence of real numbers, got {type(value).__name__}")
+        return tuple(check_real(v, name, minimum=self.minimum, strict=self.strict) for v in value)
+
+
+def check_params(params: Mapping[str, Any], table: Mapping[str, Constraint], where: str) -> None:
+    """Check the entries of ``params`` that ``table`` declares (messages name ``where[key]``)."""
+    for key, constraint in table.items():
+        if key in params:
+            constraint.check(params[key], f"{where}[{key!r}]")
+
+
+def check_declared(table: Mapping[str, Constraint], **values: Any) -> tuple[Any, ...]:
+    """``values`` checked by their constraints in ``table`` and converted, in the order given (errors name each key).
+
+    ``n_init, tol = check_declared(METHOD_OPTIONS, n_init=n_init, tol=tol)`` is how a function checks options whose
+    constraints are declared once in a table.
+    """
+    return tuple(table[key].check(value, key) for key, value in values.items())

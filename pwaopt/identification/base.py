@@ -16,10 +16,10 @@ from typing import Protocol
 import numpy as np
 
 from pwaopt._registry import Registry
-from pwaopt._validation import as_array, check_same_length
+from pwaopt._validation import Constraint, as_array, check_same_length
 from pwaopt.exceptions import DataError
 
-__all__ = ["SwitchedFit", "SwitchedMethod", "get_method", "method_names", "register_method"]
+__all__ = ["METHOD_OPTIONS", "SwitchedFit", "SwitchedMethod", "get_method", "method_names", "register_method"]
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,14 @@ class SwitchedMethod(Protocol):
 
 
 _METHODS: Registry[SwitchedMethod] = Registry("identification method")
+
+#: Options shared by several first-step methods and what they must be (checked for every method
+#: that has the option: LGM, LHM, k-LinReg, HMM-EM, clustering, Bayesian).
+METHOD_OPTIONS: dict[str, Constraint] = {
+    "n_init": Constraint("int", minimum=1),
+    "max_iter": Constraint("int", minimum=1),
+    "tol": Constraint("real", minimum=0.0),
+}
 
 
 def register_method(name: str) -> Callable[[SwitchedMethod], SwitchedMethod]:

@@ -73,7 +73,13 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_generator, check_choice, check_int, check_real
+from pwaopt._validation import (
+    as_generator,
+    check_choice,
+    check_declared,
+    check_int,
+    check_real,
+)
 from pwaopt.identification.assignment import (
     alternate_assignments,
     check_switched_data,
@@ -83,7 +89,7 @@ from pwaopt.identification.assignment import (
     one_solution_fit,
     regressor_positions,
 )
-from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, register_method
 
 __all__ = ["bayesian", "data_order"]
 
@@ -274,7 +280,7 @@ def bayesian(
     kernel_h = check_real(kernel_h, "kernel_h", minimum=0.0, strict=True)
     if kernel_h >= 1.0:
         raise ValueError(f"kernel_h must be < 1, got {kernel_h}")
-    n_init = check_int(n_init, "n_init", minimum=1)
+    (n_init,) = check_declared(METHOD_OPTIONS, n_init=n_init)
     refine = check_int(refine, "refine", minimum=1)
     if noise_std is None:
         sy = float(np.std(Y))

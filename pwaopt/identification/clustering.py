@@ -61,7 +61,7 @@ from typing import Any
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
-from pwaopt._validation import as_generator, check_int, check_real
+from pwaopt._validation import as_generator, check_declared, check_int, check_real
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.identification.assignment import (
     alternate_assignments,
@@ -69,7 +69,7 @@ from pwaopt.identification.assignment import (
     lstsq_with_rank,
     regressor_positions,
 )
-from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, register_method
 
 __all__ = ["LocalFeatures", "clustering", "local_features"]
 
@@ -266,8 +266,7 @@ def clustering(
     Phi, Y, n_models = check_switched_data(Phi, Y, n_models, method="clustering")
     d = Phi.shape[1]
     c = 2 * d + 1 if c is None else c
-    n_init = check_int(n_init, "n_init", minimum=1)
-    max_iter = check_int(max_iter, "max_iter", minimum=1)
+    n_init, max_iter = check_declared(METHOD_OPTIONS, n_init=n_init, max_iter=max_iter)
     feats = local_features(Phi, Y, c, reg=reg)
     rng = as_generator(random_state)
     runs = [_weighted_kmeans(feats.xi, feats.R_inv, n_models, max_iter, rng) for _ in range(n_init)]

@@ -64,7 +64,7 @@ from pwaopt._validation import (
     as_array,
     as_generator,
     check_choice,
-    check_int,
+    check_declared,
     check_real,
 )
 from pwaopt.exceptions import ConvergenceWarning, DataError
@@ -73,7 +73,7 @@ from pwaopt.identification.assignment import (
     lstsq_with_rank,
     random_parameters,
 )
-from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, register_method
 
 __all__ = ["HMMFit", "fit_hmm", "forward_backward", "hmm_em", "hmm_log_emissions", "hmm_viterbi"]
 
@@ -393,9 +393,7 @@ def fit_hmm(
         If the best start stopped at ``max_iter``.
     """
     Phi, Y, n_models = check_switched_data(Phi, Y, n_models, method="hmm-em")
-    n_init = check_int(n_init, "n_init", minimum=1)
-    max_iter = check_int(max_iter, "max_iter", minimum=1)
-    tol = check_real(tol, "tol", minimum=0.0)
+    n_init, max_iter, tol = check_declared(METHOD_OPTIONS, n_init=n_init, max_iter=max_iter, tol=tol)
     var_floor = check_real(var_floor, "var_floor", minimum=0.0, strict=True)
     init = check_choice(init, "init", ("samples", "normal"))
     vy = float(np.var(Y))

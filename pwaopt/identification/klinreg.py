@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_array, as_generator, check_choice, check_int
+from pwaopt._validation import as_array, as_generator, check_choice, check_declared
 from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.identification.assignment import (
     alternate_assignments,
@@ -39,7 +39,7 @@ from pwaopt.identification.assignment import (
     lstsq_per_mode,
     random_parameters,
 )
-from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, register_method
 
 __all__ = ["DEFAULT_N_INIT", "klinreg"]
 
@@ -122,8 +122,7 @@ def klinreg(
     """
     start = time.perf_counter()
     Phi, Y, n_models = check_switched_data(Phi, Y, n_models, method="k-linreg")
-    n_init = check_int(n_init, "n_init", minimum=1)
-    max_iter = check_int(max_iter, "max_iter", minimum=1)
+    n_init, max_iter = check_declared(METHOD_OPTIONS, n_init=n_init, max_iter=max_iter)
     init = check_choice(init, "init", ("normal", "samples"))
     d = Phi.shape[1]
     rng = as_generator(random_state)

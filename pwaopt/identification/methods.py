@@ -24,78 +24,19 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import numpy as np
-
-from pwaopt._validation import check_choice, check_int, check_real
-from pwaopt.identification.base import SwitchedFit, get_method
+from pwaopt._validation import Constraint, check_params
+from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, get_method
 
 __all__ = ["LGM", "LHM", "METHOD_OPTIONS", "Constraint", "Method", "as_method", "check_params"]
 
 
-@dataclass(frozen=True)
-class Constraint:
-    """What one parameter must be: its kind, its lower bound, its choices.
-
-    Attributes
-    ----------
-    kind : {"int", "real", "choice", "reals"}
-        An integer, a finite real, one of ``choices``, or a sequence of reals.
-    minimum : float, optional
-        Lower bound of an ``"int"``, ``"real"`` or of every entry of ``"reals"``.
-    strict : bool, default False
-        ``value > minimum`` instead of ``value >= minimum`` (reals).
-    choices : tuple of str
-        The allowed values of a ``"choice"``.
-    """
-
-    kind: str
-    minimum: float | None = None
-    strict: bool = False
-    choices: tuple[str, ...] = ()
-
-    def check(self, value: Any, name: str) -> Any:
-        """``value`` checked (and converted: int, float, tuple of floats); errors name ``name``.
-
-        Raises
-        ------
-        TypeError
-            If ``value`` is of the wrong kind.
-        ValueError
-            If it is below the minimum or not one of the choices.
-        """
-        if self.kind == "int":
-            return check_int(value, name, minimum=None if self.minimum is None else int(self.minimum))
-        if self.kind == "real":
-            return check_real(value, name, minimum=self.minimum, strict=self.strict)
-        if self.kind == "choice":
-            return check_choice(value, name, self.choices)
-        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, np.ndarray)):
-            raise TypeError(f"{name} must be a sequence of real numbers, got {type(value).__name__}")
-        return tuple(check_real(v, name, minimum=self.minimum, strict=self.strict) for v in value)
-
-
-#: Options shared by several first-step methods and what they must be (checked for every method
-#: that has the option: LGM, LHM, k-LinReg, HMM-EM, clustering, Bayesian).
-METHOD_OPTIONS: dict[str, Constraint] = {
-    "n_init": Constraint("int", minimum=1),
-    "max_iter": Constraint("int", minimum=1),
-    "tol": Constraint("real", minimum=0.0),
-}
 #: Options a method object may not set, and where they are set instead.
 _RESERVED = {
     "random_state": "PWARX(random_state=...) seeds both steps",
     "n_models": "use PWARX(n_models=...)",
 }
-
-
-def check_params(params: Mapping[str, Any], table: Mapping[str, Constraint], where: str) -> None:
-    """Check the entries of ``params`` that ``table`` declares (messages name ``where[key]``)."""
-    for key, constraint in table.items():
-        if key in params:
-            constraint.check(params[key], f"{where}[{key!r}]")
 
 
 def _keywords(name: str) -> tuple[str, ...] | None:

@@ -41,6 +41,7 @@ from pwaopt._validation import (
     as_array,
     as_generator,
     check_choice,
+    check_declared,
     check_int,
     check_limit,
     check_real,
@@ -53,7 +54,7 @@ from pwaopt.exceptions import (
     RankDeficientError,
     RankWarning,
 )
-from pwaopt.identification.base import SwitchedFit, register_method
+from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, register_method
 from pwaopt.identification.weights import inv_e2, log_e2, logsumexp
 from pwaopt.limits import MAX_MEMORY
 from pwaopt.progress import progress
@@ -378,9 +379,7 @@ def _fit(
 ) -> SwitchedFit:
     start = time.perf_counter()
     n_models = check_int(n_models, "n_models", minimum=1)
-    n_init = check_int(n_init, "n_init", minimum=1)
-    max_iter = check_int(max_iter, "max_iter", minimum=1)
-    tol = check_real(tol, "tol", minimum=0.0)
+    n_init, max_iter, tol = check_declared(METHOD_OPTIONS, n_init=n_init, max_iter=max_iter, tol=tol)
     max_memory = check_real(max_memory, "max_memory", minimum=0.0, strict=True)
 
     def size_guards(T: int, d: int) -> None:
