@@ -24,6 +24,10 @@ the specific class or the generic one:
 * :class:`SolverError` (a :class:`RuntimeError`) when a numerical solver fails,
   and :class:`InfeasibleProblemError` for an empty feasible set.
 
+:class:`NotFittedError` and :class:`ConvergenceWarning` are scikit-learn's own
+classes, looked up on first use (PEP 562), so that importing this module (as
+every CLI call does) does not import scikit-learn.
+
 Warnings: :class:`ConvergenceWarning` (scikit-learn's) when an iteration stops
 at ``max_iter``; :class:`RankWarning` when a weighted least-squares update is
 skipped because it is ill-posed; :class:`DivergenceWarning` when a free run,
@@ -33,7 +37,7 @@ is its pwaopt 0.1 name, kept for one release).
 
 from __future__ import annotations
 
-from sklearn.exceptions import ConvergenceWarning, NotFittedError
+from typing import Any
 
 from pwaopt.solvers._errors import (
     InfeasibleProblemError,
@@ -42,13 +46,13 @@ from pwaopt.solvers._errors import (
 )
 
 __all__ = [
-    "ConvergenceWarning",
+    "ConvergenceWarning",  # noqa: F822 (PEP 562, below)
     "DataError",
     "DataNotFoundError",
     "DivergenceWarning",
     "InfeasibleProblemError",
     "ModelFileError",
-    "NotFittedError",
+    "NotFittedError",  # noqa: F822 (PEP 562, below)
     "OutputPathError",
     "RankDeficientError",
     "RankWarning",
@@ -93,3 +97,15 @@ class DivergenceWarning(UserWarning):
 
 #: The pwaopt 0.1 name of :class:`DivergenceWarning` (one class: catching either catches both).
 SimulationDivergedWarning = DivergenceWarning
+
+
+#: Names this module hands out from scikit-learn, imported on first use.
+_SKLEARN_NAMES = frozenset({"ConvergenceWarning", "NotFittedError"})
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SKLEARN_NAMES:
+        import sklearn.exceptions
+
+        return getattr(sklearn.exceptions, name)
+    raise AttributeError(f"module 'pwaopt.exceptions' has no attribute {name!r}")

@@ -1,7 +1,9 @@
 """Numerical back ends: weighted least squares, QP, NLP and exact 1-D solvers.
 
-Every CasADi solver of pwaopt is built here (:mod:`pwaopt.solvers.plugins`, whose
-names load CasADi on first use only).
+Every CasADi solver of pwaopt is built here (:mod:`pwaopt.solvers.plugins`).
+Only the error classes load with the package; every other name imports its
+module (scipy, qpsolvers, CasADi) on first use, so that ``pwaopt.exceptions``
+and the command line start without them.
 
 This subpackage imports no other pwaopt code.
 """
@@ -12,8 +14,6 @@ import importlib
 from typing import Any
 
 from pwaopt.solvers._errors import InfeasibleProblemError, RankDeficientError, SolverError
-from pwaopt.solvers.lstsq import LstsqResult, solve_gram, weighted_gram, weighted_lstsq
-from pwaopt.solvers.qp import LinearConstraints, constrained_gram, constrained_lstsq, solve_qp
 
 __all__ = [
     "InfeasibleProblemError",
@@ -35,11 +35,20 @@ __all__ = [
     "weighted_lstsq",
 ]
 
-#: Names of :mod:`pwaopt.solvers.plugins`, imported on first use (``import pwaopt.solvers`` does not load CasADi).
-_PLUGIN_NAMES = frozenset({"check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver", "root_solver"})
+#: Where each lazily imported name lives.
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(("LstsqResult", "solve_gram", "weighted_gram", "weighted_lstsq"), "pwaopt.solvers.lstsq"),
+    **dict.fromkeys(("LinearConstraints", "constrained_gram", "constrained_lstsq", "solve_qp"), "pwaopt.solvers.qp"),
+    **dict.fromkeys(("check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver", "root_solver"),
+                    "pwaopt.solvers.plugins"),
+}
 
 
 def __getattr__(name: str) -> Any:
-    if name in _PLUGIN_NAMES:
-        return getattr(importlib.import_module("pwaopt.solvers.plugins"), name)
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'pwaopt.solvers' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
