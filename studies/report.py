@@ -303,8 +303,6 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-_md_table = markdown_table  # TODO(lead): the CLI switches to markdown_table, then this goes
-
 
 def _anchor(name: str) -> str:
     return "study-" + "".join(ch if ch.isalnum() else "-" for ch in name.lower())

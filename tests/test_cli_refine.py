@@ -164,7 +164,7 @@ def test_refine_help_lists_its_options():
     [
         (("refine", "{d}/nope.json", "{d}/data.csv"), "nope.json: no such file"),
         (("refine", "{d}/model.json", "{d}/nope.csv"), "nope.csv: no such file"),
-        (("refine", "{d}/data.csv", "{d}/data.csv"), "data.csv: "),  # not JSON
+        (("refine", "{d}/data.csv", "{d}/data.csv"), "data.csv is not valid JSON"),  # not JSON
         (("refine", "{d}/model.json", "{d}/data.csv", "--temperature", "0"), "argument --temperature: must be > 0"),
         (("refine", "{d}/model.json", "{d}/data.csv", "--temperature", "-2"), "argument --temperature: must be > 0"),
         (("refine", "{d}/model.json", "{d}/data.csv", "--y", "out"), "no column 'out'"),

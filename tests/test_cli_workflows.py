@@ -251,8 +251,8 @@ def test_identify_bad_csv(capsys, tmp_path, name):
         (("identify", "{d}/nl2.csv", "-N", "1,2"), "need --select"),
         (("identify", "{d}/nl2.csv", "--na", "two"), "--na must be integers"),
         (("simulate", "{d}/nope.json", "{d}/test.csv"), "nope.json: no such file"),
-        (("simulate", "{d}/nl2.csv", "{d}/test.csv"), "nl2.csv: "),  # not JSON
-        (("simulate", "{d}/not_model.json", "{d}/test.csv"), "not a PWARX model file"),
+        (("simulate", "{d}/nl2.csv", "{d}/test.csv"), "nl2.csv is not valid JSON"),  # not JSON
+        (("simulate", "{d}/not_model.json", "{d}/test.csv"), "unknown model file format"),
         (("predict", "{d}/model.json", "{d}/test.csv", "--y", "z"), "no column 'z'"),
         (("control", "{d}/model.json", "--plant", "nope", "--reference", "4.21"), "unknown plant 'nope'"),
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "wave"), "unknown reference 'wave'"),

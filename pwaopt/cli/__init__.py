@@ -22,7 +22,7 @@ The package is argparse and calls into the library, one small module per job:
 ``app``             :func:`main`: set-up, dispatch, user errors -> exit code 2
 ``parser``          the argument parser (every option and help text)
 ``options``         option value types: strict integers and numbers, lists, limits
-``records``         CSV records, model files (``_load_model``), the checked outputs
+``records``         CSV records, the checked outputs
 ``scores``          Fit (3.27) / RMS texts, free runs with divergence reported once
 ``console``         one-line warnings, the busy indicator on a terminal
 ``identify``        ``pwaopt identify`` (and ``--select``)

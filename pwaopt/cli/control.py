@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt.cli.console import busy
-from pwaopt.cli.records import _load_model, command_outputs, default_beside
+from pwaopt.cli.records import command_outputs, default_beside
 
 __all__ = ["cmd_control"]
 
@@ -97,9 +97,10 @@ def cmd_control(args: argparse.Namespace) -> int:
         from pwaopt.control.closed_loop import closed_loop
         from pwaopt.io import write_csv
         from pwaopt.plotting import closed_loop_figure
+        from pwaopt.pwarx.model_file import load_model
         from pwaopt.studies.report import markdown_table
 
-        model = _load_model(args.model)
+        model = load_model(args.model, kinds=("pwarx",))
         plant = models.get(args.plant)
         reference = parse_reference(args.reference, args.steps)
         rows, runs = [], {}

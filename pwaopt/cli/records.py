@@ -136,26 +136,3 @@ def command_outputs(args: argparse.Namespace, main: tuple[str, Path], inputs: di
     label, path = main
     figure = None if args.no_figure else (args.figure or path.with_suffix(".png"))
     return OutputSet({label: path, **(extra or {}), "--figure": figure}, inputs, figures=["--figure"])
-
-
-def _load_model(path: Path, *, smooth: bool = False) -> Any:
-    """The PWARX model of a file; with ``smooth``, also a SmoothPWARX file (of ``pwaopt refine``)."""
-    from pwaopt.exceptions import ModelFileError
-    from pwaopt.pwarx import PWARX
-    from pwaopt.pwarx.model_file import read_json
-    from pwaopt.pwarx.smooth import SMOOTH_FILE_FORMAT, SmoothPWARX
-
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no such file")
-    try:
-        doc = read_json(path)
-        if isinstance(doc, dict) and doc.get("format") == SMOOTH_FILE_FORMAT:
-            if not smooth:
-                raise ModelFileError(
-                    "this is a SmoothPWARX model (of 'pwaopt refine'), this command needs a PWARX model: "
-                    "write the refined model's hard limit with 'pwaopt refine --hard OUT_HARD.json'"
-                )
-            return SmoothPWARX.from_dict(doc)
-        return PWARX.from_dict(doc)
-    except ModelFileError as exc:
-        raise ModelFileError(f"{path}: {exc}") from None

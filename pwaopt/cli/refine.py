@@ -7,7 +7,6 @@ import argparse
 from pwaopt.cli.console import busy
 from pwaopt.cli.options import limits_text, parse_limits
 from pwaopt.cli.records import (
-    _load_model,
     command_outputs,
     default_beside,
     read_records,
@@ -31,7 +30,9 @@ def cmd_refine(args: argparse.Namespace) -> int:
     with command_outputs(args, ("-o/--output", out),
                          {"MODEL.json": args.model, "DATA.csv": args.data, "the validation file": validation_path(args)},
                          {"--hard": args.hard}) as outputs:
-        model = _load_model(args.model, smooth=True)
+        from pwaopt.pwarx.model_file import load_model
+
+        model = load_model(args.model)
         n0 = model.n_start
         est, val = read_records(args, min_rows=n0 + 2)
         for rec in (est, val):

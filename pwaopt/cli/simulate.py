@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt.cli.options import number_text
-from pwaopt.cli.records import _load_model, command_outputs, default_beside, read_record
+from pwaopt.cli.records import command_outputs, default_beside, read_record
 from pwaopt.cli.scores import fit_rms, free_run
 
 __all__ = ["cmd_simulate_predict"]
@@ -23,7 +23,9 @@ def cmd_simulate_predict(args: argparse.Namespace) -> int:
     simulate = args.command == "simulate"
     out = args.output or default_beside(args.data, f"-{args.command}.csv")
     with command_outputs(args, ("-o/--output", out), {"MODEL.json": args.model, "DATA.csv": args.data}) as outputs:
-        model = _load_model(args.model, smooth=True)
+        from pwaopt.pwarx.model_file import load_model
+
+        model = load_model(args.model)
         n0 = model.n_start
         table = read_csv(args.data, min_rows=n0 + 1)
         y_col = args.y
