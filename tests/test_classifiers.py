@@ -82,7 +82,7 @@ def points() -> np.ndarray:
 
 # --------------------------------------------------------------- registry
 def test_registry_names_and_get() -> None:
-    lp_kinds = ("pairwise", "polyhedral", "rlp")  # tested in test_polyhedral.py
+    lp_kinds = ("pairwise", "pairwise-select", "polyhedral", "rlp")  # tested in test_polyhedral*.py
     assert classifiers.names() == tuple(sorted(KINDS + lp_kinds))
     assert classifiers.polyhedral_names() == tuple(sorted(LINEAR + lp_kinds))
     clf = classifiers.get("mlp", n_classes=3, hidden_layer_sizes=(5,))
