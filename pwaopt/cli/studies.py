@@ -13,7 +13,6 @@ __all__ = ["cmd_demo", "cmd_report", "cmd_study"]
 def cmd_study(args: argparse.Namespace) -> int:
     """Run ``pwaopt study``; returns the exit code (1 when some of several studies failed)."""
     from pwaopt import studies
-    from pwaopt.studies import _framework as fw
     from pwaopt.studies.report import markdown_table
 
     if args.list:
@@ -48,12 +47,12 @@ def cmd_study(args: argparse.Namespace) -> int:
                   + "".join(f", {args.out / f}" for f in doc["figures"]))
             return 0
         start = time.perf_counter()
-        docs = fw.run_studies(names, args.out, quick=args.quick, seed=args.seed, jobs=args.jobs,
-                              data_dir=args.data, backend=args.backend, scheduler=args.scheduler)
+        docs = studies.run_studies(names, args.out, quick=args.quick, seed=args.seed, jobs=args.jobs,
+                                   data_dir=args.data, backend=args.backend, scheduler=args.scheduler)
         wall = time.perf_counter() - start
     finally:
         if args.backend == "dask":
-            fw.close_dask()
+            studies.close_dask()
     from pwaopt.studies.report import summary_row, write_report
 
     md, html = write_report(args.out, docs, wall_seconds=wall)
@@ -88,7 +87,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """Run ``pwaopt demo``; returns the exit code."""
-    from pwaopt.studies._demo import run_demo
+    from pwaopt.studies import run_demo
 
     print(run_demo(args.out, seed=args.seed))
     return 0
