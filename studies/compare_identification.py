@@ -68,7 +68,7 @@ def _cases(quick: bool) -> list[dict[str, Any]]:
         {"case": f"PWA1, T=100, var={v:g}", "kind": "pwa1", "T": 100, "variance": v, "methods": METHODS}
         for v in variances
     ]
-    if not quick:  # the MIP takes 1-3 s per run; tests/test_baselines.py covers it in the quick suite
+    if not quick:  # the MIP takes 1-3 s per run; tests/identification/test_baselines.py covers it in the quick suite
         cases.append({"case": "PWA1, T=40, var=0.01", "kind": "pwa1", "T": 40, "variance": 0.01,
                       "methods": METHODS + ("mip",)})
     cases.append({"case": f"PWA2, T={300 if quick else 1000}, noiseless", "kind": "pwa2",

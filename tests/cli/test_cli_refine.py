@@ -1,6 +1,6 @@
 """``pwaopt refine`` and ``pwaopt identify --output-limits`` end to end, as subprocesses.
 
-The session: a CSV of a two-mode PWA system (the one of tests/test_refine.py,
+The session: a CSV of a two-mode PWA system (the one of tests/pwarx/test_refine.py,
 with a little output noise), a PWARX identified from it by the CLI (logistic
 classifier, so it takes a fraction of a second), refined with a small
 ``--max-iter``; the files written are loaded back and the printed report is

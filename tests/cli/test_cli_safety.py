@@ -29,7 +29,7 @@ from pwaopt.cli import main
 from pwaopt.cli.console import busy
 from pwaopt.pwarx import PWARX
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(capsys, *args: object) -> tuple[int, str, str]:

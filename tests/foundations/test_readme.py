@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # chapter3.md's example trains an MLP classifier on 4000 samples (a minute): it is left out here
 PAGES = ["README.md", "docs/chapter2.md", "docs/chapter4.md", "docs/chapter5.md"]
 NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
