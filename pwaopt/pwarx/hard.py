@@ -24,10 +24,12 @@ QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
     free-run cost, and the rounds stop at the first round with no such step
     (early stopping, monotone on the held-out record).  Both cost histories
     are then non-increasing, and the returned model is never worse than the
-    start on the held-out record.  (Measured before this rule, pwaopt 0.2,
-    ``pwaopt study refine-nl3``: the round of lowest held-out cost was
-    returned after rounds that had raised it, and the NL3 model's free-run
-    Fit on the test input fell from 52.5 % to 12.0 %.)
+    start on the held-out record.  It guards the held-out record only: in
+    ``pwaopt study refine-nl3`` (full run, 2026-12-20) every round lowered
+    the early-stopping error of the NL3 model (RMS 1.804 -> 1.571), and its
+    free-run Fit on the sinusoidal test input still fell from 52.5 % to
+    12.0 %, as before this rule; a held-out record of another input class
+    than the one the model will be used on does not protect that use.
 
     Re-assigned partition (``repartition=True``, the alternation of
     multiple shooting with the mode sequence fixed and the modes
