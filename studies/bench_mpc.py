@@ -121,7 +121,7 @@ def run(ctx: StudyContext) -> StudyResult:
             verdicts.append(check("miqp equals enumerate", "Bonmin's MIQP and the enumeration reach the same cost",
                                   abs(diff), bound=1e-6, sense="<=", tolerance=0.0, source="study",
                                   how="largest |cost of miqp's plan - cost of the enumeration's| on the hard model, steps "
-                                  "Bonmin proved optimal"))
+                                  "Bonmin proved optimal", timing=True))  # which steps those are depends on the speed
     nlp = {s: at[s] for s in ("fatrop", "sqp", "ipopt") if s in at}
     if nlp:
         fast = min((s for s in nlp if s != "ipopt"), key=lambda s: nlp[s]["ms per step"], default=None)

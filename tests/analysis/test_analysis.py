@@ -112,6 +112,7 @@ def test_bad_systems():
         lyapunov(_two_cell(np.eye(2) * 0.5, np.eye(2) * 0.5), "quartic")
 
 
+@pytest.mark.slow
 def test_mlp_model_has_no_polyhedral_system():
     plant = po.models.get("nl2")
     u = po.signals.uniform(301, -1.5, 1.5, random_state=0)

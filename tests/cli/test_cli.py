@@ -58,6 +58,7 @@ def test_no_command_prints_help():
     assert proc.returncode == 2 and "study" in proc.stdout
 
 
+@pytest.mark.slow
 def test_demo(tmp_path):
     proc = run_cli("demo", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr

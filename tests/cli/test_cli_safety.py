@@ -511,6 +511,7 @@ def test_demo_help_describes_the_demo(capsys):
     assert "(2.54)" not in text
 
 
+@pytest.mark.slow
 def test_readme_examples_are_self_contained_and_warning_free():
     text = (ROOT / "README.md").read_text()
     blocks = re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)

@@ -109,6 +109,7 @@ def test_identify_prints_fits(capsys, session, tmp_path):
     assert (tmp_path / "m.json").exists() and (tmp_path / "f.png").exists()
 
 
+@pytest.mark.slow
 def test_identify_select(capsys, session, tmp_path):
     code, out, err = run(capsys, "-q", "identify", session / "nl2.csv", "--select", "-N", "1,2", "--na", "2",
                          "--nb", "1,2", "--classifier", "logistic", "-o", tmp_path / "sel.json")

@@ -275,6 +275,7 @@ def test_method_iii_max_margin_fallback(mlp_model):
     assert n_fallback > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["mlp", "svm"])
 @pytest.mark.parametrize("lam", [0.0, 0.2])
 def test_method_iv_exact_is_global(request, kind, lam):

@@ -140,6 +140,7 @@ def test_nlp_same_problem_same_answer(model):
     assert max(costs) - min(costs) < 1e-5
 
 
+@pytest.mark.slow
 def test_hard_gating_with_an_mlp_classifier(mlp_model):
     ctrl = PredictiveControl(mlp_model, horizon=3, solver="ipopt", gating="hard", u_bounds=UB, rate_limit=DU)
     out = ctrl.step(np.array([0.1, 0.0]), np.array([0.0]), 0.4)

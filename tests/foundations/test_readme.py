@@ -69,6 +69,7 @@ def test_every_page_and_block_has_its_expected_prints():
             assert len(PRINTS[page]) == len(python_blocks(path.read_text())), f"{page}: a block without PRINTS"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("page", PAGES)
 def test_examples_print_their_results(page, capsys, monkeypatch, tmp_path):
     path = ROOT / page

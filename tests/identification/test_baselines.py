@@ -191,6 +191,7 @@ def _heuristic_costs(Phi, Y, n, norm):
     return {k: assignment_cost(Phi, Y, f.theta, norm) for k, f in fits.items()}
 
 
+@pytest.mark.slow
 def test_mip_global_optimum_noiseless_switched():
     """T = 40 noiseless samples of two modes of (2.54): the MILP reaches zero cost."""
     Phi, Y, truth = switched_data(T=40, n_modes=2)

@@ -176,6 +176,7 @@ def test_normalized_weights_match_direct_formula_for_moderate_errors():
 # ------------------------------------------------------------ system (2.68)
 
 
+@pytest.mark.slow
 def test_each_subsystem_of_268_is_matched_by_one_mlp():
     """Three MLPs of 9 hidden nodes identify the three subsystems of (2.68).
 

@@ -39,6 +39,7 @@ def test_noiseless_recovery_on_30_seeds(method):
     assert max(errors) < 1e-6
 
 
+@pytest.mark.slow
 def test_lhm_noise_02_within_01_on_29_of_30_seeds():
     errors = [po.max_parameter_error(quiet(po.lhm, *data_254(s, 0.2), 4, random_state=s).theta, TRUE) for s in range(30)]
     assert sum(e < 0.1 for e in errors) >= 29

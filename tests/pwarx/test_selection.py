@@ -76,6 +76,7 @@ def test_holdout_split_and_classifier_grid(data):
     assert any("last 300" in n for n in res.notes)
 
 
+@pytest.mark.slow
 def test_parallel_same_as_serial(data):
     _, u, y, u_val, y_val = data
     kw = dict(n_models=(1, 2), na=1, nb=(1, 2), classifier="logistic", random_state=3)

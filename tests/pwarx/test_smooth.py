@@ -63,6 +63,7 @@ def test_tends_to_hard_model_away_from_boundaries(regressor):
     np.testing.assert_allclose(s.predict(u, y)[margin.nonzero()[0] + 1], hard.predict(u, y)[margin.nonzero()[0] + 1])
 
 
+@pytest.mark.slow
 def test_mlp_tends_to_hard(mlp_model):
     u = po.signals.input_3_26(150)
     y = po.models.get("nl2").simulate(u)

@@ -73,6 +73,7 @@ def test_unknown_study_fails_before_running(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_dask_backend_gives_the_same_results(sequential, tmp_path):
     pytest.importorskip("dask.distributed")
     expected, docs1 = sequential

@@ -100,6 +100,7 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
 NOT_YET_PINNED = {"tanks", "refine-nl3", "bench-mpc", "pwa-regions", "bench-regions"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", studies.names())
 def test_quick_study(name, tmp_path):
     doc = studies.run_study(name, tmp_path, quick=True, seed=0)
