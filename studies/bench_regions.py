@@ -4,13 +4,13 @@ Three parts, each run in turn (no parallel cases, so the times compare):
 
 1. **Joint refinement, 3000 samples, 4 modes**: the ``u-dependent`` system of
    the ``pwa-regions`` study (noise std 0.01, u uniform in [-1, 1]),
-   ``PWARX(4, 1, 1)``: the two steps alone (pairwise LPs) and the defaults
+   ``PWARX(4, 1, 1)``: the two steps alone (the default partition) and the defaults
    (two steps + joint refinement); wall time and free-run Fit on the
    sum-of-sines test input of that study.
 2. **Nonlinear system 1**, (3.24), T = 4000 samples of u uniform in [-2, 2],
    N = 8, x = [y(t), u(t)]: the thesis's pipeline (LHM + MLP on x(t),
    pwaopt 0.1's classifier), the two steps with the logistic partition, the
-   defaults, and the joint refinement with the ``"pairwise-select"``
+   defaults, and the joint refinement with the plain ``"pairwise"``
    partition; one-step Fit (3.27) on the test input (3.26), 300 samples, and
    wall time.
 3. **Simulation-error refinement of 4000 samples** (:func:`pwaopt.pwarx.refine`,
@@ -73,7 +73,7 @@ def _part_joint(n: int, seed: int) -> list[dict[str, Any]]:
     ut = sines(600)
     yt = plant.simulate(ut)
     rows = []
-    for label, kw in (("two steps (pairwise)", {"refinement": "none"}), ("two steps + joint (defaults)", {})):
+    for label, kw in (("two steps (default partition)", {"refinement": "none"}), ("two steps + joint (defaults)", {})):
         m, sec = _timed(lambda kw=kw: po.PWARX(n_models=4, na=1, nb=1, random_state=seed, **kw).fit(u, y))
         rows.append({"part": "1: joint, 4 modes", "case": label, "samples": n, "seconds": sec,
                      "free-run Fit (%)": m.score(ut, yt, kind="simulation"), "one-step Fit (%)": m.score(ut, yt)})
@@ -89,8 +89,8 @@ def _part_nl1(n: int, n_models: int, seed: int, quick: bool) -> list[dict[str, A
     mlp = {"max_iter": 200} if quick else None
     cases = (("thesis: LHM + MLP (pwaopt 0.1)", {"classifier": "mlp", "refinement": "none", "classifier_options": mlp}),
              ("two steps, logistic", {"classifier": "logistic", "refinement": "none"}),
-             ("defaults (pairwise + joint)", {}),
-             ("pairwise-select + joint", {"classifier": "pairwise-select"}))
+             ("defaults (pairwise-select + joint)", {}),
+             ("pairwise + joint", {"classifier": "pairwise"}))
     rows = []
     for label, kw in cases:
         m, sec = _timed(lambda kw=kw: po.PWARX(n_models=n_models, na=1, nb=1, regressor="standard",

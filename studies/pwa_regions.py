@@ -28,10 +28,11 @@ amplitude 1) and random steps (levels uniform in [-1, 1], held 5-29 samples).
 
 Estimators: the thesis's two steps (LHM, then a classifier on x(t),
 ``refinement="none"``) with every classifier kind, the defaults
-(``PWARX(N, na, nb)``: pairwise LPs and the joint refinement), and the joint
-refinement with the several-pieces-per-mode ``"polyhedral"`` partition and
-with ``"pairwise-select"`` (pairwise, or polyhedral pieces where a held-out
-quarter of the samples shows a non-convex mode).
+(``PWARX(N, na, nb)``: the ``"pairwise-select"`` partition -- pairwise LPs, or
+polyhedral pieces where a held-out quarter of the samples shows a non-convex
+mode -- and the joint refinement), and the joint refinement with the plain
+``"pairwise"`` partition and with the several-pieces-per-mode ``"polyhedral"``
+partition.
 Metrics, on the test records: region accuracy (share of the true test
 trajectory's regressors whose region the model assigns to the submodel
 nearest the true mode's, in relative parameter distance), one-step and
@@ -66,11 +67,11 @@ from pwaopt.regressors import arx_regressors
 ESTIMATORS: dict[str, dict[str, Any]] = {
     **{f"two-step, {k}": {"classifier": k, "refinement": "none"}
        for k in ("mlp", "svm", "linear-svm", "logistic", "rlp", "pairwise", "polyhedral")},
-    "defaults (pairwise + joint)": {},
+    "defaults (pairwise-select + joint)": {},
+    "pairwise + joint": {"classifier": "pairwise"},
     "polyhedral + joint": {"classifier": "polyhedral"},
-    "pairwise-select + joint": {"classifier": "pairwise-select"},
 }
-DEFAULTS = "defaults (pairwise + joint)"
+DEFAULTS = "defaults (pairwise-select + joint)"
 QUICK_ESTIMATORS = ("two-step, logistic", DEFAULTS)
 #: Targets of the verdicts (issue 12).
 OWN_TARGET = 97.0

@@ -36,8 +36,8 @@ final numbers.
 
 Hard PWARX model (pwaopt 0.2, rule frozen before its first run): candidates
 (na, nb, N) in the same grids, with and without the limit, each identified
-by the defaults (``PWARX(N, na, nb)``: pairwise LP partition on x(t), joint
-refinement) and then refined for its own free-run error with the partition
+by the defaults (``PWARX(N, na, nb)``: in 0.2 the pairwise LP partition on
+x(t), since 0.3 ``"pairwise-select"``; joint refinement) and then refined for its own free-run error with the partition
 fixed (:func:`pwaopt.pwarx.hard.refine_hard`, reg as above, every
 submodel's autoregressive part Schur-stable with margin 0.02); chosen by the
 same 2-fold cross-validation, re-identified on the whole estimation record,
@@ -90,6 +90,11 @@ validation record):
   reached 0.244 V on the estimation record; fresh check 1.587 / 0.451 V);
   the no-limit hard search dropped to keep the study's time (the
   repartition candidates double it).  The smooth search is unchanged.
+* pwaopt 0.3, later: the library's default partition became
+  ``"pairwise-select"`` (pairwise LPs, or polyhedral pieces where a held-out
+  quarter of the fitting samples shows a non-convex mode), a change made for
+  the dead-zone system of the ``pwa-regions`` study, not on this data; this
+  study's rules are unchanged and take the new default as they stand.
 """
 
 from __future__ import annotations
@@ -237,7 +242,7 @@ def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[
 
 
 def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, rounds: int) -> tuple[PWARX, PWARX]:
-    """Hard PWARX by the defaults (pairwise + joint) and its refine_hard refinement, early-stopped on the record's tail."""
+    """Hard PWARX by the defaults (pairwise-select + joint) and its refine_hard refinement, early-stopped on the record's tail."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         start = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, random_state=seed,
@@ -278,7 +283,7 @@ def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smo
         (f"PWARX, two-step, {label}", plain),
         (f"refined PWARX, smooth gate (SmoothPWARX), {label}", res.model),
         (f"refined PWARX, hard limit (PWARX), {label}", res.pwarx),
-        (f"hard PWARX, defaults (pairwise + joint), {label}", start),
+        (f"hard PWARX, defaults (pairwise-select + joint), {label}", start),
         (f"hard PWARX, refine_hard, {label}", refined_hard),
     ]
     return [{"model": name, "fresh RMS (V)": _heldout(m, uE, yE, _FRESH), "source": "fresh check (estimation data)"}
@@ -376,7 +381,7 @@ def run(ctx: StudyContext) -> StudyResult:
     best_hard: dict[bool, tuple[float, _Candidate]] = {}
     for c, r in zip(hard_cands, hard_cv, strict=True):
         score = float(np.mean(r["hard"]))
-        for what, vals in (("hard PWARX, defaults (pairwise + joint)", r["joint"]), ("hard PWARX, refine_hard", r["hard"])):
+        for what, vals in (("hard PWARX, defaults (pairwise-select + joint)", r["joint"]), ("hard PWARX, refine_hard", r["hard"])):
             sel_rows.append({"model": f"{what}, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
                              "repartition": "yes" if c.repartition else "no",
                              "CV RMS (V)": float(np.mean(vals)), "fold A (V)": vals[0], "fold B (V)": vals[1],
@@ -424,7 +429,7 @@ def run(ctx: StudyContext) -> StudyResult:
             hard_score, hc = best_hard[limited]
             start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
             rows += [
-                {"model": f"hard PWARX, defaults (pairwise + joint), {label}", "na": hc.na, "nb": hc.nb,
+                {"model": f"hard PWARX, defaults (pairwise-select + joint), {label}", "na": hc.na, "nb": hc.nb,
                  "N": hc.n_models, "est RMS (V)": _rms_sim(start, uE, yE), "val RMS (V)": _rms_sim(start, uV, yV)},
                 {"model": f"hard PWARX, refine_hard, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
                  "repartition": "yes" if hc.repartition else "no", "est RMS (V)": _rms_sim(refined_hard, uE, yE),

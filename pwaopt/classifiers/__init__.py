@@ -9,17 +9,19 @@ classifier here follows :class:`Classifier`: ``fit(X, labels, n_classes)``,
 ``linear_scores`` for the polyhedral kinds, and ``to_dict`` / ``from_dict``
 (plain JSON, no pickle).
 
-================  =========================================================  ===================
-name              estimator                                                  regions
-================  =========================================================  ===================
-``"mlp"``         multilayer perceptron, tanh, logits                        nonlinear
-``"svm"``         one-vs-rest RBF support-vector machines                    nonlinear
-``"linear-svm"``  one-vs-rest linear SVMs (``LinearSVC``)                    polyhedral, convex
-``"logistic"``    multinomial logistic regression                            polyhedral, convex
-``"rlp"``         multicategory robust LP (Bennett-Mangasarian 1994), HiGHS  polyhedral, convex
-``"pairwise"``    one-vs-one robust LPs, one piece per mode                  polyhedral, convex
-``"polyhedral"``  one-vs-one robust LPs between convex pieces of the modes   unions of polyhedra
-================  =========================================================  ===================
+=====================  =========================================================  ====================
+name                   estimator                                                  regions
+=====================  =========================================================  ====================
+``"mlp"``              multilayer perceptron, tanh, logits                        nonlinear
+``"svm"``              one-vs-rest RBF support-vector machines                    nonlinear
+``"linear-svm"``       one-vs-rest linear SVMs (``LinearSVC``)                    polyhedral, convex
+``"logistic"``         multinomial logistic regression                            polyhedral, convex
+``"rlp"``              multicategory robust LP (Bennett-Mangasarian 1994), HiGHS  polyhedral, convex
+``"pairwise"``         one-vs-one robust LPs, one piece per mode                  polyhedral, convex
+``"polyhedral"``       one-vs-one robust LPs between convex pieces of the modes   unions of polyhedra
+``"pairwise-select"``  ``"pairwise"``, or ``"polyhedral"`` pieces where held-out  either (the default)
+                       samples show a non-convex mode
+=====================  =========================================================  ====================
 
 Every kind takes ``fit(X, labels, n_classes, sample_weight=None)``: the
 weight of a sample is what misclassifying it costs

@@ -85,8 +85,9 @@ class PWARX(PWARXModelBase, BaseEstimator):
     Defaults (pwaopt 0.2, chosen for free-run accuracy of the hard model,
     measured in the ``pwa-regions`` and ``bench-regions`` studies): the
     partition is estimated on the full regressor x(t) (Classifier I) by
-    pairwise robust linear programs (``"pairwise"``, polyhedral regions),
-    and the two-step model is refined jointly (``refinement="joint"``,
+    pairwise robust linear programs, or several polyhedral pieces per mode
+    where a held-out quarter of the samples shows that a mode is not convex
+    (``"pairwise-select"``; polyhedral regions either way), and the two-step model is refined jointly (``refinement="joint"``,
     :func:`pwaopt.pwarx.joint.joint_identify`).  The thesis's own pipeline is
     ``PWARX(classifier="mlp", regressor=..., refinement="none")``;
     Classifier II (``regressor="modified"``) is needed by Method V only.
@@ -105,11 +106,11 @@ class PWARX(PWARXModelBase, BaseEstimator):
         (:class:`~pwaopt.identification.LHM`, :class:`~pwaopt.identification.LGM`,
         :class:`~pwaopt.identification.Method`) holding its options, as
         ``classifier`` objects do (``PWARX(method=po.LHM(n_init=10))``).
-    classifier : str or Classifier, default "pairwise"
+    classifier : str or Classifier, default "pairwise-select"
         Second-step classifier (section 3.4): any name of
         :func:`pwaopt.classifiers.names` (``"mlp"``, ``"svm"``,
         ``"linear-svm"``, ``"logistic"``, ``"rlp"``, ``"pairwise"``,
-        ``"polyhedral"``), or an unfitted
+        ``"polyhedral"``, ``"pairwise-select"``), or an unfitted
         :class:`~pwaopt.classifiers.Classifier` (cloned).
     regressor : {"standard", "modified"}, default "standard"
         Classifier input: the standard x(t) (Classifier I, (3.11)) or the

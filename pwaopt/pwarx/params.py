@@ -29,8 +29,10 @@ __all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "RE
 
 #: ``refinement`` choices: the thesis's two steps alone, or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
 REFINEMENTS: tuple[str, ...] = ("none", "joint")
-#: The default partition estimator (pwaopt 0.2; the thesis's, and pwaopt 0.1's, is ``"mlp"``).
-DEFAULT_CLASSIFIER = "pairwise"
+#: The default partition estimator (pwaopt 0.2; the thesis's, and pwaopt 0.1's, is ``"mlp"``): pairwise LPs, or
+#: several polyhedra per mode where a held-out quarter of the samples shows a non-convex mode
+#: (:class:`~pwaopt.classifiers.selected.SelectedPairwiseClassifier`; measured in the ``pwa-regions`` study).
+DEFAULT_CLASSIFIER = "pairwise-select"
 #: Scalar parameters of PWARX (the orders and ``regressor`` are the layout's, :func:`regressor_layout`).
 PARAMS: dict[str, Constraint] = {
     "n_models": Constraint("int", minimum=1),
