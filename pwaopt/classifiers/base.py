@@ -352,14 +352,18 @@ class Classifier(BaseEstimator, ABC):
         ndarray of shape (n_samples, n_classes_)
             Scores; ``predict(X) == argmax(scores(X), axis=1)``.
         """
+        Z = self._standardised(X)
+        return self._features(Z) @ self.score_weights_ + self.score_bias_
+
+    def _standardised(self, X: Any) -> np.ndarray:
+        """``X`` checked (fitted classifier, 2-D, ``n_features_in_`` columns) and standardised, ``(X - mean_) / scale_``."""
         self._check_fitted()
         X = as_array(X, "X", ndim=2)
         if X.shape[1] != self.n_features_in_:
             raise DataError(
                 f"X must have {self.n_features_in_} columns (n_features_in_), got shape {X.shape}"
             )
-        Z = (X - self.mean_) / self.scale_
-        return self._features(Z) @ self.score_weights_ + self.score_bias_
+        return (X - self.mean_) / self.scale_
 
     def predict(self, X: Any) -> np.ndarray:
         """Mode of each regressor: the index of its largest score.

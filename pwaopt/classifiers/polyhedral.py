@@ -91,7 +91,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import as_array, check_choice, check_int, check_real
+from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.classifiers._decode import decode_pieces
 from pwaopt.classifiers._inputs import sklearn_seed
 from pwaopt.classifiers._lp import (
@@ -110,7 +110,6 @@ from pwaopt.classifiers._pieces import (
 )
 from pwaopt.classifiers.base import Classifier
 from pwaopt.classifiers.linear import LinearClassifier
-from pwaopt.exceptions import DataError
 
 __all__ = [
     "DEFAULT_ALPHA",
@@ -403,13 +402,9 @@ class PairwiseClassifier(Classifier):
         leaves and no LP; off the region boundaries (a set of measure zero)
         it equals ``argmax(scores(X))``, the definition of the base class.
         """
-        self._check_fitted()
-        X = as_array(X, "X", ndim=2)
-        if X.shape[1] != self.n_features_in_:
-            raise DataError(f"X must have {self.n_features_in_} columns (n_features_in_), got shape {X.shape}")
+        Z = self._standardised(X)
         if self.piece_modes_.size == 0:
-            return np.full(X.shape[0], int(self.present_classes_[0]), dtype=np.int64)
-        Z = (X - self.mean_) / self.scale_
+            return np.full(Z.shape[0], int(self.present_classes_[0]), dtype=np.int64)
         return self.piece_modes_[dag_assign(self.piece_modes_, self.normals_, self.offsets_, Z)]
 
     def _split_auto(self, fitter: PieceFitter, K: int) -> None:
