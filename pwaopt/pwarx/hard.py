@@ -79,6 +79,7 @@ from pwaopt.pwarx.refine import (
 from pwaopt.pwarx.smooth import SmoothPWARX
 from pwaopt.pwarx.stability import StableParameters
 from pwaopt.regressors import add_constant, arx_regressors
+from pwaopt.solvers import nlp_solver
 
 __all__ = ["AnnealResult", "HardRefineResult", "anneal", "free_run_modes", "refine_hard"]
 
@@ -204,9 +205,8 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
             gaps.append(S[k] - X_acc[:, -1])
     J = cost / T + reg * ca.sumsqr(th - ca.DM(theta_start))
     g = ca.vertcat(*gaps) if gaps else ca.MX(0, 1)
-    solver = ca.nlpsol("refine_hard", "ipopt", {"x": ca.vertcat(q, *S), "f": J, "g": g},
-                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                        "ipopt.max_iter": max_iter, "ipopt.hessian_approximation": "exact"})
+    solver = nlp_solver("refine_hard", "ipopt", {"x": ca.vertcat(q, *S), "f": J, "g": g},
+                        {"ipopt.max_iter": max_iter, "ipopt.hessian_approximation": "exact"})
     # shooting-node states within the outputs' range widened by its span, as in refine
     span = float(np.ptp(Y)) or 1.0
     s_lo, s_hi = float(Y.min()) - span, float(Y.max()) + span

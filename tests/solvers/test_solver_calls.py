@@ -12,9 +12,6 @@ REPO = Path(pwaopt.__file__).resolve().parent.parent
 #: (pwaopt.models, pwaopt.studies); solvers/ (pwaopt.solvers) is where the solvers are built.
 SOURCES = ("pwaopt", "models", "studies")
 SOLVER_BUILDERS = frozenset({"nlpsol", "qpsol", "conic", "rootfinder"})
-#: Known exceptions, not yet routed through pwaopt.solvers.plugins.nlp_solver (their owners were
-#: told in the report of issue #14, step 4).
-KNOWN = frozenset({"pwaopt/pwarx/hard.py"})
 
 
 def direct_calls(source: str) -> list[int]:
@@ -41,8 +38,7 @@ def direct_calls(source: str) -> list[int]:
 def test_no_direct_casadi_solver_calls_outside_solvers():
     files = [p for folder in SOURCES for p in sorted((REPO / folder).rglob("*.py"))]
     assert any(p.name == "refine_problem.py" for p in files)  # the scan sees the library
-    calls = [f"{rel}:{line}" for p in files
-             if (rel := p.relative_to(REPO).as_posix()) not in KNOWN
+    calls = [f"{p.relative_to(REPO).as_posix()}:{line}" for p in files
              for line in direct_calls(p.read_text(encoding="utf-8"))]
     assert calls == [], f"build CasADi solvers with pwaopt.solvers.plugins, not directly: {calls}"
 
@@ -53,7 +49,3 @@ def test_the_scan_finds_direct_calls():
     assert direct_calls(source) == [4, 5]
     assert direct_calls((REPO / "solvers" / "plugins.py").read_text(encoding="utf-8")) == []  # passes ca.nlpsol as a value
 
-
-def test_known_exceptions_are_still_exceptions():
-    for rel in KNOWN:
-        assert direct_calls((REPO / rel).read_text(encoding="utf-8")), f"{rel} is routed now: remove it from KNOWN"
