@@ -32,6 +32,17 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
     "mpc-nl3": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
     "mpc-motor": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
     "stability": {"a certificate found and verified": "holds"},
+    # bench-mpc: its speed claims and "miqp equals enumerate" (judged on the steps Bonmin proves optimal
+    # within its time limit, which depend on the machine's speed) are timing verdicts
+    "bench-mpc": {"exact solvers gap 0": "holds"},
+    # the issue-12 targets, at the quick forms' sizes (full runs: docs/studies.md)
+    "pwa-regions": {"pwa2-free-run": "holds", "pwa2-regions": "holds", "t-junction-free-run": "fails"},
+    "bench-regions": {"NL1 defaults Fit": "fails"},
+    "tanks": {"hard PWARX <= 0.30 V": "fails", "smooth PWARX <= 0.25 V": "fails", "CV free runs finite": "holds"},
+    "refine-nl3": {
+        "nl2: refine_hard not worse on the fresh record": "holds",
+        "nl3: refine_hard not worse on the fresh record": "holds",
+    },
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
     "bench-switched-ls": {},  # the growth exponents need T >= 1e4 at two sizes: full version only
     "compare-identification": {  # 3 seeds, 300-sample records
@@ -91,13 +102,6 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
                   "V better than PID (reference 2)": "reproduced"},
     "table-5-1": {"2 models fail": "reproduced", "4 models exact": "reproduced", "4 models in about 8 sweeps": "tie"},
 }
-#: Studies of other owners whose verdicts are still being written (tanks and refine-nl3: issue 16's items of
-#: helper "simulate"; the predictive-control studies and benchmarks: issue 13, helper "mpc", and helper
-#: "simulate"'s region studies): pin them in QUICK_VERDICTS when they land; until then only the verdicts'
-#: form is checked.  Any other study without pins fails test_quick_study.
-# bench-mpc's "miqp equals enumerate" is judged on the steps Bonmin proves optimal within its time limit,
-# so it depends on the machine's speed: left unpinned with the studies not yet pinned.
-NOT_YET_PINNED = {"tanks", "refine-nl3", "bench-mpc", "pwa-regions", "bench-regions"}
 
 
 @pytest.mark.slow
@@ -120,9 +124,9 @@ def test_quick_study(name, tmp_path):
     for v in doc["verdicts"]:
         assert v["outcome"] in OUTCOMES and v["seeds"] >= 1 and v["sentence"], f"{name}: malformed verdict {v}"
         assert (v["holds"] is None) == (v["outcome"] == "tie"), f"{name}: verdict {v['name']!r} outcome vs holds"
+    if doc["table"][0].get("model") == "data not found":  # tanks without ../shared/data: nothing to pin
+        pytest.skip(f"{name}: {doc['notes'][0]}")
     computed = {v["name"]: v["outcome"] for v in doc["verdicts"] if not v["timing"]}
-    if name in NOT_YET_PINNED and name not in QUICK_VERDICTS:
-        return
     assert name in QUICK_VERDICTS, f"{name}: its quick verdicts {computed} are not pinned in QUICK_VERDICTS"
     expected = QUICK_VERDICTS[name]
     flipped = [f"verdict {k!r} is {computed.get(k, 'missing')!r}, pinned {w!r}" for k, w in expected.items()
