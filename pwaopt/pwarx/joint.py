@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt._validation import Constraint, check_declared, check_real
 from pwaopt.classifiers import misclassification_costs
 from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import DataError, SolverError
@@ -75,6 +75,15 @@ HUBER_SIGMAS = 3.0
 _IRLS_SWEEPS = 5
 #: Weights ``gamma`` of the distance term of the clustering starts of :func:`joint_identify`.
 CLUSTER_GAMMAS: tuple[float, ...] = (1.0,)
+#: The options of :func:`joint_fit` and :func:`joint_identify` and what they must be; PWARX's
+#: ``refinement_options`` are checked by the same table (:data:`pwaopt.pwarx.params.REFINEMENT_OPTIONS`).
+JOINT_OPTIONS: dict[str, Constraint] = {
+    "loss": Constraint("choice", choices=JOINT_LOSSES),
+    "max_iter": Constraint("int", minimum=0),
+    "tol": Constraint("real", minimum=0.0),
+    "patience": Constraint("int", minimum=1),
+    "cluster_gammas": Constraint("reals", minimum=0.0, strict=True),
+}
 #: Shares of the samples to move (largest gains first) tried in turn by the partition step.
 _MOVE_SHARES = (1.0, 0.5, 0.25, 0.1)
 
@@ -341,10 +350,8 @@ def joint_fit(
         )
     if theta.ndim != 2 or theta.shape[1] != Phi.shape[1]:
         raise DataError(f"theta must have shape (N, {Phi.shape[1]}), got {theta.shape}")
-    check_choice(loss, "loss", JOINT_LOSSES)
-    max_iter = check_int(max_iter, "max_iter", minimum=0)
-    tol = check_real(tol, "tol", minimum=0.0)
-    patience = check_int(patience, "patience", minimum=1)
+    loss, max_iter, tol, patience = check_declared(JOINT_OPTIONS, loss=loss, max_iter=max_iter, tol=tol,
+                                                   patience=patience)
     margin = None if stable_margin is None else check_margin(stable_margin)
     if loss == "squared":
         threshold = np.inf
@@ -504,8 +511,7 @@ def joint_identify(
     Y = np.asarray(Y, dtype=float).reshape(-1)
     C = np.asarray(C, dtype=float)
     theta = np.array(theta, dtype=float)
-    check_choice(loss, "loss", JOINT_LOSSES)
-    gammas = tuple(check_real(g, "cluster_gammas", minimum=0.0, strict=True) for g in cluster_gammas)
+    loss, gammas = check_declared(JOINT_OPTIONS, loss=loss, cluster_gammas=cluster_gammas)
     threshold = huber_threshold(Y[:, None] - Phi @ theta.T, Y) if loss == "huber" else np.inf
     opts: dict[str, Any] = {"loss": loss, "max_iter": max_iter, "tol": tol, "patience": patience, "na": na,
                             "stable_margin": stable_margin, "threshold": None if loss == "squared" else threshold}

@@ -21,7 +21,7 @@ from pwaopt import classifiers as _classifiers
 from pwaopt._validation import check_limits
 from pwaopt.classifiers.base import Classifier
 from pwaopt.identification.methods import Constraint, as_method, check_params
-from pwaopt.pwarx.joint import JOINT_LOSSES
+from pwaopt.pwarx.joint import JOINT_OPTIONS
 from pwaopt.pwarx.layout import regressor_layout
 
 __all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "REFINEMENT_OPTIONS",
@@ -38,14 +38,8 @@ PARAMS: dict[str, Constraint] = {
     "n_models": Constraint("int", minimum=1),
     "refinement": Constraint("choice", choices=REFINEMENTS),
 }
-#: Options of the joint refinement (:func:`~pwaopt.pwarx.joint.joint_identify`) and what they must be.
-REFINEMENT_OPTIONS: dict[str, Constraint] = {
-    "loss": Constraint("choice", choices=JOINT_LOSSES),
-    "max_iter": Constraint("int", minimum=0),
-    "tol": Constraint("real", minimum=0.0),
-    "patience": Constraint("int", minimum=1),
-    "cluster_gammas": Constraint("reals", minimum=0.0, strict=True),
-}
+#: Options of the joint refinement and what they must be: the table of :func:`~pwaopt.pwarx.joint.joint_identify`.
+REFINEMENT_OPTIONS: dict[str, Constraint] = JOINT_OPTIONS
 #: Keys of ``refinement_options``.
 REFINEMENT_KEYS: tuple[str, ...] = tuple(REFINEMENT_OPTIONS)
 
