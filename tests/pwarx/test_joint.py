@@ -130,10 +130,10 @@ def test_bad_input_rejected():
 
 
 # ------------------------------------------------------------------ the defaults
-def test_defaults_are_classifier_one_pairwise_and_joint():
+def test_defaults_are_classifier_one_pairwise_select_and_joint():
     u, y, *_ = _pwa_record(THETA, W, 600, 0.01, 5)
     m = PWARX(n_models=2, na=1, nb=1, random_state=0).fit(u, y)
-    assert m.regressor == "standard" and m.classifier_.kind == "pairwise" and m.refinement == "joint"
+    assert m.regressor == "standard" and m.classifier_.kind == "pairwise-select" and m.refinement == "joint"
     assert m.joint_ is not None and m.joint_.cost <= m.joint_.initial_cost
     np.testing.assert_array_equal(m.labels_, m.joint_.labels)
     assert po.max_parameter_error(m.theta_, THETA) < 0.05
