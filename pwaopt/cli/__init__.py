@@ -39,6 +39,24 @@ Figures come from :mod:`pwaopt.plotting`, references from
 from :mod:`pwaopt.transition.file_format`.
 """
 
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
 from pwaopt.cli.app import main
 
 __all__ = ["main"]
+
+#: Public names of the pwaopt 0.2 module ``pwaopt/cli.py`` that moved into the library, kept for one release.
+_MOVED = {"parse_reference": "pwaopt.signals", "NAMED_REFERENCES": "pwaopt.signals"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MOVED:
+        import importlib
+
+        warnings.warn(f"pwaopt.cli.{name} moved to {_MOVED[name]}.{name}; the old name goes in the next release",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module 'pwaopt.cli' has no attribute {name!r}")

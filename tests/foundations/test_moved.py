@@ -28,3 +28,13 @@ def test_importing_an_old_path_keeps_the_function_of_the_same_name(name, monkeyp
         exec(f"from pwaopt.{name} import {name} as f", {})  # noqa: S102
     importlib.import_module(f"pwaopt.{name}")
     assert callable(getattr(po, name)) and getattr(po, name).__name__ == name
+
+
+@pytest.mark.parametrize("name", ["parse_reference", "NAMED_REFERENCES"])
+def test_cli_names_moved_to_signals_warn_and_are_the_same(name):
+    import pwaopt.cli
+    import pwaopt.signals
+
+    with pytest.warns(DeprecationWarning, match=f"pwaopt.signals.{name}"):
+        old = getattr(pwaopt.cli, name)
+    assert old is getattr(pwaopt.signals, name)
