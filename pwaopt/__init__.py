@@ -26,7 +26,7 @@ from pwaopt._moved import install as _install_moved_paths
 _source_tree.install(__path__[0])  # models/, solvers/, studies/ of an uninstalled checkout
 _install_moved_paths()  # old module paths (pwaopt.smooth, ...) keep importing for one release
 
-__version__ = "0.1.0"
+__version__ = "0.3.0"
 
 #: module -> the public names it gives ``pwaopt``
 _PUBLIC: dict[str, tuple[str, ...]] = {

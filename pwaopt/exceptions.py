@@ -109,3 +109,7 @@ def __getattr__(name: str) -> Any:
 
         return getattr(sklearn.exceptions, name)
     raise AttributeError(f"module 'pwaopt.exceptions' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | _SKLEARN_NAMES)

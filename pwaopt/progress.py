@@ -27,13 +27,18 @@ T = TypeVar("T")
 _SWITCH: bool | None = None
 
 
-def set_enabled(value: bool | None) -> None:
+def set_enabled(value: bool | None) -> bool | None:
     """Turn progress bars on (``True``), off (``False``) or back to automatic (``None``).
 
     Parameters
     ----------
     value : bool or None
         ``None`` shows bars exactly when ``sys.stderr`` is a terminal.
+
+    Returns
+    -------
+    bool or None
+        The setting before the call, to restore it with another ``set_enabled``.
 
     Raises
     ------
@@ -43,7 +48,8 @@ def set_enabled(value: bool | None) -> None:
     global _SWITCH
     if value is not None and not isinstance(value, bool):
         raise TypeError(f"value must be a bool or None, got {type(value).__name__}")
-    _SWITCH = value
+    previous, _SWITCH = _SWITCH, value
+    return previous
 
 
 def is_enabled(override: bool | None = None) -> bool:

@@ -44,9 +44,17 @@ _LAZY: dict[str, str] = {
 }
 
 
+#: The submodules, also reachable as attributes (``pwaopt.solvers.qp``) as when they were imported eagerly.
+_SUBMODULES = frozenset({"exact1d", "lstsq", "nlp", "plugins", "qp"})
+
+
 def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
     if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # looked up once
+        return value
     raise AttributeError(f"module 'pwaopt.solvers' has no attribute {name!r}")
 
 

@@ -135,7 +135,9 @@ class SelectedPairwiseClassifier(PairwiseClassifier):
     Attributes
     ----------
     pieces_ : int or str
-        The setting fitted: ``1`` or ``"auto"``.
+        The setting fitted: ``1`` or ``"auto"``.  This and the next two are
+        set by ``fit`` only: a classifier read from its JSON form has the
+        fitted partition, but not the record of how it was chosen.
     held_out_costs_ : tuple of float
         ``(E_pairwise, E_polyhedral)`` of the rule (NaN when it was not applied).
     selected_params_ : dict

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
@@ -59,9 +60,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     verbose = getattr(args, "verbose", False)
     level = logging.WARNING if quiet or not verbose else logging.INFO
     logging.basicConfig(level=level, format="%(name)s: %(message)s", force=True)
-    previous_switch = progress._SWITCH
-    if quiet:
-        progress.set_enabled(False)
+    previous_switch = progress.set_enabled(False) if quiet else None
     if args.command not in COMMANDS:
         parser.print_help()
         return 2
@@ -70,10 +69,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = show_warning
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:  # the reader of stdout went away (``pwaopt ... | head``): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except errors as exc:
         text = " ".join(str(exc).split()) or type(exc).__name__
         print(f"pwaopt {args.command}: error: {text}", file=sys.stderr)
         return 2
     finally:
         warnings.showwarning = previous_show
-        progress.set_enabled(previous_switch)
+        if quiet:
+            progress.set_enabled(previous_switch)

@@ -1,6 +1,6 @@
 """The parameters of :class:`~pwaopt.pwarx.PWARX`: choices, defaults, their constraints and their one check.
 
-The defaults of pwaopt 0.2 (:data:`DEFAULT_CLASSIFIER`, ``regressor="standard"``,
+The defaults since pwaopt 0.2 (:data:`DEFAULT_CLASSIFIER`, ``regressor="standard"``,
 ``refinement="joint"``) were chosen for the free-run accuracy of the hard
 model; the thesis's pipeline (pwaopt 0.1's defaults) is
 ``classifier="mlp", regressor="modified", refinement="none"``.
@@ -29,7 +29,8 @@ __all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "RE
 
 #: ``refinement`` choices: the thesis's two steps alone, or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
 REFINEMENTS: tuple[str, ...] = ("none", "joint")
-#: The default partition estimator (pwaopt 0.2; the thesis's, and pwaopt 0.1's, is ``"mlp"``): pairwise LPs, or
+#: The default partition estimator (pwaopt 0.3; pwaopt 0.2's was ``"pairwise"``, the thesis's and pwaopt 0.1's
+#: ``"mlp"``): pairwise LPs, or
 #: several polyhedra per mode where a held-out quarter of the samples shows a non-convex mode
 #: (:class:`~pwaopt.classifiers.selected.SelectedPairwiseClassifier`; measured in the ``pwa-regions`` study).
 DEFAULT_CLASSIFIER = "pairwise-select"
