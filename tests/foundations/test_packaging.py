@@ -5,9 +5,8 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-import pwaopt
-
-ROOT = Path(pwaopt.__file__).resolve().parents[1]
+#: The checkout these tests sit in.
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_every_subpackage_is_listed_in_pyproject():

@@ -5,9 +5,9 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pwaopt
 
-REPO = Path(pwaopt.__file__).resolve().parent.parent
+#: The checkout these tests sit in (not the installed copy, which has no models/ or studies/ folders).
+REPO = Path(__file__).resolve().parents[2]
 #: The library's source folders: pwaopt/ and the subpackages installed from the repository's top
 #: (pwaopt.models, pwaopt.studies); solvers/ (pwaopt.solvers) is where the solvers are built.
 SOURCES = ("pwaopt", "models", "studies")
