@@ -14,7 +14,7 @@ import numpy as np
 from pwaopt._validation import check_int
 from pwaopt.exceptions import DataError, NotFittedError
 
-__all__ = ["as_box", "check_model"]
+__all__ = ["as_box", "check_histories", "check_model"]
 
 
 def check_model(model: Any) -> tuple[np.ndarray, Any, int, int, str, int]:
@@ -126,3 +126,38 @@ def as_box(value: Any, n_u: int, name: str) -> tuple[np.ndarray, np.ndarray]:
     if np.any(lo > hi):
         raise ValueError(f"{name}: lower must be <= upper, got {lo} and {hi}")
     return lo, hi
+
+
+def check_histories(y_history: Any, u_history: Any, n_y: int, nb: int, n_u: int) -> tuple[np.ndarray, np.ndarray]:
+    """The past outputs and inputs a controller steps on, checked: ``y`` (k,) and ``u`` (k', n_u).
+
+    Parameters
+    ----------
+    y_history : array_like of shape (k,) or (k, 1)
+        ``..., y(t-1), y(t)``: at least ``n_y`` of them.
+    u_history : array_like of shape (k',) or (k', n_u)
+        ``..., u(t-1)``: at least ``nb - 1`` of them.
+    n_y, nb, n_u : int
+        Outputs needed, input terms of x(t) and inputs of the model.
+
+    Raises
+    ------
+    DataError
+        Naming the history, its shape and how many samples it needs.
+    """
+    y = np.asarray(y_history, dtype=float)
+    if y.ndim == 2 and y.shape[1] == 1:
+        y = y[:, 0]
+    if y.ndim != 1:
+        raise DataError(f"y_history must be 1-D (time along axis 0), got shape {np.shape(y_history)}")
+    if y.shape[0] < n_y:
+        raise DataError(f"y_history needs at least {n_y} outputs (..., y(t-1), y(t)), got {y.shape[0]}")
+    u = np.asarray(u_history, dtype=float)
+    if u.ndim == 1 and (n_u == 1 or u.shape[0] == 0):
+        u = u.reshape(-1, 1) if n_u == 1 else u.reshape(0, n_u)
+    if u.ndim != 2 or u.shape[1] != n_u:
+        want = "(k,) or (k, 1)" if n_u == 1 else f"(k, {n_u})"
+        raise DataError(f"u_history must have shape {want}, got {np.shape(u_history)}")
+    if u.shape[0] < nb - 1:
+        raise DataError(f"u_history needs at least nb-1={nb - 1} inputs (..., u(t-1)), got {u.shape[0]}")
+    return y, u

@@ -67,7 +67,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
-from pwaopt.control.checks import as_box, check_model
+from pwaopt.control.checks import as_box, check_histories, check_model
 from pwaopt.control.laws import admissible_box
 from pwaopt.control.method_iv import (
     COST_TOL,
@@ -319,26 +319,7 @@ class OneStepAhead:
 
     # ------------------------------------------------------------ stepping
     def _parse(self, y_history: Any, u_history: Any) -> tuple[np.ndarray, np.ndarray]:
-        y = np.asarray(y_history, dtype=float)
-        if y.ndim == 2 and y.shape[1] == 1:
-            y = y[:, 0]
-        if y.ndim != 1:
-            raise DataError(f"y_history must be 1-D (time along axis 0), got shape {np.shape(y_history)}")
-        if y.shape[0] < self.na:
-            raise DataError(
-                f"y_history needs at least na={self.na} outputs (..., y(t-1), y(t)), got {y.shape[0]}"
-            )
-        u = np.asarray(u_history, dtype=float)
-        if u.ndim == 1 and (self.n_u == 1 or u.shape[0] == 0):
-            u = u.reshape(-1, 1) if self.n_u == 1 else u.reshape(0, self.n_u)
-        if u.ndim != 2 or u.shape[1] != self.n_u:
-            want = "(k,) or (k, 1)" if self.n_u == 1 else f"(k, {self.n_u})"
-            raise DataError(f"u_history must have shape {want}, got {np.shape(u_history)}")
-        if u.shape[0] < self.nb - 1:
-            raise DataError(
-                f"u_history needs at least nb-1={self.nb - 1} inputs (..., u(t-1)), got {u.shape[0]}"
-            )
-        return y, u
+        return check_histories(y_history, u_history, self.na, self.nb, self.n_u)
 
     def step(self, y_history: Any, u_history: Any, r_next: Any) -> Any:
         """Compute u(t).
