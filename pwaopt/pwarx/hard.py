@@ -76,6 +76,7 @@ from pwaopt.pwarx.refine import (
     refine,
     simulation_cost,
 )
+from pwaopt.pwarx.refine_problem import segment_bounds, shooting_segments
 from pwaopt.pwarx.smooth import SmoothPWARX
 from pwaopt.pwarx.stability import StableParameters
 from pwaopt.regressors import add_constant, arx_regressors
@@ -183,7 +184,7 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
     ulag = smooth.u_lag_matrix(U)[: model.nb * model.n_u_]
     drive = np.vstack([ulag, np.eye(N)[np.maximum(sigma, 0)].T]) if N else ulag
     segments = max(1, round(n_tg / DEFAULT_SEGMENT_LENGTH)) if na else 1
-    edges = np.linspace(0, n_tg, segments + 1).round().astype(int)
+    bounds = segment_bounds(n_tg, segments)
     step = _switched_step(model)
     n_th = theta_start.size
     q = ca.MX.sym("q", n_th)
@@ -191,18 +192,7 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
     ns = max(na, 1)
     S = [ca.MX.sym(f"s{k}", ns) for k in range(1, segments)]
     state = ca.DM(Y[:n0][::-1][:na]) if na else ca.DM.zeros(1)
-    cost, gaps, sims = 0, [], {}
-    for k in range(segments):
-        a, b = int(edges[k]), int(edges[k + 1])
-        L = b - a
-        if L not in sims:
-            sims[L] = step.mapaccum(f"sim{L}", L)
-        if k > 0:
-            state = S[k - 1]
-        X_acc, Y_seg = sims[L](state, ca.DM(drive[:, a:b]), th)
-        cost += ca.sumsqr(Y_seg.T - ca.DM(Y[n0 + a : n0 + b]))
-        if k + 1 < segments:
-            gaps.append(S[k] - X_acc[:, -1])
+    cost, gaps, _ = shooting_segments(step, state, S, bounds, drive, th, Y, n0)
     J = cost / T + reg * ca.sumsqr(th - ca.DM(theta_start))
     g = ca.vertcat(*gaps) if gaps else ca.MX(0, 1)
     solver = nlp_solver("refine_hard", "ipopt", {"x": ca.vertcat(q, *S), "f": J, "g": g},
@@ -214,7 +204,7 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
     ubx = np.full(lbx.shape, s_hi)
     lbx[:n_th], ubx[:n_th] = (np.full(n_th, -np.inf), np.full(n_th, np.inf)) if stab is None else stab.bounds()
     q0 = theta_start if stab is None else stab.to_q(theta_start)
-    s0 = [np.clip(Y[n0 + int(a) - na : n0 + int(a)][::-1], s_lo, s_hi) for a in edges[1:-1]]
+    s0 = [np.clip(Y[n0 + int(a) - na : n0 + int(a)][::-1], s_lo, s_hi) for a, _ in bounds[1:]]
     sol = solver(x0=np.concatenate([q0, *s0]), lbx=lbx, ubx=ubx, lbg=0, ubg=0)
     x = np.asarray(sol["x"]).ravel()[:n_th]
     return x if stab is None else stab.to_p(x)

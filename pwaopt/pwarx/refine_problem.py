@@ -45,6 +45,7 @@ __all__ = [
     "RefineRun",
     "check_record",
     "segment_bounds",
+    "shooting_segments",
     "simulation_cost",
 ]
 
@@ -117,6 +118,31 @@ def segment_bounds(n_targets: int, segments: int) -> list[tuple[int, int]]:
     """``[(a, b), ...]``: the simulated samples ``a..b-1`` of each of ``segments`` near-equal shooting segments."""
     edges = np.linspace(0, n_targets, segments + 1).round().astype(int)
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def shooting_segments(step: ca.Function, state: Any, S: list[Any], bounds: list[tuple[int, int]], drive: np.ndarray,
+                      params: Any, Y: np.ndarray, n0: int, cost: Any = 0) -> tuple[Any, list[Any], list[Any]]:
+    """Multiple shooting of ``step`` over the segments ``bounds`` (of :func:`segment_bounds`).
+
+    Segment ``k`` starts from ``state`` (k = 0) or from the shooting state ``S[k-1]``, is driven by the
+    columns ``a..b-1`` of ``drive`` and simulates the targets ``Y[n0 + a : n0 + b]``.  Returns ``cost``
+    plus the segments' squared output errors, the continuity gaps ``S[k] - (last state of segment k)``
+    (to be constrained to zero) and the simulated outputs of each segment.
+    """
+    sims: dict[int, ca.Function] = {}
+    gaps, outs = [], []
+    for k, (a, b) in enumerate(bounds):
+        L = b - a
+        if L not in sims:
+            sims[L] = step.mapaccum(f"sim{L}", L)
+        if k > 0:
+            state = S[k - 1]
+        X_acc, Y_seg = sims[L](state, ca.DM(drive[:, a:b]), params)
+        cost += ca.sumsqr(Y_seg.T - ca.DM(Y[n0 + a : n0 + b]))
+        outs.append(Y_seg.T)
+        if k + 1 < len(bounds):
+            gaps.append(S[k] - X_acc[:, -1])
+    return cost, gaps, outs
 
 
 def _check_work(smooth: SmoothPWARX, step: ca.Function, n_steps: int, n_p: int, n_g: int, limit: float) -> None:
@@ -308,21 +334,8 @@ class RefineProblem:
         w = ca.vertcat(q, y0, *S)
         step = self.start.step_function()
         ulag = self.start.u_lag_matrix(self.U)  # (n_ul, n_tg): column j drives step t = n0 - 1 + j
-        sims: dict[int, ca.Function] = {}
-        cost = ca.sumsqr(y0 - ca.DM(Y[:n0]))
-        gaps, outs = [], []
-        state = self._initial_state(y0)
-        for k, (a, b) in enumerate(self._bounds):
-            L = b - a
-            if L not in sims:
-                sims[L] = step.mapaccum(f"sim{L}", L)
-            if k > 0:
-                state = S[k - 1]
-            X_acc, Y_seg = sims[L](state, ca.DM(ulag[:, a:b]), p)
-            cost += ca.sumsqr(Y_seg.T - ca.DM(Y[n0 + a : n0 + b]))
-            outs.append(Y_seg.T)
-            if k + 1 < self.segments:
-                gaps.append(S[k] - X_acc[:, -1])
+        cost, gaps, outs = shooting_segments(step, self._initial_state(y0), S, self._bounds, ulag, p, Y, n0,
+                                             cost=ca.sumsqr(y0 - ca.DM(Y[:n0])))
         J = cost / T + self.reg * ca.sumsqr(p - ca.DM(self.p_start))
         g_parts, lbg, ubg = [], [], []
         if gaps:
