@@ -109,6 +109,24 @@ def parse_number(text: str, where: str, *, max_abs: float | None = None) -> floa
     raise DataError(f"{where}: {s!r} is not a number{hint}")
 
 
+_PLAIN_COLUMN = re.compile(rf"(?:{_NUMBER.pattern}\n)*{_NUMBER.pattern}", re.ASCII)
+
+
+def _plain_column(cells: list[str]) -> np.ndarray | None:
+    """The numbers of ``cells`` when every one is a plain decimal within :data:`MAX_ABS_VALUE`, else ``None``.
+
+    The fast path of :meth:`CsvTable.column`: one regular-expression pass
+    over the joined cells and one vectorised conversion give the same floats
+    as :func:`parse_number` cell by cell (both round the decimal text
+    correctly); ``None`` sends the caller to the cell-by-cell loop, which
+    names the first bad cell.
+    """
+    if not cells or not _PLAIN_COLUMN.fullmatch("\n".join(cells)):
+        return None
+    out = np.array(cells, dtype=np.float64)
+    return out if bool(np.all(np.abs(out) <= MAX_ABS_VALUE)) else None
+
+
 @dataclass(frozen=True)
 class CsvTable:
     """The header and raw cells of a CSV file.
@@ -162,9 +180,12 @@ class CsvTable:
         """
         j = self.index(column)
         name = self.columns[j] or f"#{j}"
+        cells = [row[j].strip().strip('"').strip() if j < len(row) else "" for row in self.rows]
+        fast = _plain_column(cells)
+        if fast is not None:
+            return fast
         out = np.empty(len(self.rows))
-        for i, (line, row) in enumerate(zip(self.lines, self.rows)):
-            cell = row[j].strip().strip('"').strip() if j < len(row) else ""
+        for i, (line, cell) in enumerate(zip(self.lines, cells)):
             where = f"{self.path} line {line}, column {name!r}"
             if not cell:
                 raise DataError(f"{where}: empty cell (fill or drop missing samples)")

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from pwaopt.exceptions import DataError
 from pwaopt.io import parse_number, read_csv, write_csv
+from pwaopt.limits import MAX_ABS_VALUE
 
 
 @pytest.mark.parametrize("text, value", [("1", 1.0), ("-2.5", -2.5), ("+.5", 0.5), ("5.", 5.0), ("1e3", 1000.0),
@@ -70,6 +71,27 @@ def test_cells_are_parsed_strictly(tmp_path, cell, message):
     table = read_csv(write(tmp_path, f"u,y\n1,2\n{cell},3\n"))
     with pytest.raises(DataError, match=re.escape(message)):
         table.column("u")
+
+
+_DECIMALS = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False, min_value=-1e100, max_value=1e100).map(repr),
+    st.from_regex(r"\A[+-]?(?:[0-9]{1,20}(?:\.[0-9]{0,20})?|\.[0-9]{1,20})(?:[eE][+-]?[0-9]{1,2})?\Z"),
+)
+
+
+@given(st.lists(_DECIMALS, min_size=1, max_size=30))
+def test_a_column_reads_the_same_numbers_as_its_cells_one_by_one(tmp_path_factory, cells):
+    """The vectorised path of ``CsvTable.column`` against :func:`parse_number` cell by cell."""
+    path = tmp_path_factory.mktemp("col") / "d.csv"
+    path.write_text("u,y\n" + "".join(f"{c},1\n" for c in cells))
+    expected = [parse_number(c, "cell", max_abs=MAX_ABS_VALUE) if abs(float(c)) <= MAX_ABS_VALUE else None
+                for c in cells]
+    table = read_csv(path)
+    if None in expected:
+        with pytest.raises(DataError, match="is too large|overflows"):
+            table.column("u")
+    else:
+        assert table.column("u").tolist() == expected
 
 
 def test_line_numbers_count_comment_and_blank_lines(tmp_path):
