@@ -49,6 +49,7 @@ from pwaopt.exceptions import OutputPathError
 __all__ = [
     "OutputSet",
     "check_output",
+    "check_output_folder",
     "check_path_type",
     "figure_formats",
     "save_figure",
@@ -149,6 +150,27 @@ def check_output(path: Any, label: str = "output", *, figure: bool = False) -> P
         if not mode & 0o222:
             raise OutputPathError(f"{label} {p} is read-only ({stat.filemode(mode)}): it is not replaced")
     _probe_folder(_nearest_folder(Path(os.path.realpath(p))), label, p)
+    return p
+
+
+def check_output_folder(path: Any, label: str = "output folder") -> Path:
+    """Check that ``path`` is, or can become, a folder that files can be written in; return it as a Path.
+
+    The check of rule 1 for a command that writes a folder of files
+    (``pwaopt study --out``, ``pwaopt demo --out``), made before its work.
+
+    Raises
+    ------
+    TypeError
+        If ``path`` is not a ``str`` or ``os.PathLike``.
+    OutputPathError
+        If it exists and is not a folder, or it (or the nearest folder above
+        it that exists) cannot hold a new file.
+    """
+    p = check_path_type(path, label)
+    if p.exists() and not p.is_dir():
+        raise OutputPathError(f"{label} {p} exists and is not a folder: name a folder to write the files in")
+    _probe_folder(p if p.is_dir() else _nearest_folder(p), label, p)
     return p
 
 

@@ -25,7 +25,7 @@ from pwaopt.studies._framework import compare, markdown_table
 import pwaopt as po
 from pwaopt.control import OneStepAhead
 from pwaopt.control.closed_loop import closed_loop
-from pwaopt.output import save_figure
+from pwaopt.output import check_output_folder, save_figure
 
 N_MODELS = 4
 N_TRAIN = 2000
@@ -53,8 +53,7 @@ def run_demo(out: Path | str, *, seed: int = 0) -> str:
     """Run the demo, save its figure under ``out`` and return the text to print."""
     from pwaopt.pwarx import PWARX
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder(out, "out")
     start = time.perf_counter()
     plant = po.models.get("nl2")
     lo, hi = plant.default_input_range

@@ -36,7 +36,7 @@ from pwaopt.studies._verdicts import Verdict, check, combine, compare, jsonable,
 from pwaopt.studies.report import markdown_table
 
 from pwaopt._registry import Registry
-from pwaopt.output import write_bytes, write_text
+from pwaopt.output import check_output_folder, write_bytes, write_text
 
 __all__ = [
     "BACKENDS",
@@ -286,7 +286,13 @@ def run_study(
     -------
     dict
         The JSON document written.
+
+    Raises
+    ------
+    OutputPathError
+        Before the study runs, if ``out`` cannot be a folder of new files.
     """
+    check_output_folder(out, "out")
     output = execute_study(name, quick=quick, seed=seed, jobs=jobs, data_dir=data_dir, backend=backend,
                            scheduler=scheduler)
     return write_study(output, out)
@@ -338,7 +344,8 @@ def run_studies(
     """
     study_names = names() if study_names is None else list(dict.fromkeys(study_names))
     for n in study_names:
-        get(n)  # unknown names fail before anything runs
+        get(n)  # unknown names and a bad output folder fail before anything runs
+    check_output_folder(out, "out")
     tasks = [(n, quick, seed, None if data_dir is None else str(data_dir)) for n in study_names]
     # longest first (by the seconds of an earlier run in ``out``, unknown ones first): better balance
     previous = {n: _previous_seconds(Path(out) / f"{n}.json", quick) for n in study_names}

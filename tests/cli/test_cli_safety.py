@@ -157,6 +157,23 @@ def test_every_output_is_checked_before_the_work_starts(capsys, d, tmp_path, mon
     (tmp_path / "ro").chmod(0o755)
 
 
+@pytest.mark.parametrize("command", [("demo",), ("study", "fig-3-2", "--quick"), ("study", "fig-3-2", "fig-3-3",
+                                                                                "--quick")])
+@pytest.mark.parametrize("target, message", [("file.txt", "out {t}/file.txt exists and is not a folder"),
+                                             ("file.txt/sub", "{t}/file.txt is not a folder")])
+def test_a_study_or_demo_folder_is_checked_before_the_work_starts(capsys, tmp_path, monkeypatch, command, target,
+                                                                   message):
+    import pwaopt.studies._framework as framework
+
+    (tmp_path / "file.txt").write_text("x")
+    monkeypatch.setattr(framework, "execute_study", lambda *a, **k: pytest.fail("the study ran"))
+    monkeypatch.setattr(framework, "parallel_map", lambda *a, **k: pytest.fail("the studies ran"))
+    monkeypatch.setattr(po.models, "get", lambda *a, **k: pytest.fail("the demo ran"))
+    code, _, err = run(capsys, *command, "--out", tmp_path / target)
+    one_line_error(code, err, message.format(t=tmp_path))
+    assert (tmp_path / "file.txt").read_text() == "x"
+
+
 def test_constant_data_is_refused_before_a_model_is_written(capsys, tmp_path):
     _csv(tmp_path / "c.csv", "u,y", [np.arange(30.0), np.full(30, 5.0)])
     code, _, err = run(capsys, "identify", tmp_path / "c.csv", "-o", tmp_path / "m.json")
