@@ -4,6 +4,8 @@
   Bennett and Mangasarian (1994), with per-sample costs and an L1 penalty.
 * :func:`binary_rlp`: the two-set robust linear program of Bennett and
   Mangasarian (1992), the building block of pairwise separation.
+* :func:`hard_margin`: the widest-margin separation of two separable sets,
+  the last step of the boundary placement of :mod:`._margin`.
 * :func:`interior_radius`, :func:`max_linear`, :func:`reduce_rows`: small
   LPs on polyhedra ``{z : H z <= h}`` used to build and simplify regions.
 
@@ -38,6 +40,7 @@ __all__ = [
     "box_rows",
     "chebyshev",
     "finish_piece",
+    "hard_margin",
     "interior_radius",
     "max_linear",
     "multicategory_rlp",
@@ -214,6 +217,36 @@ def binary_rlp(
     G = np.ascontiguousarray((sign[:, None] * Z).T)
     B = sign.astype(np.float64)[None, :]
     a, beta = _rlp_dual(G, B, cost, alpha, "pairwise RLP")
+    return a, float(beta[0])
+
+
+def hard_margin(Z: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, float]:
+    """Widest L-infinity margin separation of two strictly separable sets: ``a^T z + beta``.
+
+    Solves the hard-margin LP (the limit ``alpha -> 0`` of :func:`binary_rlp`
+    on separable data, Bennett and Mangasarian 1992)::
+
+        min  ||a||_1   s.t.   sign_t (a^T z_t + beta) >= 1   for every t,
+
+    through its dual (:func:`_rlp_dual` with unbounded costs).  The margin
+    ``1 / ||a||_1`` is the L-infinity distance from the hyperplane to the
+    nearest sample, so the hyperplane lies in the middle of the gap between
+    the two sets, and the L1 objective prefers sparse (axis-aligned) normals.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (m, d)
+    sign : ndarray of shape (m,), entries +1 or -1, both present
+
+    Raises
+    ------
+    SolverError
+        If HiGHS does not report an optimal solution (the sets are not
+        strictly separable: the dual is unbounded).
+    """
+    G = np.ascontiguousarray((sign[:, None] * Z).T)
+    B = sign.astype(np.float64)[None, :]
+    a, beta = _rlp_dual(G, B, np.full(sign.shape[0], np.inf), 1.0, "hard-margin")
     return a, float(beta[0])
 
 

@@ -1,8 +1,9 @@
 """The pieces, pairwise hyperplanes and decision-DAG leaves behind the ``"pairwise"`` and ``"polyhedral"`` kinds.
 
 :class:`PieceFitter` holds the convex pieces of every mode, fits one robust LP
-hyperplane per pair of pieces of different modes (:func:`~._lp.binary_rlp`),
-assigns points by the decision DAG (:func:`dag_assign`), and splits pieces by
+hyperplane per pair of pieces of different modes (:func:`~._lp.binary_rlp`,
+then placed in the middle of the gap between the two pieces' samples by
+:func:`~._margin.place_boundary`), assigns points by the decision DAG (:func:`dag_assign`), and splits pieces by
 weighted 2-means; :func:`dag_leaves` enumerates the non-empty cells of the DAG by HiGHS
 feasibility LPs and :func:`irredundant` removes their redundant rows.  The
 scheme is described in :mod:`pwaopt.classifiers.polyhedral`.
@@ -15,6 +16,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pwaopt.classifiers._margin import place_boundary
 from pwaopt.classifiers._lp import (
     INTERIOR_TOL,
     binary_rlp,
@@ -242,6 +244,8 @@ class PieceFitter:
             group = np.concatenate([np.zeros(ip.size, dtype=np.int64), np.ones(iq.size, dtype=np.int64)])
             cost = sample_costs(group, 2, np.concatenate([self.w[ip], self.w[iq]]), self.class_weight)
             a, beta = binary_rlp(Zs, sign, cost, self.alpha)
+            if np.any(a):
+                a, beta = place_boundary(Zs, sign, cost, a, beta)
             norm = float(np.linalg.norm(a))
             if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
                 self.lp[key] = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)

@@ -1,0 +1,167 @@
+"""Boundary placement: a pairwise hyperplane moved into the middle of the gap its samples leave.
+
+The soft-margin robust LP (:func:`~._lp.binary_rlp`) trades each sample's
+margin violation against the L1 norm of the normal.  Where the two sets
+leave only a narrow gap, separating them needs a long normal, and the LP
+prefers to violate (even misclassify) the few samples at the edge of the gap,
+so the denser side pushes the hyperplane into the sparser one (measured on
+the ``dead-zone`` system of the ``pwa-regions`` study: the boundary
+``|u| = 0.4`` fitted at ``u = -0.397``, beyond the nearest correctly
+labelled training sample of the inner mode at ``u = -0.39795``).
+:func:`place_boundary` corrects the LP's hyperplane in two steps, neither of
+which misclassifies a training sample that the LP classifies correctly:
+
+1. **offset** (normal fixed): the offsets that keep every sample the LP
+   classifies correctly on its side form an interval around the LP's offset;
+   inside it, the sub-interval that classifies the largest weight of the
+   remaining samples correctly is taken (ties: the one nearest the LP's
+   offset), and its midpoint;
+2. **normal and offset** (:func:`~._lp.hard_margin`): on the samples the
+   step-1 hyperplane classifies correctly (strictly separable by
+   construction), the widest L-infinity margin hyperplane, i.e. the middle
+   of the gap between the two sets; the L1 objective keeps the preference
+   for sparse normals.  It is solved on the samples nearest the hyperplane
+   first and re-solved with every violated constraint added until all hold
+   (an active-set scheme: the optimum has at most ``d + 1`` supporting
+   samples), so its LPs stay small;
+3. **sparse normal**: a coordinate whose weight in that normal is at most
+   :data:`SPARSE_RATIO` of the largest (standardised coordinates) is
+   dropped, smallest first, if the widest-margin hyperplane without it still
+   separates the same samples.  Thresholds on one signal are common in PWA
+   systems, and a max-margin normal tilts towards the few samples at the
+   edges of a narrow gap (measured on ``dead-zone``: weights of 0.003 of the
+   largest on y(t-1), which moved the boundary across a test sample; a
+   weight of 0.17 on a tilted boundary of a test partition, kept).
+
+Protocol history: step 3 was added after the first ``pwa-regions`` runs
+with steps 1-2 (``dead-zone`` test errors caused by such tilts), first
+without the :data:`SPARSE_RATIO` bound, which the exact-recovery test
+on separable data with an empty band of 0.03 around every boundary showed
+dropping a real weight (0.17 of the largest; the region accuracy on the
+band fell from 99.3 % to 98.6 %); the bound 0.05 was then set from those
+two weights, before the study was run with it.
+
+If a step cannot be applied (a side without correctly classified samples,
+or an LP that HiGHS fails), the hyperplane of the step before is returned.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pwaopt.classifiers._lp import hard_margin
+from pwaopt.exceptions import SolverError
+
+__all__ = ["centred_offset", "place_boundary"]
+
+#: Step 3 tries to drop a coordinate whose weight is at most this share of the largest (standardised).
+SPARSE_RATIO: float = 0.05
+#: Samples per side in the first active set of the hard-margin LP, per dimension + 1.
+_FIRST_ACTIVE: int = 4
+#: Rounds of the active-set scheme before giving up (keeping the step-1 hyperplane).
+_MAX_ROUNDS: int = 8
+#: Relative slack of the check that a hard-margin constraint holds.
+_FEAS_TOL: float = 1e-6
+
+
+def centred_offset(p: np.ndarray, sign: np.ndarray, cost: np.ndarray, beta: float) -> float | None:
+    """Step 1 of the module docstring: the new offset for projections ``p = Z @ a``.
+
+    Sample ``t`` is correct iff ``sign_t (p_t + beta) > 0``.  Returns None if
+    one side has no correctly classified sample.
+    """
+    q = -p  # sample t is correct iff beta > q_t (sign +1) or beta < q_t (sign -1)
+    pos, neg = sign > 0, sign < 0
+    ok = sign * (p + beta) > 0
+    if not (np.any(ok & pos) and np.any(ok & neg)):
+        return None
+    lo, hi = float(q[ok & pos].max()), float(q[ok & neg].min())
+    inside = ~ok & (q > lo) & (q < hi)  # errors that some offset in (lo, hi) corrects
+    if not np.any(inside):
+        return 0.5 * (lo + hi)
+    order = np.argsort(q[inside], kind="stable")
+    qs, ss, cs = q[inside][order], sign[inside][order], cost[inside][order]
+    edges = np.concatenate([[lo], qs, [hi]])
+    # error of the sub-interval (edges[k], edges[k+1]): positives at or right of it, negatives at or left of it
+    right_pos = np.concatenate([np.cumsum((cs * (ss > 0))[::-1])[::-1], [0.0]])
+    left_neg = np.concatenate([[0.0], np.cumsum(cs * (ss < 0))])
+    err = right_pos + left_neg
+    width = np.diff(edges)
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    valid = width > 0
+    best = err[valid].min()
+    cand = np.flatnonzero(valid & (err <= best + 1e-12 * max(1.0, abs(best))))
+    k = cand[np.argmin(np.abs(mids[cand] - beta))]
+    return float(mids[k])
+
+
+def _widest(Z: np.ndarray, sign: np.ndarray, margin: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """:func:`~._lp.hard_margin` on all of ``Z`` by the active-set scheme, or None if it fails.
+
+    ``margin`` orders the first active set (the samples nearest a
+    separating hyperplane first).  None when the samples are not strictly
+    separable, HiGHS fails, or the rounds run out.
+    """
+    first = _FIRST_ACTIVE * (Z.shape[1] + 1)
+    pos, neg = np.flatnonzero(sign > 0), np.flatnonzero(sign < 0)
+    active = np.concatenate([pos[np.argsort(margin[pos])[:first]], neg[np.argsort(margin[neg])[:first]]])
+    for _ in range(_MAX_ROUNDS):
+        try:
+            w, b = hard_margin(Z[active], sign[active])
+        except SolverError:
+            return None
+        m = sign * (Z @ w + b)
+        bad = m < 1.0 - _FEAS_TOL * (1.0 + np.abs(Z) @ np.abs(w) + abs(b))
+        if not np.any(bad):
+            return (w, b) if np.all(m > 0) else None
+        active = np.union1d(active, np.flatnonzero(bad))
+    return None
+
+
+def place_boundary(
+    Z: np.ndarray, sign: np.ndarray, cost: np.ndarray, a: np.ndarray, beta: float
+) -> tuple[np.ndarray, float]:
+    """The LP's hyperplane ``a^T z + beta`` placed in the middle of the gap (module docstring).
+
+    Parameters
+    ----------
+    Z : ndarray of shape (m, d)
+        Standardised samples of the two sets.
+    sign : ndarray of shape (m,), entries +1 or -1
+    cost : ndarray of shape (m,), non-negative
+        Weights of the samples (step 1's weighted error).
+    a, beta : ndarray of shape (d,), float
+        The soft LP's hyperplane (``a`` nonzero).
+
+    Returns
+    -------
+    a, beta
+        The placed hyperplane (not normalised).  Every sample that ``(a,
+        beta)`` classifies correctly (positive ``sign_t (a^T z_t + beta)``) is
+        classified correctly by it.
+    """
+    p = Z @ a
+    b1 = centred_offset(p, sign, cost, beta)
+    if b1 is None:
+        return a, beta
+    margin = sign * (p + b1)
+    S = margin > 0
+    Zs, ss, ms = Z[S], sign[S], margin[S]
+    best = _widest(Zs, ss, ms)
+    if best is None:
+        return a, b1
+    w, b = best
+    # step 3: drop the small coordinates the separation of S does not need, smallest first
+    keep = np.ones(Z.shape[1], dtype=bool)
+    small = np.abs(w) <= SPARSE_RATIO * np.abs(w).max()
+    for i in np.argsort(np.abs(w)):
+        if not small[i]:
+            break
+        keep[i] = False
+        trial = _widest(Zs[:, keep], ss, ms)
+        if trial is None:
+            keep[i] = True
+            continue
+        w = np.zeros_like(w)
+        w[keep], b = trial
+    return w, b
