@@ -19,9 +19,11 @@ the training distribution, seed + 1, outside the training data):
 * ``refine_hard`` (the hard model's own free-run error), once with the
   partition fixed and once with it re-fitted to the free run's best
   submodels after every round (``repartition=True``); each accepts no step
-  that raises the early-stopping error and stops at the first round without
-  an acceptable step, so neither is worse than the two-step model on that
-  record.  The variant with the lower early-stopping error is "the"
+  that raises the early-stopping error, nor one that raises the product of
+  the early-stopping record's free-run and one-step prediction errors (its
+  one-step guard, the default since 2026-12-20), and stops at the first
+  round without an acceptable step, so neither is worse than the two-step
+  model on that record.  The variant with the lower early-stopping error is "the"
   refine_hard model of the verdict (rule written before either was run on
   the test input).
 
@@ -33,7 +35,11 @@ History: pwaopt 0.3 (issue 12, after the 0.2 numbers: NL3 free-run Fit
 52.5 % before and 12.0 % after refine_hard, which then returned the round of
 lowest early-stopping error after rounds that had raised it) made refine_hard
 monotone on the early-stopping record and added the repartition variant and
-the rule choosing between the two.  Before pwaopt 0.2 this study covered NL3 only and early-stopped on
+the rule choosing between the two.  pwaopt 0.3, 2026-12-20 (issue 12):
+refine_hard's one-step guard, after the full-run numbers above (52.5 ->
+12.0 %, every round having lowered the early-stopping free-run error) and
+a diagnosis of NL3's first round on the test input (the module docstring of
+:mod:`pwaopt.pwarx.hard` gives it); the study itself is unchanged.  Before pwaopt 0.2 this study covered NL3 only and early-stopped on
 training samples n_ref..2 n_ref-1, which were part of the two-step model's
 training data (issue 16); the settings (temperature 0.1, 200 IPOPT
 iterations, n_ref = 1000) are those of that version, not re-chosen.
@@ -131,8 +137,12 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
           f"{np.sqrt(r.validation_cost):.4g} (iterate {r.best_iteration} of {r.iterations}, {r.seconds:.1f} s, "
           f"status {r.status})." for g, r in runs.items()],
         *[f"{name}, refine_hard, partition {'re-fitted' if p else 'fixed'}: early-stopping RMS "
-          f"{np.sqrt(h.initial_validation_cost):.4g} -> {np.sqrt(h.validation_cost):.4g} ({h.rounds} rounds, "
-          f"{h.repartitions} partition re-fits accepted, {h.seconds:.1f} s)." for p, h in hards.items()],
+          f"{np.sqrt(h.initial_validation_cost):.4g} -> {np.sqrt(h.validation_cost):.4g}, one-step RMS "
+          f"{np.sqrt(h.initial_one_step_cost):.4g} -> {np.sqrt(h.one_step_cost):.4g} ({h.rounds} rounds, "
+          f"{h.repartitions} partition re-fits accepted, steps rejected by test: "
+          + ", ".join(f"{k} {v}" for k, v in h.rejections.items())
+          + f"; {'refined' if h.accepted else 'no step accepted, the two-step model returned'}, {h.seconds:.1f} s)."
+          for p, h in hards.items()],
         f"{name}: hard model on the test input, one-step Fit {before['one-step Fit (%)']:.1f} % ({table}: {thesis} %), "
         f"free-run Fit {before['free-run Fit (%)']:.1f} % before and {after['free-run Fit (%)']:.1f} % after "
         f"refine_hard (one-step {after['one-step Fit (%)']:.1f} %); "

@@ -58,6 +58,23 @@ margin and rounds as in 0.2; chosen by the same 2-fold cross-validation
 quarter too); re-identified on the whole estimation record (refine_hard then
 trains on 0..767 and early-stops on 768..1023) and validated once.
 
+Hard PWARX model (pwaopt 0.3, issue 12, 2026-12-20 session; rule written
+before its first run, after the numbers of the history below had been
+seen): the same candidates and folds, and refine_hard with its one-step
+guard (``one_step_guard=True``, the library's default since this session: a
+step is also rejected when it raises the product of the early-stopping
+quarter's free-run and one-step prediction errors); the cross-validation now
+chooses among both hard models of every candidate, the defaults' model and
+its refine_hard refinement (the variant with the lowest mean of the two
+held-out RMS errors; a tie keeps the defaults), since refine_hard's start is
+projected onto the stable set and can be worse than the defaults' model on
+the held-out part.  And inside every identification, refine_hard's model
+replaces the defaults' model only if its free-run error on the
+early-stopping quarter is below the defaults' model's (unprojected) there;
+otherwise the "refine_hard" variant is the defaults' model.  The chosen variant is re-identified on the whole
+estimation record, validated once, and is the model of the verdict and of
+the fresh check.
+
 Fresh check (issue 16, rule frozen before its first run): every chosen
 pipeline, with the settings the cross-validation chose (not chosen again),
 is identified on estimation samples 0..511 and scored by its free-run RMS on
@@ -95,6 +112,11 @@ validation record):
   quarter of the fitting samples shows a non-convex mode), a change made for
   the dead-zone system of the ``pwa-regions`` study, not on this data; this
   study's rules are unchanged and take the new default as they stand.
+* pwaopt 0.3, 2026-12-20 (issue 12): refine_hard's one-step guard and the
+  choice between the defaults and refine_hard described above, after these
+  full-run numbers of the previous version had been seen: chosen N=2,
+  na=nb=3, partition fixed, validation 0.7597 V (defaults) and 0.4853 V
+  (refine_hard); fresh check 0.827 V (defaults) and 1.966 V (refine_hard).
 """
 
 from __future__ import annotations
@@ -135,6 +157,9 @@ _HARD_MARGIN = 0.02
 _HARD_ROUNDS = {False: 5, True: 1}
 #: Hard PWARX search (pwaopt 0.3): refine_hard early-stops on this last share of its fitting record.
 _HARD_HOLDOUT = 0.25
+#: The two hard models of a hard candidate (the variants the cross-validation chooses between) and their labels.
+_HARD_LABELS = {"defaults": "hard PWARX, defaults (pairwise-select + joint)",
+                "refine_hard": "hard PWARX, refine_hard"}
 #: Fresh check (issue 16): fit on estimation samples 0..511, score the free run on 512..767.
 _FRESH = (0, 512, 512, 768)
 #: Targets of issue 12 (validation RMS, V, models with the 10 V limit).
@@ -249,7 +274,8 @@ def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, ro
                       output_limits=_limits(cand.limited)).fit(u, y)
         res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=_HARD_MARGIN, holdout=_HARD_HOLDOUT,
                           repartition=cand.repartition)
-    return start, res.model
+    # the refinement replaces the defaults' model only where it simulates the early-stopping quarter better
+    return start, (res.model if res.validation_cost < res.given_validation_cost else start)
 
 
 def _cv_hard_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[str, Any]:
@@ -283,8 +309,8 @@ def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smo
         (f"PWARX, two-step, {label}", plain),
         (f"refined PWARX, smooth gate (SmoothPWARX), {label}", res.model),
         (f"refined PWARX, hard limit (PWARX), {label}", res.pwarx),
-        (f"hard PWARX, defaults (pairwise-select + joint), {label}", start),
-        (f"hard PWARX, refine_hard, {label}", refined_hard),
+        (f"{_HARD_LABELS['defaults']}, {label}", start),
+        (f"{_HARD_LABELS['refine_hard']}, {label}", refined_hard),
     ]
     return [{"model": name, "fresh RMS (V)": _heldout(m, uE, yE, _FRESH), "source": "fresh check (estimation data)"}
             for name, m in models]
@@ -378,17 +404,17 @@ def run(ctx: StudyContext) -> StudyResult:
     rounds = _HARD_ROUNDS[ctx.quick]
     hard_cands = _hard_candidates(ctx.quick)
     hard_cv = ctx.map(_cv_hard_case, [(uE, yE, c, ctx.seed, rounds) for c in hard_cands], desc="hard candidates")
-    best_hard: dict[bool, tuple[float, _Candidate]] = {}
+    best_hard: dict[bool, tuple[float, _Candidate, str]] = {}
     for c, r in zip(hard_cands, hard_cv, strict=True):
-        score = float(np.mean(r["hard"]))
-        for what, vals in (("hard PWARX, defaults (pairwise-select + joint)", r["joint"]), ("hard PWARX, refine_hard", r["hard"])):
-            sel_rows.append({"model": f"{what}, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
-                             "repartition": "yes" if c.repartition else "no",
-                             "CV RMS (V)": float(np.mean(vals)), "fold A (V)": vals[0], "fold B (V)": vals[1],
-                             **({"seconds": r["seconds"]} if what.endswith("refine_hard") else {}),
+        for variant, vals in (("defaults", r["joint"]), ("refine_hard", r["hard"])):
+            score = float(np.mean(vals))
+            sel_rows.append({"model": f"{_HARD_LABELS[variant]}, {c.label}", "na": c.na, "nb": c.nb,
+                             "N": c.n_models, "repartition": "yes" if c.repartition else "no",
+                             "CV RMS (V)": score, "fold A (V)": vals[0], "fold B (V)": vals[1],
+                             **({"seconds": r["seconds"]} if variant == "refine_hard" else {}),
                              **({"error": r["error"]} if r["error"] else {})})
-        if c.limited not in best_hard or score < best_hard[c.limited][0]:
-            best_hard[c.limited] = (score, c)
+            if c.limited not in best_hard or score < best_hard[c.limited][0]:  # a tie keeps the first (defaults)
+                best_hard[c.limited] = (score, c, variant)
     cv_runs = [v for r in cv for v in r["refined"]] + [v for r in hard_cv for v in r["joint"] + r["hard"]]
     n_finite = sum(np.isfinite(v) for v in cv_runs)
     notes.append(f"Cross-validation free runs finite: {n_finite} of {len(cv_runs)} (refined smooth models and both "
@@ -426,20 +452,21 @@ def run(ctx: StudyContext) -> StudyResult:
             f"cost {res.initial_cost:.4g} -> {res.final_cost:.4g}, free-run RMS {res.initial_rmse:.4g} -> "
             f"{res.final_rmse:.4g} V.")
         if limited in best_hard:  # the hard search covers the models with the limit (module docstring)
-            hard_score, hc = best_hard[limited]
+            hard_score, hc, hard_variant = best_hard[limited]
             start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
             rows += [
-                {"model": f"hard PWARX, defaults (pairwise-select + joint), {label}", "na": hc.na, "nb": hc.nb,
-                 "N": hc.n_models, "est RMS (V)": _rms_sim(start, uE, yE), "val RMS (V)": _rms_sim(start, uV, yV)},
-                {"model": f"hard PWARX, refine_hard, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
-                 "repartition": "yes" if hc.repartition else "no", "est RMS (V)": _rms_sim(refined_hard, uE, yE),
-                 "val RMS (V)": _rms_sim(refined_hard, uV, yV)},
+                {"model": f"{_HARD_LABELS[variant]}, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
+                 "repartition": "yes" if hc.repartition else "no", "chosen": "yes" if variant == hard_variant else "no",
+                 "est RMS (V)": _rms_sim(m, uE, yE), "val RMS (V)": _rms_sim(m, uV, yV)}
+                for variant, m in (("defaults", start), ("refine_hard", refined_hard))
             ]
             notes.append(f"Chosen hard PWARX ({label}): N={hc.n_models}, na={hc.na}, nb={hc.nb}, partition "
-                         f"{'re-fitted' if hc.repartition else 'fixed'} (CV RMS {hard_score:.4g} V); validation RMS "
-                         f"{rows[-2]['val RMS (V)']:.4g} V (defaults), {rows[-1]['val RMS (V)']:.4g} V (refine_hard).")
+                         f"{'re-fitted' if hc.repartition else 'fixed'}, variant {hard_variant} (CV RMS "
+                         f"{hard_score:.4g} V); validation RMS {rows[-2]['val RMS (V)']:.4g} V (defaults), "
+                         f"{rows[-1]['val RMS (V)']:.4g} V (refine_hard).")
             fresh = _fresh_check(uE, yE, (na_l, nb_l, limited), c, hc, ctx.seed, max_iter, rounds)
-            figure_models = (lin, plain, res.model, hard, refined_hard)
+            chosen_hard = start if hard_variant == "defaults" else refined_hard
+            figure_models = (lin, plain, res.model, hard, chosen_hard)
         by_name = {r["model"]: r["val RMS (V)"] for r in rows}
         v_ref = by_name[f"refined PWARX, smooth gate (SmoothPWARX), {label}"]
         better = [name for name, v in _PUBLISHED if v_ref < v]
@@ -456,10 +483,10 @@ def run(ctx: StudyContext) -> StudyResult:
     lim = "with 10 V limit"
     hard_limit = by_name[f"refined PWARX, hard limit (PWARX), {lim}"]
     smooth_val = by_name[f"refined PWARX, smooth gate (SmoothPWARX), {lim}"]
-    hard_val = by_name[f"hard PWARX, refine_hard, {lim}"]
+    hard_val = next(r["val RMS (V)"] for r in rows if r.get("chosen") == "yes")
     notes += [
         (f"The refined smooth model ({lim}) validates at {smooth_val:.4g} V, its hard limit (argmax of the same "
-        f"scores) at {hard_limit:.4g} V; the hard PWARX of the new search at {hard_val:.4g} V."),
+        f"scores) at {hard_limit:.4g} V; the chosen hard PWARX of the new search at {hard_val:.4g} V."),
         "Fresh check (rule frozen before its first run; fit on estimation samples 0..511, free run scored on "
         "512..767, settings as chosen above): " + "; ".join(f"{r['model']} {r['fresh RMS (V)']:.4g} V" for r in fresh)
         + ".",
@@ -468,7 +495,7 @@ def run(ctx: StudyContext) -> StudyResult:
     verdicts = [
         check("hard PWARX <= 0.30 V", f"a hard (piecewise-affine) PWARX model, chosen on estimation data only, "
               f"validates at most {_HARD_TARGET:g} V ({lim})", [hard_val], bound=_HARD_TARGET, sense="<=",
-              tolerance=0.0, source="study", how="free-run validation RMS of the refine_hard model"),
+              tolerance=0.0, source="study", how="free-run validation RMS of the chosen hard model (defaults or refine_hard)"),
         check("smooth PWARX <= 0.25 V", f"the refined smooth PWARX validates at most {_SMOOTH_TARGET:g} V ({lim})",
               [smooth_val], bound=_SMOOTH_TARGET, sense="<=", tolerance=0.0, source="study",
               how="free-run validation RMS of the refined SmoothPWARX"),
@@ -491,7 +518,7 @@ def _figure(data: Any, models: tuple[Any, ...]) -> Figure:
     t = np.arange(len(yV)) * data.ts
     ax.plot(t, yV, "k", lw=1.2, label="measured (validation)")
     for model, label in zip(models, ("linear ARX", "PWARX two-step", "refined (smooth)", "refined (hard limit)",
-                                     "hard PWARX (refine_hard)"), strict=True):
+                                     "hard PWARX (chosen)"), strict=True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sim = model.simulate(uV, yV[: model.n_start])

@@ -24,12 +24,40 @@ QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
     free-run cost, and the rounds stop at the first round with no such step
     (early stopping, monotone on the held-out record).  Both cost histories
     are then non-increasing, and the returned model is never worse than the
-    start on the held-out record.  It guards the held-out record only: in
+    start on the held-out record.  The free-run cost alone guards the held-out record only: in
     ``pwaopt study refine-nl3`` (full run, 2026-12-20) every round lowered
     the early-stopping error of the NL3 model (RMS 1.804 -> 1.571), and its
     free-run Fit on the sinusoidal test input still fell from 52.5 % to
     12.0 %, as before this rule; a held-out record of another input class
     than the one the model will be used on does not protect that use.
+
+    One-step guard (``one_step_guard=True``, the default, with a held-out
+    record; pwaopt 0.3, issue 12): a step is also rejected when the product
+    of the held-out free-run cost and the hard model's held-out mean squared
+    *one-step* prediction error (3.3), (3.4) (predictions from the measured
+    regressors) rises: the one-step error may rise only by a smaller factor
+    than the free-run cost falls.  Why: when a model cannot track a record
+    in free run, the free-run mean squared error is lowered by damping the
+    model towards the record's mean, a trade that the one-step error shows
+    at once and that does not carry over to another input class.  The rule
+    has no threshold and no units (a ratio against a ratio); the free-run
+    history stays non-increasing, and so does the product.
+
+    Protocol history of the guard (numbers seen before each version):
+    NL3, N = 4, the first round of ``pwaopt study refine-nl3``'s full setting,
+    partition fixed: the full step lowered the early-stopping free-run MSE
+    3.26 -> 2.58 and raised the one-step error on the same record (Fit
+    51.8 -> 23.0 %), and the Fit on the sinusoidal test input fell 52.5 ->
+    16.6 % (free run) and 69.6 -> 44.8 % (one-step).  A first version
+    rejected any rise of the held-out one-step error; it kept NL3 at 49.8 %
+    (NL2: the start, 82.1 %), but on the tanks folds it also rejected the
+    steps that rescue a start whose free run nearly diverges (early-stopping
+    RMS 695 -> 0.93 V with a one-step RMS 0.035 -> 0.226 V), so the rule
+    became the product above before the study was run with it.
+
+    A round whose every step is rejected ends the rounds, and the result
+    says which test rejected each tried step (``rejections``) and whether
+    any step was accepted (``accepted``; otherwise ``model`` is the start).
 
     Re-assigned partition (``repartition=True``, the alternation of
     multiple shooting with the mode sequence fixed and the modes
@@ -82,12 +110,14 @@ from pwaopt.pwarx.stability import StableParameters
 from pwaopt.regressors import add_constant, arx_regressors
 from pwaopt.solvers import nlp_solver
 
-__all__ = ["AnnealResult", "HardRefineResult", "anneal", "free_run_modes", "refine_hard"]
+__all__ = ["REJECTIONS", "AnnealResult", "HardRefineResult", "anneal", "free_run_modes", "one_step_cost", "refine_hard"]
 
 logger = logging.getLogger(__name__)
 
 #: Step halvings tried when a round's theta does not lower the hard model's cost.
 HALVINGS = 3
+#: Tests a refine_hard step can fail, in the order they are applied (``HardRefineResult.rejections``).
+REJECTIONS = ("training", "held-out free run", "held-out one-step")
 #: Default temperatures of :func:`anneal`.
 TEMPERATURES: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03)
 
@@ -110,6 +140,20 @@ class HardRefineResult:
         Held-out free-run mean squared error (NaN without a held-out record).
     validation_history : ndarray
         Held-out cost after every accepted step (non-increasing; empty without a held-out record).
+    given_validation_cost : float
+        Held-out free-run cost of ``model`` as given, before the projection
+        of ``stable_margin`` (equal to ``initial_validation_cost`` without
+        it; NaN without a held-out record): the projection alone can make the
+        start simulate worse, and a caller may prefer the given model then.
+    initial_one_step_cost, one_step_cost : float
+        Held-out one-step prediction mean squared error of the start and of
+        ``model`` (NaN without a held-out record).
+    accepted : bool
+        Whether any step was accepted (False: ``model`` is ``start``).
+    rejections : dict
+        Tried steps rejected, by the first test each failed: ``"training"``
+        (training cost not lowered), ``"held-out free run"``, ``"held-out one-step"`` (the product
+        of the held-out free-run and one-step costs raised).
     rounds : int
         Rounds run.
     repartitions : int
@@ -126,6 +170,11 @@ class HardRefineResult:
     initial_validation_cost: float
     validation_cost: float
     validation_history: np.ndarray = field(repr=False)
+    given_validation_cost: float
+    initial_one_step_cost: float
+    one_step_cost: float
+    accepted: bool
+    rejections: dict[str, int]
     rounds: int
     repartitions: int
     seconds: float
@@ -153,6 +202,12 @@ def free_run_modes(model: PWARX, u: np.ndarray, y_init: np.ndarray) -> tuple[np.
         good = ok[n0 - 1 : T - 1] & np.cumprod(ok[n0:]).astype(bool)
         sigma[: modes.shape[0]] = np.where(good[: modes.shape[0]], modes, -1)
     return y, sigma
+
+
+def one_step_cost(model: PWARX, u: np.ndarray, y: np.ndarray) -> float:
+    """Mean squared one-step prediction error (3.3), (3.4) over ``t >= max(na, nb)``, regressors from measured data."""
+    n0 = model.n_start
+    return float(np.mean((model.predict(u, y)[n0:] - y[n0:]) ** 2))
 
 
 def _switched_step(model: PWARX) -> ca.Function:
@@ -264,6 +319,7 @@ def refine_hard(
     validation: tuple[Any, Any] | None = None,
     holdout: float | None = None,
     repartition: bool = False,
+    one_step_guard: bool = True,
 ) -> HardRefineResult:
     """Refine the submodels of a hard model for its free-run error, partition fixed (module docstring).
 
@@ -292,6 +348,10 @@ def refine_hard(
     repartition : bool, default False
         Also re-fit the partition to the free run's best submodels after
         every round (module docstring); otherwise the partition is fixed.
+    one_step_guard : bool, default True
+        With a held-out record, also reject a step that raises the product of
+        the held-out free-run and one-step prediction errors (module
+        docstring); no effect without one.
 
     Returns
     -------
@@ -315,6 +375,9 @@ def refine_hard(
     rounds = check_int(rounds, "rounds", minimum=1)
     reg = check_real(reg, "reg", minimum=0.0)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
+    for name, flag in (("repartition", repartition), ("one_step_guard", one_step_guard)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise TypeError(f"{name} must be True or False, got {type(flag).__name__}")
     if validation is not None and holdout is not None:
         raise ValueError("give validation=(u, y) or holdout=share, not both")
     if validation is not None:
@@ -336,14 +399,27 @@ def refine_hard(
     start = _with_theta(model, theta)
     n0 = model.n_start
 
-    def costs(m: PWARX) -> tuple[float, float]:
-        """Training and held-out free-run costs (held-out NaN without a held-out record)."""
-        return simulation_cost(m, U, Y), (simulation_cost(m, *held_out) if held_out is not None else float("nan"))
+    def costs(m: PWARX) -> tuple[float, float, float]:
+        """Training free-run, held-out free-run and held-out one-step costs (NaN without a held-out record)."""
+        if held_out is None:
+            return simulation_cost(m, U, Y), float("nan"), float("nan")
+        return simulation_cost(m, U, Y), simulation_cost(m, *held_out), one_step_cost(m, *held_out)
 
-    def acceptable(c: tuple[float, float], ref: tuple[float, float]) -> bool:
-        return c[0] < ref[0] and (held_out is None or c[1] <= ref[1])
+    rejections = dict.fromkeys(REJECTIONS, 0)
+
+    def acceptable(c: tuple[float, float, float], ref: tuple[float, float, float]) -> bool:
+        """The acceptance test of the module docstring; a failure is counted under its first failed test."""
+        failed = [not c[0] < ref[0], held_out is not None and not c[1] <= ref[1],
+                  held_out is not None and one_step_guard and not c[1] * c[2] <= ref[1] * ref[2]]
+        for name, bad in zip(REJECTIONS, failed, strict=True):
+            if bad:
+                rejections[name] += 1
+                return False
+        return True
 
     current, J = start, costs(start)
+    J0 = J
+    given = J[1] if stab is None or held_out is None else simulation_cost(model, *held_out)
     history, val_history = [J[0]], [J[1]]
     n_round = n_parts = 0
     for n_round in range(1, rounds + 1):
@@ -376,7 +452,8 @@ def refine_hard(
         model=current, start=start, initial_cost=float(history[0]), final_cost=float(J[0]),
         cost_history=np.asarray(history), initial_validation_cost=float(val_history[0]),
         validation_cost=float(J[1]), validation_history=np.asarray(val_history if held_out is not None else []),
-        rounds=n_round, repartitions=n_parts, seconds=time.perf_counter() - t0,
+        given_validation_cost=given, initial_one_step_cost=float(J0[2]), one_step_cost=float(J[2]), accepted=len(history) > 1,
+        rejections=rejections, rounds=n_round, repartitions=n_parts, seconds=time.perf_counter() - t0,
     )
 
 

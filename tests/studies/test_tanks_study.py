@@ -64,6 +64,7 @@ def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
 
         class Result:
             model = start
+            validation_cost = given_validation_cost = 1.0
 
         return Result()
 
@@ -72,3 +73,28 @@ def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
     y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
     tanks._identify_hard(u, y, tanks._Candidate(1, 1, 2, float("nan"), True, True), 0, 1)
     assert seen["holdout"] == tanks._HARD_HOLDOUT == 0.25 and seen["repartition"] is True and seen["n"] == 300
+
+
+def test_refine_hard_replaces_the_defaults_only_where_it_is_better_on_the_early_stopping_quarter(monkeypatch):
+    # 2026-12-20: refine_hard's start is projected onto the stable set, which alone can make it worse
+    refined = PWARX.from_parts(np.array([[0.5, 0.3, 0.0]]), None, 1, 1, "standard")
+    costs = {}
+
+    def fake_refine_hard(start, u, y, **kwargs):
+        class Result:
+            model = refined
+            validation_cost = costs["refined"]
+            given_validation_cost = costs["given"]
+
+        return Result()
+
+    monkeypatch.setattr(tanks, "refine_hard", fake_refine_hard)
+    u = np.sin(np.arange(300) / 7.0)
+    y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
+    cand = tanks._Candidate(1, 1, 2, float("nan"), True)
+    costs.update(refined=0.5, given=1.0)
+    start, hard = tanks._identify_hard(u, y, cand, 0, 1)
+    assert hard is refined and start is not refined
+    costs.update(refined=1.0, given=1.0)  # not below: the defaults' model stays
+    start, hard = tanks._identify_hard(u, y, cand, 0, 1)
+    assert hard is start
