@@ -60,7 +60,12 @@ trains on 0..767 and early-stops on 768..1023) and validated once.
 
 Hard PWARX model (pwaopt 0.3, issue 12, 2026-12-20 session; rule written
 before its first run, after the numbers of the history below had been
-seen): the same candidates and folds, and refine_hard with its one-step
+seen): candidates (na, nb, N, margin) with na = nb in {2, 3}, N in {2, 3}, the
+stability margin of refine_hard 0.02 (as before) or none (its start not
+projected; the cross-validation's free runs then catch a model that blows
+up), the partition fixed (the repartition candidates are dropped to keep the
+study's time; in the fold runs of this session they accepted no partition
+re-fit); the same folds, and refine_hard with its one-step
 guard (``one_step_guard=True``, the library's default since this session: a
 step is also rejected when it raises the product of the early-stopping
 quarter's free-run and one-step prediction errors); the cross-validation now
@@ -116,7 +121,13 @@ validation record):
   choice between the defaults and refine_hard described above, after these
   full-run numbers of the previous version had been seen: chosen N=2,
   na=nb=3, partition fixed, validation 0.7597 V (defaults) and 0.4853 V
-  (refine_hard); fresh check 0.827 V (defaults) and 1.966 V (refine_hard).
+  (refine_hard); fresh check 0.827 V (defaults) and 1.966 V (refine_hard),
+  and after fold runs of this session in which refine_hard had accepted no
+  step in the fresh check (its 1.966 V is the start projected onto margin
+  0.02, the defaults' model before it 0.827 V), the projection onto margin
+  0.005 had made fold A's start 1317 V, and without a margin refine_hard
+  had lowered fold B's early-stopping error but raised its held-out one
+  (0.467 -> 0.592 V) and lowered the fresh check's (0.886 -> 0.611 V).
 """
 
 from __future__ import annotations
@@ -152,8 +163,11 @@ _MAX_ITER = {False: 500, True: 30}
 _SEGMENT_LENGTH = 64
 #: Cross-validation folds on the 1024 estimation samples: (fit start, fit stop, score start, score stop).
 _FOLDS = ((0, 768, 768, 1024), (256, 1024, 0, 256))
-#: Hard PWARX search (pwaopt 0.2): stability margin of refine_hard, and its rounds (full, quick).
+#: Hard PWARX search (pwaopt 0.2): stability margin of refine_hard; since 2026-12-20 one of the candidate
+#: margins (None: the start is not projected).
 _HARD_MARGIN = 0.02
+_HARD_MARGINS: tuple[float | None, ...] = (_HARD_MARGIN, None)
+#: Rounds of refine_hard (full, quick).
 _HARD_ROUNDS = {False: 5, True: 1}
 #: Hard PWARX search (pwaopt 0.3): refine_hard early-stops on this last share of its fitting record.
 _HARD_HOLDOUT = 0.25
@@ -192,10 +206,15 @@ class _Candidate:
     temperature: float
     limited: bool
     repartition: bool = False
+    stable_margin: float | None = None
 
     @property
     def label(self) -> str:
         return "with 10 V limit" if self.limited else "no limit"
+
+
+def _margin_label(cand: _Candidate) -> str:
+    return "none" if cand.stable_margin is None else f"{cand.stable_margin:g}"
 
 
 def _limits(limited: bool) -> tuple[None, float] | None:
@@ -272,8 +291,8 @@ def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, ro
         warnings.simplefilter("ignore", ConvergenceWarning)
         start = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, random_state=seed,
                       output_limits=_limits(cand.limited)).fit(u, y)
-        res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=_HARD_MARGIN, holdout=_HARD_HOLDOUT,
-                          repartition=cand.repartition)
+        res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=cand.stable_margin,
+                          holdout=_HARD_HOLDOUT, repartition=cand.repartition)
     # the refinement replaces the defaults' model only where it simulates the early-stopping quarter better
     return start, (res.model if res.validation_cost < res.given_validation_cost else start)
 
@@ -333,9 +352,9 @@ def _candidates(quick: bool) -> list[_Candidate]:
 
 def _hard_candidates(quick: bool) -> list[_Candidate]:
     if quick:
-        return [_Candidate(2, 2, 2, float("nan"), True)]
-    return [_Candidate(na, nb, N, float("nan"), True, part) for na, nb in _ORDERS for N in _N_MODELS
-            for part in (False, True)]
+        return [_Candidate(2, 2, 2, float("nan"), True, stable_margin=_HARD_MARGINS[0])]
+    return [_Candidate(na, nb, N, float("nan"), True, stable_margin=margin) for na, nb in _ORDERS
+            for N in _N_MODELS for margin in _HARD_MARGINS]
 
 
 @study("tanks", title="Cascaded Tanks benchmark: free-run validation RMS of ARX, PWARX, refined and hard PWARX")
@@ -409,7 +428,7 @@ def run(ctx: StudyContext) -> StudyResult:
         for variant, vals in (("defaults", r["joint"]), ("refine_hard", r["hard"])):
             score = float(np.mean(vals))
             sel_rows.append({"model": f"{_HARD_LABELS[variant]}, {c.label}", "na": c.na, "nb": c.nb,
-                             "N": c.n_models, "repartition": "yes" if c.repartition else "no",
+                             "N": c.n_models, "margin": _margin_label(c),
                              "CV RMS (V)": score, "fold A (V)": vals[0], "fold B (V)": vals[1],
                              **({"seconds": r["seconds"]} if variant == "refine_hard" else {}),
                              **({"error": r["error"]} if r["error"] else {})})
@@ -456,12 +475,13 @@ def run(ctx: StudyContext) -> StudyResult:
             start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
             rows += [
                 {"model": f"{_HARD_LABELS[variant]}, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
-                 "repartition": "yes" if hc.repartition else "no", "chosen": "yes" if variant == hard_variant else "no",
+                 "margin": _margin_label(hc), "chosen": "yes" if variant == hard_variant else "no",
                  "est RMS (V)": _rms_sim(m, uE, yE), "val RMS (V)": _rms_sim(m, uV, yV)}
                 for variant, m in (("defaults", start), ("refine_hard", refined_hard))
             ]
             notes.append(f"Chosen hard PWARX ({label}): N={hc.n_models}, na={hc.na}, nb={hc.nb}, partition "
-                         f"{'re-fitted' if hc.repartition else 'fixed'}, variant {hard_variant} (CV RMS "
+                         f"{'re-fitted' if hc.repartition else 'fixed'}, stability margin {_margin_label(hc)}, "
+                         f"variant {hard_variant} (CV RMS "
                          f"{hard_score:.4g} V); validation RMS {rows[-2]['val RMS (V)']:.4g} V (defaults), "
                          f"{rows[-1]['val RMS (V)']:.4g} V (refine_hard).")
             fresh = _fresh_check(uE, yE, (na_l, nb_l, limited), c, hc, ctx.seed, max_iter, rounds)

@@ -52,11 +52,12 @@ def test_fresh_check_scores_a_window_no_earlier_version_held_out():
 
 
 def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
-    # pwaopt 0.3: every hard candidate has the 10 V limit, both partition variants are searched, and
-    # refine_hard early-stops on the last quarter of the record it is given (never on a scored part)
+    # pwaopt 0.3: every hard candidate has the 10 V limit, and refine_hard early-stops on the last quarter of
+    # the record it is given (never on a scored part); 2026-12-20: the margin is searched, the partition fixed
     cands = tanks._hard_candidates(quick=False)
-    assert all(c.limited for c in cands) and {c.repartition for c in cands} == {False, True}
-    assert len({(c.na, c.n_models, c.repartition) for c in cands}) == len(cands) == 8
+    assert all(c.limited for c in cands) and {c.stable_margin for c in cands} == {0.02, None}
+    assert not any(c.repartition for c in cands)
+    assert len({(c.na, c.n_models, c.stable_margin) for c in cands}) == len(cands) == 8
     seen = {}
 
     def fake_refine_hard(start, u, y, **kwargs):
@@ -73,6 +74,7 @@ def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
     y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
     tanks._identify_hard(u, y, tanks._Candidate(1, 1, 2, float("nan"), True, True), 0, 1)
     assert seen["holdout"] == tanks._HARD_HOLDOUT == 0.25 and seen["repartition"] is True and seen["n"] == 300
+    assert seen["stable_margin"] is None
 
 
 def test_refine_hard_replaces_the_defaults_only_where_it_is_better_on_the_early_stopping_quarter(monkeypatch):
