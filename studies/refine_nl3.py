@@ -154,6 +154,11 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
               "two-step model", [after["fresh record free-run Fit (%)"] - before["fresh record free-run Fit (%)"]],
               bound=0.0, sense=">=", tolerance=0.0, source="study",
               how="difference of the free-run Fits on the fresh record (after - before)"),
+        check(f"{name}: refine_hard not worse on the test input", f"{name}: the hard model refined for its free run "
+              "simulates the thesis test input (3.26), another input class than every record it saw, at least as "
+              "well as the two-step model (issue 12: 52.5 -> 12.0 % on NL3 before the one-step guard)",
+              [after["free-run Fit (%)"] - before["free-run Fit (%)"]], bound=0.0, sense=">=", tolerance=0.0,
+              source="study", how="difference of the free-run Fits on the test input (after - before)"),
     ]
     return rows, notes, verdicts, {"ut": ut, "yt": yt, "models": models, "n0": order}
 
