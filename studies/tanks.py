@@ -317,7 +317,7 @@ def _cv_hard_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> 
 
 
 def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smooth: _Candidate, hard: _Candidate,
-                 seed: int, max_iter: int, rounds: int) -> list[dict[str, Any]]:
+                 variant: str, seed: int, max_iter: int, rounds: int) -> list[dict[str, Any]]:
     """The fresh check of the module docstring: chosen pipelines fitted on 0..511, scored on 512..767."""
     u, y = uE[_FRESH[0] : _FRESH[1]], yE[_FRESH[0] : _FRESH[1]]
     label = "with 10 V limit" if smooth.limited else "no limit"
@@ -328,8 +328,8 @@ def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smo
         (f"PWARX, two-step, {label}", plain),
         (f"refined PWARX, smooth gate (SmoothPWARX), {label}", res.model),
         (f"refined PWARX, hard limit (PWARX), {label}", res.pwarx),
-        (f"{_HARD_LABELS['defaults']}, {label}", start),
-        (f"{_HARD_LABELS['refine_hard']}, {label}", refined_hard),
+        *((f"{_HARD_LABELS[v]}{' (chosen variant)' if v == variant else ''}, {label}", m)
+          for v, m in (("defaults", start), ("refine_hard", refined_hard))),
     ]
     return [{"model": name, "fresh RMS (V)": _heldout(m, uE, yE, _FRESH), "source": "fresh check (estimation data)"}
             for name, m in models]
@@ -484,7 +484,7 @@ def run(ctx: StudyContext) -> StudyResult:
                          f"variant {hard_variant} (CV RMS "
                          f"{hard_score:.4g} V); validation RMS {rows[-2]['val RMS (V)']:.4g} V (defaults), "
                          f"{rows[-1]['val RMS (V)']:.4g} V (refine_hard).")
-            fresh = _fresh_check(uE, yE, (na_l, nb_l, limited), c, hc, ctx.seed, max_iter, rounds)
+            fresh = _fresh_check(uE, yE, (na_l, nb_l, limited), c, hc, hard_variant, ctx.seed, max_iter, rounds)
             chosen_hard = start if hard_variant == "defaults" else refined_hard
             figure_models = (lin, plain, res.model, hard, chosen_hard)
         by_name = {r["model"]: r["val RMS (V)"] for r in rows}
