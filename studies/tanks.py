@@ -64,8 +64,8 @@ seen): candidates (na, nb, N, margin) with na = nb in {2, 3}, N in {2, 3}, the
 stability margin of refine_hard 0.02 (as before) or none (its start not
 projected; the cross-validation's free runs then catch a model that blows
 up), the partition fixed (the repartition candidates are dropped to keep the
-study's time; in the fold runs of this session they accepted no partition
-re-fit); the same folds, and refine_hard with its one-step
+study's time; in the previous full run they never won the cross-validation,
+best 0.554 V against 0.455 V); the same folds, and refine_hard with its one-step
 guard (``one_step_guard=True``, the library's default since this session: a
 step is also rejected when it raises the product of the early-stopping
 quarter's free-run and one-step prediction errors); the cross-validation now
