@@ -316,6 +316,27 @@ def _cv_hard_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> 
     return out
 
 
+def _choose_hard(cands: list[_Candidate], cv: list[dict[str, Any]]
+                 ) -> tuple[dict[bool, tuple[float, _Candidate, str]], list[dict[str, Any]]]:
+    """The hard (candidate, variant) of lowest mean held-out RMS per limit setting, and the selection rows.
+
+    Both variants of every candidate compete (module docstring); a tie keeps the first, the defaults.
+    """
+    best: dict[bool, tuple[float, _Candidate, str]] = {}
+    rows = []
+    for c, r in zip(cands, cv, strict=True):
+        for variant, vals in (("defaults", r["joint"]), ("refine_hard", r["hard"])):
+            score = float(np.mean(vals))
+            rows.append({"model": f"{_HARD_LABELS[variant]}, {c.label}", "na": c.na, "nb": c.nb,
+                         "N": c.n_models, "margin": _margin_label(c),
+                         "CV RMS (V)": score, "fold A (V)": vals[0], "fold B (V)": vals[1],
+                         **({"seconds": r["seconds"]} if variant == "refine_hard" else {}),
+                         **({"error": r["error"]} if r["error"] else {})})
+            if c.limited not in best or score < best[c.limited][0]:
+                best[c.limited] = (score, c, variant)
+    return best, rows
+
+
 def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smooth: _Candidate, hard: _Candidate,
                  variant: str, seed: int, max_iter: int, rounds: int) -> list[dict[str, Any]]:
     """The fresh check of the module docstring: chosen pipelines fitted on 0..511, scored on 512..767."""
@@ -423,17 +444,8 @@ def run(ctx: StudyContext) -> StudyResult:
     rounds = _HARD_ROUNDS[ctx.quick]
     hard_cands = _hard_candidates(ctx.quick)
     hard_cv = ctx.map(_cv_hard_case, [(uE, yE, c, ctx.seed, rounds) for c in hard_cands], desc="hard candidates")
-    best_hard: dict[bool, tuple[float, _Candidate, str]] = {}
-    for c, r in zip(hard_cands, hard_cv, strict=True):
-        for variant, vals in (("defaults", r["joint"]), ("refine_hard", r["hard"])):
-            score = float(np.mean(vals))
-            sel_rows.append({"model": f"{_HARD_LABELS[variant]}, {c.label}", "na": c.na, "nb": c.nb,
-                             "N": c.n_models, "margin": _margin_label(c),
-                             "CV RMS (V)": score, "fold A (V)": vals[0], "fold B (V)": vals[1],
-                             **({"seconds": r["seconds"]} if variant == "refine_hard" else {}),
-                             **({"error": r["error"]} if r["error"] else {})})
-            if c.limited not in best_hard or score < best_hard[c.limited][0]:  # a tie keeps the first (defaults)
-                best_hard[c.limited] = (score, c, variant)
+    best_hard, hard_rows = _choose_hard(hard_cands, hard_cv)
+    sel_rows += hard_rows
     cv_runs = [v for r in cv for v in r["refined"]] + [v for r in hard_cv for v in r["joint"] + r["hard"]]
     n_finite = sum(np.isfinite(v) for v in cv_runs)
     notes.append(f"Cross-validation free runs finite: {n_finite} of {len(cv_runs)} (refined smooth models and both "

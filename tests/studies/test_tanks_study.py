@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from pwaopt.studies import tanks
 
 from pwaopt.pwarx import PWARX
@@ -100,3 +101,17 @@ def test_refine_hard_replaces_the_defaults_only_where_it_is_better_on_the_early_
     costs.update(refined=1.0, given=1.0)  # not below: the defaults' model stays
     start, hard = tanks._identify_hard(u, y, cand, 0, 1)
     assert hard is start
+
+
+def test_the_cross_validation_chooses_between_both_hard_variants_and_a_tie_keeps_the_defaults():
+    a = tanks._Candidate(2, 2, 2, float("nan"), True, stable_margin=0.02)
+    b = tanks._Candidate(3, 3, 2, float("nan"), True)
+    cv = [{"joint": [0.5, 0.7], "hard": [0.4, 0.6], "seconds": 1.0, "error": None},
+          {"joint": [0.3, 0.5], "hard": [np.inf, 0.1], "seconds": 1.0, "error": None}]
+    best, rows = tanks._choose_hard([a, b], cv)
+    assert best[True] == (pytest.approx(0.4), b, "defaults")
+    assert [r["margin"] for r in rows] == ["0.02", "0.02", "none", "none"] and len(rows) == 4
+    tie = [{"joint": [0.5, 0.5], "hard": [0.5, 0.5], "seconds": 1.0, "error": None}]
+    assert tanks._choose_hard([a], tie)[0][True][2] == "defaults"
+    better = [{"joint": [0.5, 0.5], "hard": [0.5, 0.4], "seconds": 1.0, "error": None}]
+    assert tanks._choose_hard([a], better)[0][True][2] == "refine_hard"
