@@ -41,8 +41,12 @@ dropping a real weight (0.17 of the largest; the region accuracy on the
 band fell from 99.3 % to 98.6 %); the bound 0.05 was then set from those
 two weights, before the study was run with it.
 
-If a step cannot be applied (a side without correctly classified samples,
-or an LP that HiGHS fails), the hyperplane of the step before is returned.
+If the LP violates no sample's margin, its hyperplane is returned as it is:
+it then solves the hard-margin LP of step 2 too (a soft-LP solution without
+error terms is feasible for it, and no feasible one has a shorter normal),
+so the steps could only break ties.  If a step cannot be applied (a side
+without correctly classified samples, or an LP that HiGHS fails), the
+hyperplane of the step before is returned.
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ __all__ = ["centred_offset", "place_boundary"]
 #: Step 3 tries to drop a coordinate whose weight is at most this share of the largest (standardised).
 SPARSE_RATIO: float = 0.05
 #: Samples per side in the first active set of the hard-margin LP, per dimension + 1.
-_FIRST_ACTIVE: int = 4
+_FIRST_ACTIVE: int = 8
 #: Rounds of the active-set scheme before giving up (keeping the step-1 hyperplane).
 _MAX_ROUNDS: int = 8
 #: Relative slack of the check that a hard-margin constraint holds.
@@ -141,6 +145,8 @@ def place_boundary(
         classified correctly by it.
     """
     p = Z @ a
+    if np.min(sign * (p + beta)) >= 1.0 - _FEAS_TOL:
+        return a, beta  # no margin violated: the LP's hyperplane is already the widest-margin one
     b1 = centred_offset(p, sign, cost, beta)
     if b1 is None:
         return a, beta
