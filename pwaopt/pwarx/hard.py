@@ -53,7 +53,11 @@ QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
     (NL2: the start, 82.1 %), but on the tanks folds it also rejected the
     steps that rescue a start whose free run nearly diverges (early-stopping
     RMS 695 -> 0.93 V with a one-step RMS 0.035 -> 0.226 V), so the rule
-    became the product above before the study was run with it.
+    became the product above before the study was run with it.  Its full
+    ``refine-nl3`` run (2026-12-20): NL3's test-input free-run Fit 52.5 ->
+    54.3 % (one-step 69.6 -> 63.4 %), NL2's 82.1 -> 78.0 % (76.8 % without
+    the guard): the guard stops the damping, not every loss on an input
+    class no record showed.
 
     A round whose every step is rejected ends the rounds, and the result
     says which test rejected each tried step (``rejections``) and whether
