@@ -13,6 +13,7 @@ module                       job
 :mod:`~.joint`               :func:`joint_identify`, joint refinement of partition and submodels
 :mod:`~.stability`           Schur-stable autoregressive parts with a margin (reflection coefficients)
 :mod:`~.selection`           :func:`select_order`, choice of N, na, nb
+:mod:`~.predictability`      how long a free run can follow its plant (Lyapunov exponent, horizon)
 ===========================  ===================================================
 """
 
@@ -23,6 +24,7 @@ from pwaopt.pwarx.joint import JointResult, joint_fit, joint_identify
 from pwaopt.pwarx.kernels import saturate
 from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
 from pwaopt.pwarx.model_file import FILE_FORMAT, FORMAT_VERSION, FORMATS, load_model
+from pwaopt.pwarx.predictability import lyapunov_exponent, predictability_horizon
 from pwaopt.pwarx.refine import RefineResult, refine, simulation_cost
 from pwaopt.pwarx.selection import OrderSelection, select_order
 from pwaopt.pwarx.smooth import SmoothPWARX
@@ -47,6 +49,8 @@ __all__ = [
     "joint_fit",
     "joint_identify",
     "load_model",
+    "lyapunov_exponent",
+    "predictability_horizon",
     "refine",
     "regressor_layout",
     "saturate",
