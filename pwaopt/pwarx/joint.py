@@ -21,11 +21,23 @@ lower the hard model's one-step cost (after PARC, Bemporad 2023)::
    the classifier is re-fitted with these weights.  A classifier does not
    minimise J exactly, so the new partition is kept only if it lowers J.
 
-Every accepted iterate therefore has a cost no larger than the one before
-(``JointResult.cost_history`` is non-increasing), and the iteration stops
-when a sweep lowers J by less than ``tol`` times J, when the partition step
-is rejected (the submodel step alone would then return the same theta), or
+The best iterate is kept (``JointResult.best_history`` is non-increasing),
+and a descent stops when ``patience`` sweeps in a row lower the best J by
+less than ``tol`` times J, when no sample wants to move (a fixed point), or
 after ``max_iter`` sweeps.
+
+Moves (beyond PARC; :mod:`pwaopt.pwarx.joint_moves`): by default a sample
+may only move to a region that holds one of its nearest samples (``moves=
+"local"``), so every candidate partition is a deformation of the current one
+(the best of all N submodels, ``"global"``, interleaves on a smooth system
+and the descent jumps; nonlinear system 1, N = 8, seed 0, first-step /
+clustering start: J 0.0388 / 0.0424 with global moves in 14 / 2 sweeps,
+0.0541 / 0.0358 with local moves in 17 / 4 sweeps, one-step test Fit 88.4 /
+90.4 % and 87.1 / 92.4 %: local moves descend steadily, but only as far as
+the start allows);
+after the descent, ``escapes`` split-merge trials (merge the region that
+costs least to lose, split the one of largest loss, descend again; kept
+only if J falls) move regions to where the function needs them.
 
 Loss (choice, documented here): the default ``"huber"``,
 ``rho(e) = e^2/2`` for ``|e| <= c`` and ``c |e| - c^2/2`` beyond, with
@@ -57,10 +69,20 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import Constraint, check_declared, check_real
-from pwaopt.classifiers import misclassification_costs
 from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import DataError, SolverError
-from pwaopt.pwarx.stability import check_margin, project_stable, stable_weighted_lstsq
+from pwaopt.pwarx.joint_descent import (
+    Descent,
+    Problem,
+    fit_partition,
+    huber_threshold,
+    keeping_choice,
+    loss_values,
+    partition_weights,
+    start_point,
+)
+from pwaopt.pwarx.joint_moves import MOVES, neighbour_index, standardised
+from pwaopt.pwarx.stability import check_margin, project_stable
 
 __all__ = ["CLUSTER_GAMMAS", "JOINT_LOSSES", "JointResult", "cluster_start", "huber_threshold", "joint_fit",
            "joint_identify", "loss_values", "partition_weights"]
@@ -69,10 +91,6 @@ logger = logging.getLogger(__name__)
 
 #: Losses of :func:`joint_fit`.
 JOINT_LOSSES: tuple[str, ...] = ("huber", "squared")
-#: Huber threshold in robust noise standard deviations.
-HUBER_SIGMAS = 3.0
-#: IRLS sweeps of the Huber submodel step per joint iteration.
-_IRLS_SWEEPS = 5
 #: Weights ``gamma`` of the distance term of the clustering starts of :func:`joint_identify`.
 CLUSTER_GAMMAS: tuple[float, ...] = (1.0,)
 #: The options of :func:`joint_fit` and :func:`joint_identify` and what they must be; PWARX's
@@ -83,9 +101,22 @@ JOINT_OPTIONS: dict[str, Constraint] = {
     "tol": Constraint("real", minimum=0.0),
     "patience": Constraint("int", minimum=1),
     "cluster_gammas": Constraint("reals", minimum=0.0, strict=True),
+    "moves": Constraint("choice", choices=MOVES),
+    "escapes": Constraint("int", minimum=0),
 }
-#: Shares of the samples to move (largest gains first) tried in turn by the partition step.
-_MOVE_SHARES = (1.0, 0.5, 0.25, 0.1)
+#: Split-merge trials after the descent (:mod:`pwaopt.pwarx.joint_moves`).  Choice, on training cost and
+#: partition fits only (nonlinear system 1, T = 4000, N = 8, data seeds 0-3, local moves, tol 1e-2): the
+#: first trial lowered J by 0-25 % for 5-7 more partition fits, the later ones by 0-10 % for 5-10 fits
+#: each, and a fit costs a fifth of a second here; one trial keeps the refinement within issue 12's
+#: time target (a fifth of the MLP pipeline's time).
+ESCAPES = 1
+#: Relative decrease of J that counts as an improvement, and the sweeps without one before a descent
+#: stops.  Protocol history: 1e-4 and 2 until 2026-12-20; with local moves a descent lowers J in many
+#: small sweeps, and on the runs above tol 1e-2 with patience 1 ended within 1 % of the training J of
+#: 1e-3/1 and 1e-2/2 with 29 partition fits against 45-47 (the rule: fewest fits within 5 % of the
+#: least training J).
+TOL = 1e-2
+PATIENCE = 1
 
 
 @dataclass(frozen=True)
@@ -123,6 +154,8 @@ class JointResult:
         Wall time.
     start : str
         Which start the run began from (:func:`joint_identify` names them).
+    escapes : int
+        Split-merge trials that were kept (:mod:`pwaopt.pwarx.joint_moves`).
     """
 
     theta: np.ndarray
@@ -139,140 +172,58 @@ class JointResult:
     threshold: float
     seconds: float
     start: str = "given"
+    escapes: int = 0
 
 
-def huber_threshold(E: np.ndarray, Y: np.ndarray) -> float:
-    """The Huber threshold of the module docstring from the errors ``E`` (n, N) of every submodel."""
-    best = np.min(np.abs(E), axis=1)
-    sigma = 1.4826 * float(np.median(best))
-    floor = 1e-6 * max(float(np.std(Y)), float(np.finfo(float).tiny))
-    return max(HUBER_SIGMAS * sigma, floor)
+def _prepare(
+    Phi: Any, Y: Any, C: Any, theta: Any, classifier: Classifier | None, make_classifier: Callable[[], Classifier],
+    *, loss: str, max_iter: int, tol: float, patience: int, na: int, stable_margin: float | None,
+    threshold: float | None, moves: str, escapes: int,
+) -> tuple[Problem, np.ndarray, Classifier, int, str]:
+    """The checks and set-up of :func:`joint_fit`: ``(problem, start theta, start partition, escapes, loss)``."""
+    Phi = np.asarray(Phi, dtype=float)
+    Y = np.asarray(Y, dtype=float).reshape(-1)
+    C = np.asarray(C, dtype=float)
+    theta = np.array(theta, dtype=float)
+    if Phi.ndim != 2 or Y.shape[0] != Phi.shape[0] or C.ndim != 2 or C.shape[0] != Phi.shape[0]:
+        raise DataError(
+            f"Phi (n, d), Y (n,) and C (n, n_c) must have the same rows, got {Phi.shape}, {Y.shape}, {C.shape}"
+        )
+    if theta.ndim != 2 or theta.shape[1] != Phi.shape[1]:
+        raise DataError(f"theta must have shape (N, {Phi.shape[1]}), got {theta.shape}")
+    loss, max_iter, tol, patience, moves, escapes = check_declared(
+        JOINT_OPTIONS, loss=loss, max_iter=max_iter, tol=tol, patience=patience, moves=moves, escapes=escapes)
+    margin = None if stable_margin is None else check_margin(stable_margin)
+    if loss == "squared":
+        threshold = np.inf
+    elif threshold is None:
+        threshold = huber_threshold(Y[:, None] - Phi @ theta.T, Y)
+    else:
+        threshold = check_real(threshold, "threshold", minimum=0.0, strict=True)
+    if margin is not None and na:  # a stable start, so that every iterate kept is stable
+        theta[:, :na] = np.array([project_stable(row[:na], margin) for row in theta])
+    E0 = Y[:, None] - Phi @ theta.T
+    c_noise = huber_threshold(E0, Y) if not np.isfinite(threshold) else threshold
+    cap = 0.5 * c_noise * c_noise
+    if classifier is None:
+        R0 = loss_values(E0, threshold)
+        classifier = fit_partition(make_classifier, C, R0, np.argmin(R0, axis=1), cap)
+    Z = standardised(C)
+    problem = Problem(Phi, Y, C, Z, neighbour_index(Z) if moves == "local" else None,
+                       keeping_choice(make_classifier, classifier), float(threshold), cap, max_iter, tol, patience,
+                       na, margin)
+    return problem, theta, classifier, escapes, loss
 
 
-def loss_values(E: np.ndarray, threshold: float) -> np.ndarray:
-    """``rho(E)`` elementwise: Huber with ``threshold``, or ``E^2 / 2`` for ``threshold = inf``."""
-    a = np.abs(E)
-    if not np.isfinite(threshold):
-        return 0.5 * E * E
-    return np.where(a <= threshold, 0.5 * E * E, threshold * a - 0.5 * threshold * threshold)
-
-
-def _cost(Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray, modes: np.ndarray, threshold: float) -> float:
-    e = Y - np.einsum("ij,ij->i", Phi, theta[modes])
-    return float(np.mean(loss_values(e, threshold)))
-
-
-def _refit_submodels(
-    Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray, modes: np.ndarray, threshold: float,
-    na: int, margin: float | None,
-) -> np.ndarray:
-    """Step 1: (IR)LS refit of every submodel on its region's samples; regions too small keep theirs."""
-    out = theta.copy()
-    d = Phi.shape[1]
-    sweeps = 1 if not np.isfinite(threshold) else _IRLS_SWEEPS
-    for j in range(theta.shape[0]):
-        sel = modes == j
-        if np.count_nonzero(sel) < d:
-            continue
-        P, y = Phi[sel], Y[sel]
-        if np.linalg.matrix_rank(P) < d:
-            continue
-        th = out[j]
-        for _ in range(sweeps):
-            a = np.abs(y - P @ th)
-            w = np.ones_like(a) if not np.isfinite(threshold) else threshold / np.maximum(a, threshold)
-            if margin is None:
-                sw = np.sqrt(w)
-                th = np.linalg.lstsq(P * sw[:, None], y * sw, rcond=None)[0]
-            else:
-                th = stable_weighted_lstsq(P, y, w, na, margin, th)
-        if np.mean(loss_values(y - P @ th, threshold)) <= np.mean(loss_values(y - P @ out[j], threshold)):
-            out[j] = th
-    return out
-
-
-def partition_weights(R: np.ndarray, cap: float) -> np.ndarray | None:
-    """Sample weights of the partition fit: misclassification costs in ``R``, capped at ``cap``, over ``cap``.
-
-    ``min(1, c_t / cap)`` with ``c_t`` the gap between the best and second
-    best loss (:func:`pwaopt.classifiers.misclassification_costs`).  The cap
-    (choice): the loss of an error of one Huber threshold (three noise
-    standard deviations), ``cap = rho(c) = c^2 / 2``.  Below it a label is
-    decided by noise and weighs in proportion to its cost; above it every
-    sample weighs the same.  Uncapped costs grow with the distance from the
-    boundary (the submodels diverge there), so samples far from it, which
-    any partition classifies right, outweigh the ones that place it; the
-    soft-margin classifiers then tilt the boundary (measured: a 3-region
-    system whose boundary normal [1, -0.3, -0.8] was fitted as
-    [1, -0.28, -0.55] with uncapped and [1, -0.31, -0.79] with capped
-    weights; a noiseless 2-region system, one-step validation Fit 93.3 %
-    uncapped, 100 % capped).  ``None`` (equal weights) when no cost is positive.
-    """
-    if R.shape[1] < 2:
-        return None
-    cost = misclassification_costs(R, squared=True)
-    if not np.any(cost > 0):
-        return None
-    return np.minimum(cost, cap) / cap
-
-
-def _fit_partition(
-    make_classifier: Callable[[], Classifier], C: np.ndarray, R: np.ndarray, labels: np.ndarray, cap: float
-) -> Classifier:
-    """A classifier fitted to ``labels``, each sample weighted by :func:`partition_weights`."""
-    return make_classifier().fit(C, labels, R.shape[1], sample_weight=partition_weights(R, cap))
-
-
-def _keeping_choice(make_classifier: Callable[[], Classifier], fitted: Classifier) -> Callable[[], Classifier]:
-    """``make_classifier`` with the hyperparameters ``fitted`` chose at its fit (``selected_params_``), if any.
-
-    A kind that chooses its own structure when fitted (``"pairwise-select"``:
-    one piece per mode or several, by a held-out rule) makes that choice on
-    the run's first partition; the later refits keep it, so the rule runs
-    once per start and the partition steps compare partitions of one kind.
-    """
-    params = getattr(fitted, "selected_params_", None)
-    if not params:
-        return make_classifier
-    return lambda: make_classifier().set_params(**params)
-
-
-def _partition_step(
-    make_classifier: Callable[[], Classifier], C: np.ndarray, Phi: np.ndarray, Y: np.ndarray,
-    theta: np.ndarray, modes: np.ndarray, J: float, threshold: float, cap: float,
-) -> tuple[tuple[Classifier, np.ndarray, float] | None, tuple[Classifier, np.ndarray, float] | None]:
-    """Step 2 with backtracking: ``(accepted, full)`` partitions ``(classifier, modes, J)``.
-
-    The samples whose region is not their submodel of least loss are moved
-    to that submodel: all of them (``full``), then only the half, quarter
-    and tenth of largest gain (a classifier cannot always draw every move at
-    once; smaller moves keep the new partition close to the current one, as
-    a proximal step).  ``accepted`` is the first candidate whose J is below
-    ``J`` (None if none is); ``full`` is None when no sample wants to move
-    or no candidate could be fitted (a classifier's solver failed on each).
-    """
-    R = loss_values(Y[:, None] - Phi @ theta.T, threshold)
-    best = np.argmin(R, axis=1)
-    idx = np.arange(R.shape[0])
-    gain = R[idx, modes] - R[idx, best]
-    moved = gain > 0
-    if not np.any(moved):
-        return None, None
-    full = None
-    for share in _MOVE_SHARES:
-        cut = np.quantile(gain[moved], 1.0 - share) if share < 1.0 else 0.0
-        labels = np.where(moved & (gain >= cut), best, modes)
-        try:
-            clf = _fit_partition(make_classifier, C, R, labels, cap)
-        except SolverError as exc:  # a candidate the classifier cannot fit is no candidate
-            logger.info("joint partition step: a candidate fit failed (%s); skipped", exc)
-            continue
-        new_modes = clf.predict(C)
-        cand = (clf, new_modes, _cost(Phi, Y, theta, new_modes, threshold))
-        full = cand if full is None else full
-        if cand[2] < J:
-            return cand, full
-    return None, full
+def _result(run: Descent, problem: Problem, loss: str, t0: float, start: str) -> JointResult:
+    J_best, theta, clf, modes = run.best
+    return JointResult(
+        theta=theta, classifier=clf, labels=np.asarray(modes, dtype=np.int64), cost=float(J_best),
+        initial_cost=float(run.history[0]), cost_history=np.asarray(run.history),
+        best_history=np.asarray(run.best_history), n_iter=run.n_iter, converged=run.converged,
+        partition_rejected=run.rejected, loss=loss, threshold=problem.threshold, seconds=time.perf_counter() - t0,
+        start=start, escapes=run.escapes,
+    )
 
 
 def joint_fit(
@@ -285,12 +236,14 @@ def joint_fit(
     *,
     loss: str = "huber",
     max_iter: int = 20,
-    tol: float = 1e-4,
-    patience: int = 2,
+    tol: float = TOL,
+    patience: int = PATIENCE,
     na: int = 0,
     stable_margin: float | None = None,
     threshold: float | None = None,
     start: str = "given",
+    moves: str = "local",
+    escapes: int = ESCAPES,
 ) -> JointResult:
     """Alternate submodel and partition refits of a hard PWARX model (module docstring).
 
@@ -314,10 +267,11 @@ def joint_fit(
     loss : {"huber", "squared"}, default "huber"
     max_iter : int, default 20
         Largest number of sweeps.
-    tol : float, default 1e-4
-        An iterate counts as an improvement when it lowers the best J by more than ``tol * J``.
-    patience : int, default 2
-        Stop after this many sweeps without an improvement.
+    tol : float, default 1e-2
+        An iterate counts as an improvement when it lowers the best J by more than ``tol * J``
+        (:data:`TOL`).
+    patience : int, default 1
+        Stop after this many sweeps without an improvement (:data:`PATIENCE`).
     na : int, default 0
         Number of autoregressive parameters (first columns of ``Phi``), for ``stable_margin``.
     stable_margin : float, optional
@@ -327,6 +281,13 @@ def joint_fit(
         give one value to compare the costs of several starts.
     start : str, default "given"
         Name of the start, recorded in the result.
+    moves : {"local", "global"}, default "local"
+        Which submodels a sample may move to in the partition step: those of
+        the regions of its nearest samples, or all
+        (:mod:`pwaopt.pwarx.joint_moves`).
+    escapes : int, default 1
+        Largest number of split-merge trials after the descent
+        (:mod:`pwaopt.pwarx.joint_moves`; 0 for none).
 
     Returns
     -------
@@ -340,80 +301,11 @@ def joint_fit(
         On bad options.
     """
     t0 = time.perf_counter()
-    Phi = np.asarray(Phi, dtype=float)
-    Y = np.asarray(Y, dtype=float).reshape(-1)
-    C = np.asarray(C, dtype=float)
-    theta = np.array(theta, dtype=float)
-    if Phi.ndim != 2 or Y.shape[0] != Phi.shape[0] or C.ndim != 2 or C.shape[0] != Phi.shape[0]:
-        raise DataError(
-            f"Phi (n, d), Y (n,) and C (n, n_c) must have the same rows, got {Phi.shape}, {Y.shape}, {C.shape}"
-        )
-    if theta.ndim != 2 or theta.shape[1] != Phi.shape[1]:
-        raise DataError(f"theta must have shape (N, {Phi.shape[1]}), got {theta.shape}")
-    loss, max_iter, tol, patience = check_declared(JOINT_OPTIONS, loss=loss, max_iter=max_iter, tol=tol,
-                                                   patience=patience)
-    margin = None if stable_margin is None else check_margin(stable_margin)
-    if loss == "squared":
-        threshold = np.inf
-    elif threshold is None:
-        threshold = huber_threshold(Y[:, None] - Phi @ theta.T, Y)
-    else:
-        threshold = check_real(threshold, "threshold", minimum=0.0, strict=True)
-
-    if margin is not None and na:  # a stable start, so that every iterate kept is stable
-        theta[:, :na] = np.array([project_stable(row[:na], margin) for row in theta])
-    E0 = Y[:, None] - Phi @ theta.T
-    c_noise = huber_threshold(E0, Y) if not np.isfinite(threshold) else threshold
-    cap = 0.5 * c_noise * c_noise
-    if classifier is None:
-        R0 = loss_values(E0, threshold)
-        classifier = _fit_partition(make_classifier, C, R0, np.argmin(R0, axis=1), cap)
-    clf = classifier
-    make_classifier = _keeping_choice(make_classifier, clf)
-    modes = clf.predict(C)
-    J = _cost(Phi, Y, theta, modes, threshold)
-    history = [J]
-    best = (J, theta, clf, modes)
-    best_history = [J]
-    rejected = stall = n_iter = 0
-    converged = False
-    for n_iter in range(1, max_iter + 1):
-        theta_new = _refit_submodels(Phi, Y, theta, modes, threshold, na, margin)
-        J_sub = _cost(Phi, Y, theta_new, modes, threshold)
-        if J_sub > J:  # rounding of a rank-poor refit: keep the old submodels
-            theta_new, J_sub = theta, J
-        if J_sub < best[0]:
-            best = (J_sub, theta_new, clf, modes)
-        accepted, full = _partition_step(make_classifier, C, Phi, Y, theta_new, modes, J_sub, threshold, cap)
-        theta = theta_new
-        if full is None:  # every sample is in the region of its best submodel: a fixed point
-            history.append(J_sub)
-            best_history.append(best[0])
-            converged = True
-            break
-        if accepted is None:  # explore: the full move, although it raises J (the best iterate is kept)
-            rejected += 1
-            accepted = full
-        clf, modes, J_new = accepted
-        history.append(J_new)
-        logger.debug("joint sweep %d: J %.6g -> %.6g", n_iter, J, J_new)
-        J = J_new
-        improved = J < best[0] * (1.0 - tol)
-        if J < best[0]:
-            best = (J, theta, clf, modes)
-        best_history.append(best[0])
-        stall = 0 if improved else stall + 1
-        if stall >= patience:
-            converged = True
-            break
-    J_best, theta, clf, modes = best
-    return JointResult(
-        theta=theta, classifier=clf, labels=np.asarray(modes, dtype=np.int64), cost=float(J_best),
-        initial_cost=float(history[0]), cost_history=np.asarray(history),
-        best_history=np.asarray(best_history), n_iter=n_iter, converged=converged,
-        partition_rejected=rejected, loss=loss, threshold=float(threshold), seconds=time.perf_counter() - t0,
-        start=start,
-    )
+    problem, theta, classifier, escapes, loss = _prepare(
+        Phi, Y, C, theta, classifier, make_classifier, loss=loss, max_iter=max_iter, tol=tol, patience=patience,
+        na=na, stable_margin=stable_margin, threshold=threshold, moves=moves, escapes=escapes)
+    run = problem.escape(problem.descend(theta, classifier), escapes)
+    return _result(run, problem, loss, t0, start)
 
 
 def cluster_start(
@@ -444,8 +336,7 @@ def cluster_start(
 
     from pwaopt.classifiers.base import sklearn_seed
 
-    std = C.std(axis=0)
-    Z = (C - C.mean(axis=0)) / np.where(std > 0, std, 1.0)
+    Z = standardised(C)
     labels = KMeans(n_models, n_init=3, random_state=sklearn_seed(random_state)).fit_predict(Z)
     d = Phi.shape[1]
     theta = np.zeros((n_models, d))
@@ -477,20 +368,29 @@ def joint_identify(
     loss: str = "huber",
     cluster_gammas: tuple[float, ...] = CLUSTER_GAMMAS,
     max_iter: int = 20,
-    tol: float = 1e-4,
-    patience: int = 2,
+    tol: float = TOL,
+    patience: int = PATIENCE,
     na: int = 0,
     stable_margin: float | None = None,
     random_state: Any = None,
+    moves: str = "local",
+    escapes: int = ESCAPES,
 ) -> tuple[JointResult, list[JointResult]]:
     """:func:`joint_fit` from several starts; the run of least cost J is kept.
 
     Starts: the first-step submodels ``theta`` with their cost-weighted
     labels (``"first step"``; the thesis's two-step model, refined), and one
     :func:`cluster_start` per entry of ``cluster_gammas`` (``"clusters,
-    gamma=g"``).  Every run uses the Huber threshold of the first-step
+    gamma=g"``).  Every start uses the Huber threshold of the first-step
     start, so their costs are one function and the choice is made on the
-    training data alone.
+    training data alone: the start of least J after its first partition is
+    descended (:func:`joint_fit`, then its ``escapes`` split-merge trials);
+    the others are returned as they started (``n_iter = 0``).  (Until
+    2026-12-20 every start was descended and the least final J kept; the
+    split-merge trials repair a start's allocation of regions, and on
+    nonlinear system 1, N = 8, seed 0, the clustering start had the lower J
+    both after its first partition, 0.045 against 0.26, and after
+    descents with local moves, 0.027 against 0.028 with split-merge trials.)
 
     A start whose first partition the classifier cannot fit (its solver
     fails) is skipped and logged; a partition candidate that fails inside a
@@ -507,18 +407,27 @@ def joint_identify(
     SolverError
         If no start's partition could be fitted (the message names the other options).
     """
+    t0 = time.perf_counter()
     Phi = np.asarray(Phi, dtype=float)
     Y = np.asarray(Y, dtype=float).reshape(-1)
     C = np.asarray(C, dtype=float)
     theta = np.array(theta, dtype=float)
-    loss, gammas = check_declared(JOINT_OPTIONS, loss=loss, cluster_gammas=cluster_gammas)
+    loss, gammas, escapes = check_declared(JOINT_OPTIONS, loss=loss, cluster_gammas=cluster_gammas,
+                                           escapes=escapes)
     threshold = huber_threshold(Y[:, None] - Phi @ theta.T, Y) if loss == "huber" else np.inf
     opts: dict[str, Any] = {"loss": loss, "max_iter": max_iter, "tol": tol, "patience": patience, "na": na,
-                            "stable_margin": stable_margin, "threshold": None if loss == "squared" else threshold}
-    runs: list[JointResult] = []
+                            "stable_margin": stable_margin, "threshold": None if loss == "squared" else threshold,
+                            "moves": moves, "escapes": 0}
+    starts: list[tuple[Problem, np.ndarray, Classifier, str, float]] = []
     failed: list[str] = []
+
+    def run_from(th: np.ndarray, clf: Classifier | None, name: str) -> None:
+        t_start = time.perf_counter()
+        problem, th, clf, _, _ = _prepare(Phi, Y, C, th, clf, make_classifier, **opts)
+        starts.append((problem, th, clf, name, t_start))
+
     try:
-        runs.append(joint_fit(Phi, Y, C, theta, None, make_classifier, start="first step", **opts))
+        run_from(theta, None, "first step")
     except SolverError as exc:
         failed.append(f"first step: {exc}")
     n_models = theta.shape[0]
@@ -528,15 +437,21 @@ def joint_identify(
             R = loss_values(Y[:, None] - Phi @ th0.T, threshold)
             c_noise = huber_threshold(Y[:, None] - Phi @ theta.T, Y)
             try:
-                clf = _fit_partition(make_classifier, C, R, labels, 0.5 * c_noise * c_noise)
-                runs.append(joint_fit(Phi, Y, C, th0, clf, make_classifier, start=f"clusters, gamma={g:g}", **opts))
+                clf = fit_partition(make_classifier, C, R, labels, 0.5 * c_noise * c_noise)
+                run_from(th0, clf, f"clusters, gamma={g:g}")
             except SolverError as exc:
                 failed.append(f"clusters, gamma={g:g}: {exc}")
-    if not runs:
+    if not starts:
         raise SolverError("joint refinement: the partition of every start could not be fitted (" + "; ".join(failed)
                           + "); try another classifier (e.g. 'rlp' or 'logistic') or refinement='none'")
     if failed:
         logger.warning("joint_identify: starts skipped because their partition could not be fitted: %s", failed)
-    best = min(runs, key=lambda r: r.cost)
-    logger.info("joint_identify: costs %s, kept %r", [f"{r.cost:.4g}" for r in runs], best.start)
-    return best, runs
+    points = [start_point(problem, th, clf) for problem, th, clf, _, _ in starts]
+    first = [Descent(p, [p[0]], [p[0]]) for p in points]
+    k = min(range(len(starts)), key=lambda i: points[i][0])
+    problem, th, clf, name, _ = starts[k]
+    first[k] = problem.escape(problem.descend(th, clf), escapes)
+    results = [_result(run, st[0], loss, st[4], st[3]) for run, st in zip(first, starts)]
+    logger.info("joint_identify: costs %s, kept %r, %d split-merge escapes (%.3g s)",
+                [f"{r.cost:.4g}" for r in results], name, results[k].escapes, time.perf_counter() - t0)
+    return results[k], results
