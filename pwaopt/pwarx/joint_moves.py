@@ -79,8 +79,9 @@ def escape_pairs(R: np.ndarray, modes: np.ndarray) -> list[tuple[int, int]]:
 
     The extra loss of merging region ``m`` is ``sum_{sigma(t) = m} (min_{j != m}
     R[t, j] - R[t, m])``; for each ``m`` the region to split is the one of
-    largest total loss once ``m``'s samples have moved.  Regions without
-    samples are merged first (at no cost).
+    largest total loss once ``m``'s samples have moved.  A region without
+    samples costs nothing to merge; only a region whose samples the other
+    submodels fit better than its own (a negative extra loss) comes before it.
     """
     n_models = R.shape[1]
     if n_models < 2:

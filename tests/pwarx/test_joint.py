@@ -48,16 +48,18 @@ def _logistic():
     return classifiers.get("logistic", C=1e3, random_state=0)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), noise=st.sampled_from([0.0, 0.01, 0.1]),
-       loss=st.sampled_from(["huber", "squared"]), n_models=st.integers(2, 3))
-def test_the_kept_cost_never_increases(seed, noise, loss, n_models):
+       loss=st.sampled_from(["huber", "squared"]), n_models=st.integers(2, 3),
+       moves=st.sampled_from(["local", "global"]), escapes=st.sampled_from([0, 1, 3]))
+def test_the_kept_cost_never_increases(seed, noise, loss, n_models, moves, escapes):
     _, _, X, Phi, Y = _pwa_record(THETA, W, 200, noise, seed)
     rng = np.random.default_rng(seed)
     theta0 = rng.normal(size=(n_models, 3))  # a poor start, so that the iteration has work to do
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        res = joint_fit(Phi, Y, X, theta0, None, _logistic, loss=loss, max_iter=8)
+        res = joint_fit(Phi, Y, X, theta0, None, _logistic, loss=loss, max_iter=8, moves=moves, escapes=escapes)
+    assert res.best_history.shape == res.cost_history.shape and res.escapes <= escapes
     best = res.best_history
     assert best[0] == pytest.approx(res.initial_cost) and res.cost_history[0] == res.initial_cost
     assert np.all(np.diff(best) <= 1e-12 * max(best[0], 1.0))
@@ -79,12 +81,15 @@ def test_recovers_a_separable_system_exactly():
     assert agree == 1.0 and res.converged
 
 
-def test_joint_identify_keeps_the_least_cost_start():
+def test_joint_identify_descends_the_start_of_least_first_cost():
     _, _, X, Phi, Y = _pwa_record(THETA, W, 400, 0.01, 2)
     fit = po.lhm(Phi, Y, 2, n_init=3, random_state=0)
     best, runs = joint_identify(Phi, Y, X, fit.theta, _logistic, random_state=0)
     assert [r.start for r in runs] == ["first step", "clusters, gamma=1"]
     assert best.cost == min(r.cost for r in runs)
+    assert best.initial_cost == min(r.initial_cost for r in runs)
+    others = [r for r in runs if r is not best]
+    assert all(r.n_iter == 0 and r.cost == r.initial_cost for r in others)  # returned as they started
     assert len({r.threshold for r in runs}) == 1  # one cost function for every start
     only, runs1 = joint_identify(Phi, Y, X, fit.theta, _logistic, cluster_gammas=())
     assert len(runs1) == 1 and only.start == "first step"
@@ -125,6 +130,14 @@ def test_bad_input_rejected():
         joint_fit(Phi, Y, X, THETA, None, _logistic, loss="l1")
     with pytest.raises(ValueError, match="patience"):
         joint_fit(Phi, Y, X, THETA, None, _logistic, patience=0)
+    with pytest.raises(ValueError, match="moves"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, moves="nearest")
+    with pytest.raises(ValueError, match="escapes"):
+        joint_identify(Phi, Y, X, THETA, _logistic, escapes=-1)
+    with pytest.raises(TypeError, match="escapes"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, escapes=1.5)
+    with pytest.raises(ValueError, match="moves"):  # PWARX checks its refinement_options by the same table
+        PWARX(n_models=2, na=1, nb=1, refinement_options={"moves": "nearest"}).fit(*_pwa_record(THETA, W, 100, 0, 4)[:2])
     with pytest.raises(ValueError, match="stable_margin"):
         joint_fit(Phi, Y, X, THETA, None, _logistic, stable_margin=1.5)
 
