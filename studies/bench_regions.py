@@ -10,8 +10,10 @@ Three parts, each run in turn (no parallel cases, so the times compare):
 2. **Nonlinear system 1**, (3.24), T = 4000 samples of u uniform in [-2, 2],
    N = 8, x = [y(t), u(t)]: the thesis's pipeline (LHM + MLP on x(t),
    pwaopt 0.1's classifier), the two steps with the logistic partition, the
-   defaults, and the joint refinement with the plain ``"pairwise"``
-   partition; one-step Fit (3.27) on the test input (3.26), 300 samples, and
+   defaults, the defaults with the partition moves of pwaopt 0.3 (every
+   submodel reachable, no split-merge trials; :mod:`pwaopt.pwarx.joint_moves`),
+   and the joint refinement with the plain ``"pairwise"`` partition; one-step
+   Fit (3.27) and free-run Fit on the test input (3.26), 300 samples, and
    wall time.
 3. **Simulation-error refinement of 4000 samples** (:func:`pwaopt.pwarx.refine`,
    its default settings) of a two-step model of nonlinear system 2 (N = 4,
@@ -90,6 +92,7 @@ def _part_nl1(n: int, n_models: int, seed: int, quick: bool) -> list[dict[str, A
     cases = (("thesis: LHM + MLP (pwaopt 0.1)", {"classifier": "mlp", "refinement": "none", "classifier_options": mlp}),
              ("two steps, logistic", {"classifier": "logistic", "refinement": "none"}),
              ("defaults (pairwise-select + joint)", {}),
+             ("defaults, global moves, no split-merge", {"refinement_options": {"moves": "global", "escapes": 0}}),
              ("pairwise + joint", {"classifier": "pairwise"}))
     rows = []
     for label, kw in cases:
@@ -151,7 +154,7 @@ def run(ctx: StudyContext) -> StudyResult:
     rows += _part_anneal(ctx.seed, ctx.quick)
     joint = next(r for r in rows if r["case"] == "two steps + joint (defaults)")
     mlp = next(r for r in rows if r["case"].startswith("thesis"))
-    new = next(r for r in rows if r["part"].startswith("2") and r["case"].startswith("defaults"))
+    new = next(r for r in rows if r["part"].startswith("2") and r["case"] == "defaults (pairwise-select + joint)")
     refine_rows = [r for r in rows if r["part"] == "3: refine"]
     ok = [1.0 if (r["status"] == "refused" or r["seconds"] <= REFINE_SECONDS) else 0.0 for r in refine_rows]
     verdicts = [
@@ -174,8 +177,9 @@ def run(ctx: StudyContext) -> StudyResult:
         (f"Part 1: u-dependent system, {n1} samples, noise std {NOISE}: two steps {rows[0]['seconds']:.1f} s, "
         f"two steps + joint {joint['seconds']:.1f} s (free-run Fit on the sines input {rows[0]['free-run Fit (%)']:.2f} "
         f"-> {joint['free-run Fit (%)']:.2f} %)."),
-        (f"Part 2: nonlinear system 1, T = {n2}, N = {N2}: MLP pipeline one-step Fit {mlp['one-step Fit (%)']:.2f} % in "
-        f"{mlp['seconds']:.1f} s; defaults {new['one-step Fit (%)']:.2f} % in {new['seconds']:.1f} s "
+        (f"Part 2: nonlinear system 1, T = {n2}, N = {N2}: MLP pipeline one-step / free-run Fit "
+        f"{mlp['one-step Fit (%)']:.2f} / {mlp['free-run Fit (%)']:.2f} % in {mlp['seconds']:.1f} s; defaults "
+        f"{new['one-step Fit (%)']:.2f} / {new['free-run Fit (%)']:.2f} % in {new['seconds']:.1f} s "
         f"(x{mlp['seconds'] / new['seconds']:.1f} faster)."),
         "Part 3: " + "; ".join(f"{r['case']} " + ("refused" if r["status"] == "refused" else
                                                   f"{r['seconds']:.1f} s, {r['iterations']} iterations, {r['status']}")
