@@ -135,12 +135,13 @@ class JointResult:
         ``J`` of the module docstring at the end and at the start.
     cost_history : ndarray
         ``J`` of every iterate (after each partition step), starting with
-        ``initial_cost``; it may rise where the partition step explores.
+        ``initial_cost``; it may rise where the partition step explores and
+        where a split-merge trial starts (its first partition).
     best_history : ndarray
         ``J`` of the kept (best) model after every sweep, starting with
         ``initial_cost``: non-increasing, and its last entry is ``cost``.
     n_iter : int
-        Sweeps run.
+        Sweeps run, those of the split-merge trials included.
     converged : bool
         Whether a stopping test (relative decrease below ``tol`` or a
         rejected partition step) ended the run before ``max_iter``.
