@@ -30,7 +30,8 @@ Estimators: the thesis's two steps (LHM, then a classifier on x(t),
 ``refinement="none"``) with every classifier kind, the defaults
 (``PWARX(N, na, nb)``: the ``"pairwise-select"`` partition -- pairwise LPs, or
 polyhedral pieces where a held-out quarter of the samples shows a non-convex
-mode -- and the joint refinement), and the joint refinement with the plain
+mode, each hyperplane placed in the middle of the gap its samples leave,
+:mod:`pwaopt.classifiers._margin` -- and the joint refinement), and the joint refinement with the plain
 ``"pairwise"`` partition and with the several-pieces-per-mode ``"polyhedral"``
 partition.
 Metrics, on the test records: region accuracy (share of the true test
@@ -38,6 +39,13 @@ trajectory's regressors whose region the model assigns to the submodel
 nearest the true mode's, in relative parameter distance), one-step and
 free-run Fit (3.27) of the hard model (free run from the first max(na, nb)
 measured outputs), and the fit's wall time.
+
+What limits the own systems' free runs (measured 2026-12-20, docs/investigations.md, "boundary
+placement"): one test regressor in the wrong region costs 4-5 points of Fit at a discontinuous
+boundary, and at noise std 0.01 on y a boundary through y is blurred by about that much in the
+training regressors.  ``u-dependent``'s test records start at y(0) = 0, exactly on its boundary
+y(t) = 0, where it is bistable for u < -0.3: whether the free run reaches the right equilibrium
+depends on the sign of the estimated boundary's offset error there (seed 1, steps: 83 %).
 
 Verdicts (the issue's targets, fixed before any run): own systems, defaults,
 noise std 0.01: the worst test class's free-run Fit, averaged over seeds, at

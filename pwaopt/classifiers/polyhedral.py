@@ -17,8 +17,9 @@ per-sample misclassification costs (``sample_weight``).
 ``"pairwise"``
     One-vs-one separation: for every pair of modes ``(i, j)`` a robust LP
     (Bennett and Mangasarian 1992) gives a hyperplane ``h_ij(x) = 0`` from the
-    samples of ``i`` and ``j`` alone, so a mode adjacent to several others
-    gets each boundary independently and any partition into convex polyhedra
+    samples of ``i`` and ``j`` alone, then placed in the middle of the gap
+    between them (:mod:`pwaopt.classifiers._margin`), so a mode adjacent to
+    several others gets each boundary independently and any partition into convex polyhedra
     separable pair by pair is represented exactly.
 ``"polyhedral"``
     Pairwise separation of *pieces*: the samples of a mode are split into
