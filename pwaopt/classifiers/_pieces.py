@@ -16,7 +16,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt.classifiers._margin import place_boundary
 from pwaopt.classifiers._lp import (
     INTERIOR_TOL,
     binary_rlp,
@@ -24,6 +23,7 @@ from pwaopt.classifiers._lp import (
     max_linear,
     sample_costs,
 )
+from pwaopt.classifiers._margin import place_boundary
 
 __all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_assign", "dag_leaves", "irredundant", "piece_pairs", "weighted_kmeans"]
 
