@@ -11,7 +11,8 @@ Three parts, each run in turn (no parallel cases, so the times compare):
    N = 8, x = [y(t), u(t)]: the thesis's pipeline (LHM + MLP on x(t),
    pwaopt 0.1's classifier), the two steps with the logistic partition, the
    defaults, the defaults with the partition moves of pwaopt 0.3 (every
-   submodel reachable, no split-merge trials; :mod:`pwaopt.pwarx.joint_moves`),
+   submodel reachable, no split-merge trials; :mod:`pwaopt.pwarx.joint_moves`;
+   the start is chosen as the defaults choose it),
    and the joint refinement with the plain ``"pairwise"`` partition; one-step
    Fit (3.27) and free-run Fit on the test input (3.26), 300 samples, and
    wall time.
