@@ -8,7 +8,7 @@ so the denser side pushes the hyperplane into the sparser one (measured on
 the ``dead-zone`` system of the ``pwa-regions`` study: the boundary
 ``|u| = 0.4`` fitted at ``u = -0.397``, beyond the nearest correctly
 labelled training sample of the inner mode at ``u = -0.39795``).
-:func:`place_boundary` corrects the LP's hyperplane in two steps, neither of
+:func:`place_boundary` corrects the LP's hyperplane in three steps, none of
 which misclassifies a training sample that the LP classifies correctly:
 
 1. **offset** (normal fixed): the offsets that keep every sample the LP
@@ -23,7 +23,14 @@ which misclassifies a training sample that the LP classifies correctly:
    for sparse normals.  It is solved on the samples nearest the hyperplane
    first and re-solved with every violated constraint added until all hold
    (an active-set scheme: the optimum has at most ``d + 1`` supporting
-   samples), so its LPs stay small;
+   samples), so its LPs stay small.  Steps 1-2 are repeated with the new
+   normal (at most :data:`_MAX_GROW` rounds) while step 1 gains samples:
+   the set only grows, and on separable data whose LP normal no offset
+   separates, the later rounds separate all.  If at most ``8 (d + 1)``
+   samples are then left misclassified (or one side has no correctly
+   classified sample), the hard-margin LP on all samples is tried (its
+   active set starting from those left and the nearest of the others; kept
+   if it separates all);
 3. **sparse normal**: a coordinate whose weight in that normal is at most
    :data:`SPARSE_RATIO` of the largest (standardised coordinates) is
    dropped, smallest first, if the widest-margin hyperplane without it still
@@ -39,14 +46,18 @@ without the :data:`SPARSE_RATIO` bound, which the exact-recovery test
 on separable data with an empty band of 0.03 around every boundary showed
 dropping a real weight (0.17 of the largest; the region accuracy on the
 band fell from 99.3 % to 98.6 %); the bound 0.05 was then set from those
-two weights, before the study was run with it.
+two weights, before the study was run with it.  The repeated rounds of
+steps 1-2 and the final all-sample LP were added after the full study run,
+when the property test (every sample of pairwise-separable data, with
+weights down to 1e-3 near the boundaries, classified correctly) found data
+whose LP normal needed a turn that step 1 cannot make.
 
 If the LP violates no sample's margin, its hyperplane is returned as it is:
 it then solves the hard-margin LP of step 2 too (a soft-LP solution without
 error terms is feasible for it, and no feasible one has a shorter normal),
-so the steps could only break ties.  If a step cannot be applied (a side
-without correctly classified samples, or an LP that HiGHS fails), the
-hyperplane of the step before is returned.
+so the steps could only break ties.  If a step cannot be applied (an LP that
+HiGHS fails or that finds the samples inseparable), the hyperplane of the
+step before is returned.
 """
 
 from __future__ import annotations
@@ -64,6 +75,8 @@ SPARSE_RATIO: float = 0.05
 _FIRST_ACTIVE: int = 8
 #: Rounds of the active-set scheme before giving up (keeping the step-1 hyperplane).
 _MAX_ROUNDS: int = 8
+#: Largest number of rounds of steps 1-2.
+_MAX_GROW: int = 3
 #: Relative slack of the check that a hard-margin constraint holds.
 _FEAS_TOL: float = 1e-6
 
@@ -99,7 +112,9 @@ def centred_offset(p: np.ndarray, sign: np.ndarray, cost: np.ndarray, beta: floa
     return float(mids[k])
 
 
-def _widest(Z: np.ndarray, sign: np.ndarray, margin: np.ndarray) -> tuple[np.ndarray, float] | None:
+def _widest(
+    Z: np.ndarray, sign: np.ndarray, margin: np.ndarray, rounds: int = _MAX_ROUNDS, extra: np.ndarray | None = None
+) -> tuple[np.ndarray, float] | None:
     """:func:`~._lp.hard_margin` on all of ``Z`` by the active-set scheme, or None if it fails.
 
     ``margin`` orders the first active set (the samples nearest a
@@ -109,7 +124,9 @@ def _widest(Z: np.ndarray, sign: np.ndarray, margin: np.ndarray) -> tuple[np.nda
     first = _FIRST_ACTIVE * (Z.shape[1] + 1)
     pos, neg = np.flatnonzero(sign > 0), np.flatnonzero(sign < 0)
     active = np.concatenate([pos[np.argsort(margin[pos])[:first]], neg[np.argsort(margin[neg])[:first]]])
-    for _ in range(_MAX_ROUNDS):
+    if extra is not None:
+        active = np.union1d(active, extra)
+    for _ in range(rounds):
         try:
             w, b = hard_margin(Z[active], sign[active])
         except SolverError:
@@ -135,7 +152,8 @@ def place_boundary(
     cost : ndarray of shape (m,), non-negative
         Weights of the samples (step 1's weighted error).
     a, beta : ndarray of shape (d,), float
-        The soft LP's hyperplane (``a`` nonzero).
+        The soft LP's hyperplane (``a = 0`` when the LP puts every sample on
+        one side: then only the all-sample LP of step 2 is tried).
 
     Returns
     -------
@@ -144,19 +162,33 @@ def place_boundary(
         beta)`` classifies correctly (positive ``sign_t (a^T z_t + beta)``) is
         classified correctly by it.
     """
-    p = Z @ a
-    if np.min(sign * (p + beta)) >= 1.0 - _FEAS_TOL:
+    if np.min(sign * (Z @ a + beta)) >= 1.0 - _FEAS_TOL:
         return a, beta  # no margin violated: the LP's hyperplane is already the widest-margin one
-    b1 = centred_offset(p, sign, cost, beta)
-    if b1 is None:
+    kept = sign * (Z @ a + beta) > 0  # the samples (a, beta) classifies correctly
+    placed = False  # whether (a, beta) is a widest-margin hyperplane of the samples ``kept``
+    for _ in range(_MAX_GROW):
+        b1 = centred_offset(Z @ a, sign, cost, beta)
+        if b1 is None:
+            break
+        margin = sign * (Z @ a + b1)
+        S = margin > 0
+        if placed and np.count_nonzero(S) <= np.count_nonzero(kept):
+            break  # no sample gained: the widest-margin hyperplane of the last round is final
+        best = _widest(Z[S], sign[S], margin[S])
+        if best is None:
+            beta, kept = b1, S
+            break
+        (a, beta), kept, placed = best, S, True
+    left = np.flatnonzero(~kept)
+    if 0 < left.size <= _FIRST_ACTIVE * (Z.shape[1] + 1):  # the few left may be separable with a turn
+        every = _widest(Z, sign, sign * (Z @ a + beta), extra=left)
+        if every is not None:
+            (a, beta), kept, placed = every, np.ones_like(kept), True
+    if not placed:
         return a, beta
-    margin = sign * (p + b1)
-    S = margin > 0
-    Zs, ss, ms = Z[S], sign[S], margin[S]
-    best = _widest(Zs, ss, ms)
-    if best is None:
-        return a, b1
-    w, b = best
+    Zs, ss = Z[kept], sign[kept]
+    ms = ss * (Zs @ a + beta)
+    w, b = a, beta
     # step 3: drop the small coordinates the separation of S does not need, smallest first
     keep = np.ones(Z.shape[1], dtype=bool)
     small = np.abs(w) <= SPARSE_RATIO * np.abs(w).max()

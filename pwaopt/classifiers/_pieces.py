@@ -243,9 +243,7 @@ class PieceFitter:
             sign = np.concatenate([np.ones(ip.size), -np.ones(iq.size)])
             group = np.concatenate([np.zeros(ip.size, dtype=np.int64), np.ones(iq.size, dtype=np.int64)])
             cost = sample_costs(group, 2, np.concatenate([self.w[ip], self.w[iq]]), self.class_weight)
-            a, beta = binary_rlp(Zs, sign, cost, self.alpha)
-            if np.any(a):
-                a, beta = place_boundary(Zs, sign, cost, a, beta)
+            a, beta = place_boundary(Zs, sign, cost, *binary_rlp(Zs, sign, cost, self.alpha))
             norm = float(np.linalg.norm(a))
             if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
                 self.lp[key] = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pwaopt import classifiers
@@ -99,6 +99,8 @@ def test_never_loses_a_sample_the_soft_lp_classified_correctly(seed: int, d: int
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31 - 1), k=st.integers(2, 4), light=st.floats(1e-3, 1.0))
+@example(seed=950, k=2, light=0.001953125)  # the LP's normal needs a turn that no offset gives
+@example(seed=244, k=4, light=0.0078125)  # a one-sample mode that the LP puts on the other side (normal 0)
 def test_pairwise_partition_classifies_separable_training_data(seed: int, k: int, light: float) -> None:
     """Labels of an argmax of random affine scores (pairwise separable), sample weights down to ``light``
     near the boundaries (as the joint refinement's costs): every training sample classified right."""
