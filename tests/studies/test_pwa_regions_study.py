@@ -53,3 +53,28 @@ def test_verdicts_follow_the_rows():
     assert v["t-junction-free-run"].value == pytest.approx(np.mean([91.0, 90.0]))  # worst class, then the mean
     assert v["t-junction-free-run"].holds is False
     assert v["pwa2-free-run"].holds is True and v["pwa2-regions"].holds is False
+
+
+@pytest.mark.parametrize("make", [pr.t_junction, pr.u_dependent, pr.dead_zone])
+def test_the_reference_without_a_shift_reproduces_the_test_record_and_a_large_shift_changes_it(make):
+    system = next(s for s in pr.systems(False) if s.shifted is make)
+    _, _, tests = pr.records(system, 0, True)
+    for _, ut, res in tests:
+        assert res.y.shape == ut.shape and res.y[0] != 0.0  # the burn-in: not started from rest
+        np.testing.assert_array_equal(make(0.0).simulate(ut, x0=res.x[0]), res.y)
+        assert not np.array_equal(make(0.1).simulate(ut, x0=res.x[0]), res.y)  # the shift reaches the thresholds
+    rows = pr._reference_case((system.name, 0, False))
+    assert {r["estimator"] for r in rows} == {pr.SHIFTED} and len(rows) == 2
+    assert all(r["free-run Fit (%)"] <= 100.0 for r in rows)
+
+
+def test_pwa1_is_scored_over_its_predictability_horizon_and_its_reference_is_the_rounded_truth():
+    rows = pr._case(("pwa1", 0, pr.DEFAULTS, False))
+    by_test = {r["test"]: r for r in rows}
+    assert set(by_test) == set(pr.PWA1_TESTS)
+    assert by_test[pr.PWA1_TESTS[1]]["free-run Fit (%)"] > 99.5 > by_test[pr.PWA1_TESTS[0]]["free-run Fit (%)"]
+    (ref,) = pr._reference_case(("pwa1", 0, False))
+    assert ref["estimator"] == pr.ROUNDED and ref["free-run Fit (%)"] < 99.5  # the truth itself loses the plant
+    v = {x.name: x for x in pr.verdicts_of(rows, 1)}
+    assert v["pwa1-free-run"].value == pytest.approx(by_test[pr.PWA1_TESTS[1]]["free-run Fit (%)"])
+    assert v["pwa1-regions"].value == pytest.approx(by_test[pr.PWA1_TESTS[0]]["region acc (%)"])
