@@ -7,7 +7,7 @@ import warnings
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import pwaopt as po
@@ -30,11 +30,13 @@ margins = st.sampled_from([0.0, 0.02, 0.1, 0.5])
 
 @settings(max_examples=200, deadline=None)
 @given(k=reflections, margin=margins)
+@example(k=[0.0, -1.0, -1.0, -1.0, -1.0], margin=0.0)
 def test_every_box_point_is_stable_with_the_margin(k, margin):
     # Schur-Cohn: |k_m| <= 1 for all m <=> every root in the closed disc of radius 1 - margin
     a = ar_from_reflection(np.array(k), margin)
-    # numpy's roots of a multiple root on the circle (k = +-1 repeatedly) err by about eps^(1/n)
-    assert spectral_radius(a) <= (1.0 - margin) * (1 + 1e-4)
+    # numpy's roots of a root of multiplicity n on the circle (k = +-1 repeatedly) err by about eps^(1/n)
+    # (hypothesis found 1.7e-4 at k = [0, -1, -1, -1, -1], margin 0, beyond a fixed 1e-4)
+    assert spectral_radius(a) <= (1.0 - margin) * (1 + 4 * np.finfo(float).eps ** (1 / len(k)))
 
 
 @settings(max_examples=100, deadline=None)
