@@ -22,6 +22,19 @@ and then (beyond the thesis, the default ``refinement="joint"``) refines the
 partition and the submodels together for the hard model's one-step cost
 (:mod:`pwaopt.pwarx.joint`).
 
+Free-run guard (beyond the thesis, with ``refinement="joint"`` and no
+``stable_margin``): a model fitted for its one-step cost can still diverge in
+free run (measured on Cascaded Tanks, N = 3, na = nb = 3: a submodel of
+spectral radius 1.35 takes the free run of its own estimation record to
+infinity).  So ``fit`` simulates the model on its estimation record; if that
+free run diverges, the joint refinement is run again with every submodel
+Schur-stable with the margin :data:`SAFE_MARGIN`, and the stable model is
+kept if its free run on the estimation record has the smaller error
+(:attr:`PWARX.safe_margin_` then records the margin; a model that still
+diverges is kept with a :class:`~pwaopt.exceptions.DivergenceWarning`).  A
+model that does not diverge is never changed, so PWA systems with an
+unstable mode (subsystem 1 of (3.22)) keep it.
+
 Output limits (beyond the thesis): with ``output_limits=(lo, hi)`` every
 prediction is saturated, ``y(t+1) = min(hi, max(lo, phi(t)^T theta_sigma(t)))``,
 for a plant whose output is known to saturate (a tank's overflow level, an
@@ -40,6 +53,7 @@ free run (:meth:`PWARX.simulate`), exports itself as a CasADi graph
 from __future__ import annotations
 
 import logging
+import warnings
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -56,7 +70,7 @@ from pwaopt._validation import (
     divergence_bound,
 )
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError
+from pwaopt.exceptions import DataError, DivergenceWarning
 from pwaopt.identification import Method, as_method
 from pwaopt.pwarx.base import PWARXModelBase, check_divergence_bound
 from pwaopt.pwarx.joint import JointResult, joint_identify
@@ -73,9 +87,13 @@ from pwaopt.pwarx.model_file import FILE_FORMAT, model_class, pwarx_from_dict
 from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
-__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SCORE_KINDS"]
+__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SAFE_MARGIN", "SCORE_KINDS"]
 
 logger = logging.getLogger(__name__)
+
+#: Stability margin of the free-run guard (module docstring): spectral radius at most 0.98, the margin the
+#: ``tanks`` study's hard search used since pwaopt 0.2 (a choice, not tuned here).
+SAFE_MARGIN = 0.02
 
 
 @model_class(FILE_FORMAT)
@@ -172,6 +190,10 @@ class PWARX(PWARXModelBase, BaseEstimator):
         Number of inputs seen in ``fit``.
     n_iter_ : int
         Sweeps of the first-step method.
+    safe_margin_ : float or None
+        The Schur-stability margin the free-run guard imposed (module
+        docstring), ``None`` when the guard did not change the model (and
+        after :meth:`from_parts` or :meth:`load`).
 
     Examples
     --------
@@ -302,6 +324,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
                 stable_margin=self.stable_margin, random_state=seed_clf, **dict(self.refinement_options or {}),
             )
             theta, labels, clf = joint.theta, joint.labels, joint.classifier
+        self.safe_margin_ = None
         logger.debug(
             "PWARX fit: %s (%d sweeps, %.3g s), %s classifier on %d samples%s",
             method.name, fit.n_iter, fit.seconds, clf.kind, n_rows,
@@ -315,7 +338,45 @@ class PWARX(PWARXModelBase, BaseEstimator):
         self.divergence_bound_ = divergence_bound(reg.Y)
         self.n_u_ = int(n_u)
         self.n_iter_ = int(fit.n_iter)
+        if joint is not None and self.stable_margin is None:
+            self._guard_free_run(u, y, lambda margin: joint_identify(
+                Phi, Y, Xc, fit.theta, lambda: self._make_classifier(seed_clf), na=layout.na,
+                stable_margin=margin, random_state=seed_clf, **dict(self.refinement_options or {}),
+            )[0])
         return self
+
+    def _estimation_error(self, u: Any, y: Any) -> float:
+        """Mean squared error of the free run over the estimation record; ``inf`` if it diverges."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DivergenceWarning)
+            y_sim = self.simulate(u, np.asarray(y, dtype=float)[: self.n_start])
+        Y = np.asarray(y, dtype=float).reshape(y_sim.shape)
+        err = float(np.mean((y_sim[self.n_start :] - Y[self.n_start :]) ** 2))
+        return err if np.isfinite(err) else np.inf
+
+    def _guard_free_run(self, u: Any, y: Any, refit: Callable[[float], JointResult]) -> None:
+        """The free-run guard of the module docstring; ``refit(margin)`` runs the joint refinement again."""
+        err = self._estimation_error(u, y)
+        if np.isfinite(err):
+            return
+        kept = (self.theta_, self.labels_, self.classifier_, self.joint_)
+        safe = refit(SAFE_MARGIN)
+        self.theta_, self.labels_, self.classifier_, self.joint_ = (
+            safe.theta, np.asarray(safe.labels, dtype=np.int64), safe.classifier, safe)
+        safe_err = self._estimation_error(u, y)
+        if safe_err < err:
+            self.safe_margin_ = SAFE_MARGIN
+            logger.info("PWARX fit: the free run of the estimation record diverged; refitted with every submodel "
+                        "Schur-stable (margin %g), free-run MSE %.4g", SAFE_MARGIN, safe_err)
+        else:
+            self.theta_, self.labels_, self.classifier_, self.joint_ = kept
+        if not np.isfinite(min(err, safe_err)):
+            warnings.warn(
+                f"the identified model's free run diverges on its own estimation record, also with every submodel "
+                f"Schur-stable (margin {SAFE_MARGIN}): it predicts one step ahead but does not simulate; try other "
+                "orders or fewer models (pwaopt.select_order(..., criterion='simulation'))",
+                DivergenceWarning, stacklevel=3,
+            )
 
     @classmethod
     def from_parts(
@@ -386,6 +447,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         model.fit_ = None
         model.labels_ = None
         model.joint_ = None
+        model.safe_margin_ = None
         model.divergence_bound_ = check_divergence_bound(divergence_bound)
         model.n_u_ = layout.n_u
         model.n_iter_ = 0

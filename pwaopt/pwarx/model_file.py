@@ -538,6 +538,7 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     model.fit_ = fit
     model.labels_ = labels
     model.joint_ = None
+    model.safe_margin_ = None
     model.divergence_bound_ = None if bound is None else float(bound)
     model.n_u_ = n_u
     model.n_iter_ = 0 if fit is None else fit.n_iter
