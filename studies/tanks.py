@@ -128,6 +128,15 @@ validation record):
   0.005 had made fold A's start 1317 V, and without a margin refine_hard
   had lowered fold B's early-stopping error but raised its held-out one
   (0.467 -> 0.592 V) and lowered the fresh check's (0.886 -> 0.611 V).
+* pwaopt 0.3, 2026-12-20, later (library changes, this study's rules
+  unchanged): the pairwise hyperplanes placed in the middle of their gaps,
+  the joint refinement's local moves and split-merge trial (made for the
+  ``pwa-regions`` and ``bench-regions`` systems), and ``PWARX.fit``'s
+  free-run guard (a model whose free run diverges on its own estimation
+  record is refitted with Schur-stable submodels, margin 0.02), added after
+  a full run of this study at 311ff70 in which the defaults' model of fold
+  A, N=2, na=nb=3 diverged (61 of 64 cross-validation free runs finite;
+  validation 0.587 V hard, chosen N=2, na=nb=2, margin 0.02, refine_hard).
 """
 
 from __future__ import annotations
