@@ -10,7 +10,10 @@ module                       job
 :mod:`~.model_file`          the model-file codec: every format, :func:`load_model`
 :mod:`~.smooth`              :class:`SmoothPWARX`, the softmax-gated model
 :mod:`~.refine`              :func:`refine`, simulation-error refinement (IPOPT)
+:mod:`~.hard`                :func:`~.hard.refine_hard`, free-run refinement of a hard model, partition fixed
 :mod:`~.joint`               :func:`joint_identify`, joint refinement of partition and submodels
+:mod:`~.joint_descent`       the joint refinement's descent and split-merge trials
+:mod:`~.joint_moves`         the joint refinement's partition moves (local, global)
 :mod:`~.stability`           Schur-stable autoregressive parts with a margin (reflection coefficients)
 :mod:`~.selection`           :func:`select_order`, choice of N, na, nb
 :mod:`~.predictability`      how long a free run can follow its plant (Lyapunov exponent, horizon)
