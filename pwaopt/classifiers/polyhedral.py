@@ -94,6 +94,7 @@ import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.classifiers._decode import decode_pieces
+from pwaopt.classifiers._features import FeatureTables, feature_tables, partition_scores
 from pwaopt.classifiers._inputs import sklearn_seed
 from pwaopt.classifiers._lp import (
     box_rows,
@@ -376,6 +377,7 @@ class PairwiseClassifier(Classifier):
         self.normals_ = normals
         self.offsets_ = offsets
         self._leaves = leaves
+        self._tables: FeatureTables | None = None
 
     @property
     def leaf_modes_(self) -> np.ndarray:
@@ -460,19 +462,9 @@ class PairwiseClassifier(Classifier):
     def _features(self, Z: np.ndarray) -> np.ndarray:
         if self.piece_modes_.size == 0:
             return np.zeros((Z.shape[0], 0))
-        Hall = Z @ self.normals_.T + self.offsets_
-        P = self.piece_modes_.size
-        sig = np.full((Z.shape[0], P), np.inf)
-        for k, (p, q) in enumerate(self.pairs_):
-            np.minimum(sig[:, p], Hall[:, k], out=sig[:, p])
-            np.minimum(sig[:, q], -Hall[:, k], out=sig[:, q])
-        modes = np.unique(self.piece_modes_)
-        S = np.column_stack([sig[:, self.piece_modes_ == m].max(axis=1) for m in modes])
-        col = np.searchsorted(modes, self.leaf_modes_)
-        for c, cond in zip(col, self.leaf_conditions_):
-            tau = (Hall[:, cond[:, 0]] * cond[:, 1]).min(axis=1)
-            np.maximum(S[:, c], tau, out=S[:, c])
-        return S
+        if self._tables is None:  # built once per partition (the scores of the module docstring, vectorised)
+            self._tables = feature_tables(self.piece_modes_, self.pairs_, self.leaf_modes_, self.leaf_conditions_)
+        return partition_scores(Z @ self.normals_.T + self.offsets_, self._tables)
 
     def _features_casadi(self, z: Any) -> Any:
         hz = ca.mtimes(ca.DM(self.normals_), z) + ca.DM(self.offsets_)
