@@ -29,19 +29,23 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
         "H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails",
         "H = 1 is Method IV": "holds",
     },
-    "mpc-nl3": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
+    # mpc-nl3's model is PWARX's defaults: since the boundary placement and the joint refinement's local moves
+    # (2026-12-20) its quick closed loop halves Method IV's variance (2.73x)
+    "mpc-nl3": {"H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails"},
     "mpc-motor": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
     "stability": {"a certificate found and verified": "holds"},
     # bench-mpc: its speed claims and "miqp equals enumerate" (judged on the steps Bonmin proves optimal
     # within its time limit, which depend on the machine's speed) are timing verdicts
     "bench-mpc": {"exact solvers gap 0": "holds"},
     # the issue-12 targets, at the quick forms' sizes (full runs: docs/studies.md)
-    "pwa-regions": {"pwa2-free-run": "holds", "pwa2-regions": "holds", "t-junction-free-run": "fails"},
+    "pwa-regions": {"pwa2-free-run": "holds", "pwa2-regions": "holds", "t-junction-free-run": "holds"},
     "bench-regions": {"NL1 defaults Fit": "fails"},
     "tanks": {"hard PWARX <= 0.30 V": "fails", "smooth PWARX <= 0.25 V": "fails", "CV free runs finite": "holds"},
     "refine-nl3": {
         "nl2: refine_hard not worse on the fresh record": "holds",
         "nl3: refine_hard not worse on the fresh record": "holds",
+        "nl2: refine_hard not worse on the test input": "holds",  # quick: no step accepted (full run: fails)
+        "nl3: refine_hard not worse on the test input": "holds",
     },
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
     "bench-switched-ls": {},  # the growth exponents need T >= 1e4 at two sizes: full version only
