@@ -46,9 +46,10 @@ measured outputs), and the fit's wall time.
 What limits the own systems' free runs (measured 2026-12-20, docs/investigations.md, "boundary
 placement"): one test regressor in the wrong region costs 4-5 points of Fit at a discontinuous
 boundary, and at noise std 0.01 on y a boundary through y is blurred by about that much in the
-training regressors.  ``u-dependent``'s test records start at y(0) = 0, exactly on its boundary
-y(t) = 0, where it is bistable for u < -0.3: whether the free run reaches the right equilibrium
-depends on the sign of the estimated boundary's offset error there (seed 1, steps: 83 %).
+training regressors.  Before the burn-in below, ``u-dependent``'s test records started at
+y(0) = 0, exactly on its boundary y(t) = 0, where it is bistable for u < -0.3: whether the free run
+reached the right equilibrium depended on the sign of the estimated boundary's offset error there
+(seed 1, steps: 83 %).
 
 References (not estimators; rows of the table, no verdicts):
 
