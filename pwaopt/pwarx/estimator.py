@@ -81,6 +81,7 @@ from pwaopt.pwarx.kernels import (
     partition_from_parts,
     saturate,
     scores_casadi,
+    simulation_cost,
 )
 from pwaopt.pwarx.layout import regressor_layout
 from pwaopt.pwarx.model_file import FILE_FORMAT, model_class, pwarx_from_dict
@@ -314,15 +315,19 @@ class PWARX(PWARXModelBase, BaseEstimator):
         method = as_method(self.method, self.method_options)
         fit = method.fit(Phi, Y, self.n_models, random_state=seed_method)
         joint: JointResult | None = None
+
+        def run_joint(margin: float | None) -> JointResult:
+            return joint_identify(
+                Phi, Y, Xc, fit.theta, lambda: self._make_classifier(seed_clf), na=layout.na,
+                stable_margin=margin, random_state=seed_clf, **dict(self.refinement_options or {}),
+            )[0]
+
         if self.refinement == "none":
             theta = np.array(fit.theta, dtype=float)
             labels = fit.labels(Phi, Y)
             clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models)
         else:
-            joint, _ = joint_identify(
-                Phi, Y, Xc, fit.theta, lambda: self._make_classifier(seed_clf), na=layout.na,
-                stable_margin=self.stable_margin, random_state=seed_clf, **dict(self.refinement_options or {}),
-            )
+            joint = run_joint(self.stable_margin)
             theta, labels, clf = joint.theta, joint.labels, joint.classifier
         self.safe_margin_ = None
         logger.debug(
@@ -339,31 +344,19 @@ class PWARX(PWARXModelBase, BaseEstimator):
         self.n_u_ = int(n_u)
         self.n_iter_ = int(fit.n_iter)
         if joint is not None and self.stable_margin is None:
-            self._guard_free_run(u, y, lambda margin: joint_identify(
-                Phi, Y, Xc, fit.theta, lambda: self._make_classifier(seed_clf), na=layout.na,
-                stable_margin=margin, random_state=seed_clf, **dict(self.refinement_options or {}),
-            )[0])
+            self._guard_free_run(u, y, run_joint)
         return self
-
-    def _estimation_error(self, u: Any, y: Any) -> float:
-        """Mean squared error of the free run over the estimation record; ``inf`` if it diverges."""
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DivergenceWarning)
-            y_sim = self.simulate(u, np.asarray(y, dtype=float)[: self.n_start])
-        Y = np.asarray(y, dtype=float).reshape(y_sim.shape)
-        err = float(np.mean((y_sim[self.n_start :] - Y[self.n_start :]) ** 2))
-        return err if np.isfinite(err) else np.inf
 
     def _guard_free_run(self, u: Any, y: Any, refit: Callable[[float], JointResult]) -> None:
         """The free-run guard of the module docstring; ``refit(margin)`` runs the joint refinement again."""
-        err = self._estimation_error(u, y)
+        err = simulation_cost(self, u, y)
         if np.isfinite(err):
             return
         kept = (self.theta_, self.labels_, self.classifier_, self.joint_)
         safe = refit(SAFE_MARGIN)
         self.theta_, self.labels_, self.classifier_, self.joint_ = (
             safe.theta, np.asarray(safe.labels, dtype=np.int64), safe.classifier, safe)
-        safe_err = self._estimation_error(u, y)
+        safe_err = simulation_cost(self, u, y)
         if safe_err < err:
             self.safe_margin_ = SAFE_MARGIN
             logger.info("PWARX fit: the free run of the estimation record diverged; refitted with every submodel "

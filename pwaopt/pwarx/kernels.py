@@ -39,6 +39,7 @@ __all__ = [
     "saturate",
     "score_record",
     "scores_casadi",
+    "simulation_cost",
 ]
 
 
@@ -297,3 +298,34 @@ def hard_predictor_casadi(model: Any, symbol: str = "SX") -> ca.Function:
     preds = [ca.dot(ca.DM(row), phi) for row in model.theta_]
     y_next = saturate(argmax_select(s, preds), model.limits)
     return ca.Function("pwarx", [x], [y_next, s], ["x"], ["y_next", "s"])
+
+
+def simulation_cost(model: Any, u: Any, y: Any, y_init: Any = None) -> float:
+    """Mean squared free-run error ``(1/T) sum_t (y_sim(t) - y(t))^2`` of a record.
+
+    Parameters
+    ----------
+    model : SmoothPWARX or PWARX
+    u, y : array_like
+        Record (time along axis 0, one output).
+    y_init : array_like of shape (max(na, nb),), optional
+        Initial outputs of the run (default: the measured ones); their own
+        errors count in the sum, as in ``J``.
+
+    Returns
+    -------
+    float
+        ``inf`` when the free run diverges.
+    """
+    U = as_signal(u, "u")
+    Y = as_array(y, "y", ndim=(1, 2)).reshape(-1)
+    if U.shape[0] != Y.shape[0]:
+        raise DataError(f"u and y must have the same number of rows: u has {U.shape[0]}, y has {Y.shape[0]}")
+    n0 = model.n_start
+    y0 = Y[:n0] if y_init is None else as_array(y_init, "y_init", ndim=(0, 1)).reshape(-1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = model.simulate(U, y0)
+    if not np.all(np.isfinite(sim)):
+        return float("inf")
+    return float(np.mean((sim - Y) ** 2))

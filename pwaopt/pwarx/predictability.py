@@ -51,7 +51,7 @@ def _companions(theta: np.ndarray, na: int) -> np.ndarray:
     n_models = theta.shape[0]
     A = np.zeros((n_models, na, na))
     A[:, 0, :] = theta[:, :na]
-    A[:, 1:, :-1] = np.eye(na - 1)[None] if na > 1 else 0.0
+    A[:, 1:, :-1] = np.eye(na - 1)  # the shift of the past outputs (empty for na = 1)
     return A
 
 

@@ -14,7 +14,6 @@ iterate and can stop IPOPT early.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,7 +31,7 @@ from pwaopt._validation import (
 )
 from pwaopt.exceptions import DataError
 from pwaopt.pwarx.early_stopping import Monitor, finite, heldout_cost_function
-from pwaopt.pwarx.estimator import PWARX
+from pwaopt.pwarx.kernels import simulation_cost
 from pwaopt.pwarx.smooth import SmoothPWARX
 from pwaopt.pwarx.stability import StableParameters
 from pwaopt.solvers.plugins import nlp_solver
@@ -81,37 +80,6 @@ def check_record(model: SmoothPWARX, u: Any, y: Any) -> tuple[np.ndarray, np.nda
     if Y.shape[0] < n0 + 2:
         raise DataError(f"u and y need at least max(na, nb) + 2 = {n0 + 2} samples, got {Y.shape[0]}")
     return U, Y
-
-
-def simulation_cost(model: SmoothPWARX | PWARX, u: Any, y: Any, y_init: Any = None) -> float:
-    """Mean squared free-run error ``(1/T) sum_t (y_sim(t) - y(t))^2`` of a record.
-
-    Parameters
-    ----------
-    model : SmoothPWARX or PWARX
-    u, y : array_like
-        Record (time along axis 0, one output).
-    y_init : array_like of shape (max(na, nb),), optional
-        Initial outputs of the run (default: the measured ones); their own
-        errors count in the sum, as in ``J``.
-
-    Returns
-    -------
-    float
-        ``inf`` when the free run diverges.
-    """
-    U = as_signal(u, "u")
-    Y = as_array(y, "y", ndim=(1, 2)).reshape(-1)
-    if U.shape[0] != Y.shape[0]:
-        raise DataError(f"u and y must have the same number of rows: u has {U.shape[0]}, y has {Y.shape[0]}")
-    n0 = model.n_start
-    y0 = Y[:n0] if y_init is None else as_array(y_init, "y_init", ndim=(0, 1)).reshape(-1)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        sim = model.simulate(U, y0)
-    if not np.all(np.isfinite(sim)):
-        return float("inf")
-    return float(np.mean((sim - Y) ** 2))
 
 
 def segment_bounds(n_targets: int, segments: int) -> list[tuple[int, int]]:

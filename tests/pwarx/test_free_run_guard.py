@@ -12,6 +12,7 @@ import pwaopt as po
 from pwaopt.exceptions import DivergenceWarning
 from pwaopt.pwarx import PWARX
 from pwaopt.pwarx.estimator import SAFE_MARGIN
+from pwaopt.pwarx.kernels import simulation_cost
 from pwaopt.pwarx.stability import spectral_radius
 
 
@@ -35,7 +36,7 @@ def _refit_to(theta, classifier):
 
 def test_a_model_that_simulates_is_never_refitted(fitted):
     model, u, y = fitted
-    assert model.safe_margin_ is None and np.isfinite(model._estimation_error(u, y))
+    assert model.safe_margin_ is None and np.isfinite(simulation_cost(model, u, y))
     refit, calls = _refit_to(model.theta_, model.classifier_)
     model._guard_free_run(u, y, refit)
     assert calls == [] and model.safe_margin_ is None
@@ -46,14 +47,14 @@ def test_a_diverging_model_is_replaced_by_the_stable_refit(fitted):
     model = PWARX.from_parts(base.theta_.copy(), base.classifier_, 4, 4, "standard")
     good = model.theta_.copy()
     model.theta_[:, 0] += 3.0  # every submodel unstable: the free run explodes
-    assert model._estimation_error(u, y) == np.inf
+    assert simulation_cost(model, u, y) == np.inf
     refit, calls = _refit_to(good, model.classifier_)
     with warnings.catch_warnings():
         warnings.simplefilter("error", DivergenceWarning)  # a model that is repaired does not warn
         model._guard_free_run(u, y, refit)
     assert calls == [SAFE_MARGIN] and model.safe_margin_ == SAFE_MARGIN
     np.testing.assert_array_equal(model.theta_, good)
-    assert np.isfinite(model._estimation_error(u, y))
+    assert np.isfinite(simulation_cost(model, u, y))
 
 
 def test_a_refit_that_diverges_too_keeps_the_model_and_warns(fitted):
