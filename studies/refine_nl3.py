@@ -156,7 +156,7 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
               how="difference of the free-run Fits on the fresh record (after - before)"),
         check(f"{name}: refine_hard not worse on the test input", f"{name}: the hard model refined for its free run "
               "simulates the thesis test input (3.26), another input class than every record it saw, at least as "
-              "well as the two-step model (issue 12: 52.5 -> 12.0 % on NL3 before the one-step guard)",
+              "well as the two-step model (the failure issue 12 reported; docs/investigations.md)",
               [after["free-run Fit (%)"] - before["free-run Fit (%)"]], bound=0.0, sense=">=", tolerance=0.0,
               source="study", how="difference of the free-run Fits on the test input (after - before)"),
     ]
