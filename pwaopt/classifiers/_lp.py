@@ -1,4 +1,4 @@
-"""Linear programs of the polyhedral classifiers, solved by HiGHS (``scipy.optimize.linprog``).
+"""Linear programs of the polyhedral classifiers, solved by HiGHS (:func:`._highs.solve`, i.e. ``linprog``'s HiGHS).
 
 * :func:`multicategory_rlp`: the multicategory robust linear program of
   Bennett and Mangasarian (1994), with per-sample costs and an L1 penalty.
@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 
 from pwaopt._validation import as_array
+from pwaopt.classifiers._highs import LPResult, solve
 from pwaopt.exceptions import DataError, SolverError
 
 __all__ = [
@@ -55,12 +55,12 @@ logger = logging.getLogger(__name__)
 INTERIOR_TOL: float = 1e-7
 
 
-#: ``linprog`` status of HiGHS's numerical failures ("model status Unknown" and the like).
+#: Status of HiGHS's numerical failures (``linprog``'s code) ("model status Unknown" and the like).
 _NUMERICAL: int = 4
 
 
-def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, presolve: bool = True, **eq: Any) -> Any:
-    """``linprog`` by HiGHS: simplex first, its interior-point method if simplex fails numerically.
+def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, presolve: bool = True, **eq: Any) -> LPResult:
+    """HiGHS (:func:`._highs.solve`): simplex first, its interior-point method if simplex fails numerically.
 
     HiGHS's simplex can end with model status "Unknown" on small, feasible,
     bounded LPs over free variables whose polyhedron is long and thin in
@@ -70,14 +70,14 @@ def _solve(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray, presolve: b
     interior-point method with crossover solved it).  Both are tried, in
     that order; the caller decides what a remaining failure means.
     """
-    res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs", options={"presolve": presolve}, **eq)
+    res = solve(c, A, b, bounds, presolve=presolve, **eq)
     if res.status == _NUMERICAL:
         logger.debug("HiGHS simplex: %s; retried with the interior-point method", res.message)
-        res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs-ipm", options={"presolve": presolve}, **eq)
+        res = solve(c, A, b, bounds, presolve=presolve, ipm=True, **eq)
     return res
 
 
-def _checked(res: Any, what: str) -> np.ndarray:
+def _checked(res: LPResult, what: str) -> np.ndarray:
     if res.status != 0 or res.x is None:
         raise SolverError(f"HiGHS failed on the {what} LP (status {res.status}): {res.message}")
     return np.asarray(res.x, dtype=np.float64)
@@ -112,9 +112,9 @@ def _rlp_dual(
     bounds = np.column_stack([np.zeros(cost.shape[0]), cost])
     res = _solve(-np.ones(cost.shape[0]), A_ub, b_ub, bounds, presolve=not dense, A_eq=B, b_eq=np.zeros(B.shape[0]))
     _checked(res, what)
-    mu = np.asarray(res.ineqlin.marginals, dtype=np.float64)
+    mu = np.asarray(res.ineq_marginals, dtype=np.float64)
     w = mu[n_w:] - mu[:n_w]
-    b = -np.asarray(res.eqlin.marginals, dtype=np.float64)
+    b = -np.asarray(res.eq_marginals, dtype=np.float64)
     return w, b
 
 

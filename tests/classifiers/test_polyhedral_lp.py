@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import OptimizeResult, linprog
+from scipy.optimize import linprog
 
 from pwaopt import classifiers
 from pwaopt.classifiers import _lp, _pieces
+from pwaopt.classifiers._highs import LPResult
 from pwaopt.exceptions import SolverError
 
 # A support-function LP of a leaf of the default NL2 model (N = 8, T = 4000, seed 0) on which HiGHS's
@@ -39,14 +40,14 @@ def test_support_function_lp_that_simplex_fails_is_solved() -> None:
     assert value == pytest.approx(h[-1], abs=1e-9)
 
 
+def _fail(*args: object, **kwargs: object) -> LPResult:
+    return LPResult(4, "HiGHS: Unknown", None, None, None)
+
+
 @pytest.fixture
 def failing_highs(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Every linprog call ends in HiGHS's numerical failure (status 4), simplex and interior point."""
-
-    def fail(*args: object, **kwargs: object) -> OptimizeResult:
-        return OptimizeResult(status=4, x=None, message="model_status is Unknown", fun=None)
-
-    monkeypatch.setattr(_lp, "linprog", fail)
+    """Every HiGHS call ends in its numerical failure (status 4), simplex and interior point."""
+    monkeypatch.setattr(_lp, "solve", _fail)
 
 
 @pytest.mark.usefixtures("failing_highs")
@@ -75,11 +76,7 @@ def test_default_partition_regions_survive_failing_lps(monkeypatch: pytest.Monke
     X = rng.uniform(-1, 1, size=(400, 2))
     labels = (X[:, 0] > 0).astype(int) + 2 * (X[:, 1] > 0.2)
     clf = classifiers.get("pairwise", random_state=0).fit(X, labels, 4)
-
-    def fail(*args: object, **kwargs: object) -> OptimizeResult:
-        return OptimizeResult(status=4, x=None, message="model_status is Unknown", fun=None)
-
-    monkeypatch.setattr(_lp, "linprog", fail)
+    monkeypatch.setattr(_lp, "solve", _fail)
     regs = clf.regions()
     pts = rng.uniform(-2, 2, size=(5000, 2))
     inside = np.zeros((len(pts), 4), dtype=bool)
