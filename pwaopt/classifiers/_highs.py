@@ -21,6 +21,7 @@ reached, 2 infeasible, 3 unbounded, 4 numerical trouble (including an
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -69,13 +70,30 @@ def _status(model_status: Any) -> int:
     return table.get(model_status, 4)
 
 
-def _matrix(A_ub: Any, A_eq: Any, n: int) -> sp.csc_array:
-    """``[A_ub; A_eq]`` in CSC form, built as ``linprog`` builds it (same entry order)."""
+def _matrix(A_ub: Any, A_eq: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``[A_ub; A_eq]`` in CSC form ``(start, index, value)``, entries in ``linprog``'s order (by column, then row)."""
     if sp.issparse(A_ub) or sp.issparse(A_eq):
         parts = [sp.coo_array((0, n) if A is None else A, dtype=float, copy=True) for A in (A_ub, A_eq)]
-        return sp.csc_array(sp.vstack(parts))
-    parts = [np.zeros((0, n)) if A is None else np.array(A, dtype=float, copy=True) for A in (A_ub, A_eq)]
-    return sp.csc_array(np.vstack(parts))
+        A = sp.csc_array(sp.vstack(parts))
+        return A.indptr.astype(np.int32), A.indices.astype(np.int32), A.data
+    At = np.vstack([np.zeros((0, n)) if A is None else np.asarray(A, dtype=float) for A in (A_ub, A_eq)]).T
+    nonzero = At != 0  # what csc_array(dense) keeps
+    start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int32)
+    return start, np.nonzero(nonzero)[1].astype(np.int32), At[nonzero]
+
+
+@functools.cache
+def _options(presolve: bool, ipm: bool) -> Any:
+    """HiGHS options as ``linprog`` sets them (``presolve``; ``solver="ipm"`` for ``"highs-ipm"``), built once."""
+    opts = _hc.HighsOptions()
+    opts.presolve = "on" if presolve else "off"
+    if ipm:
+        opts.solver = "ipm"
+    opts.highs_debug_level = _hc.HighsDebugLevel.kHighsDebugLevelNone
+    opts.log_to_console = False
+    opts.output_flag = False
+    opts.simplex_strategy = _hc.simplex_constants.SimplexStrategy.kSimplexStrategyDual
+    return opts
 
 
 def _finite(x: np.ndarray) -> np.ndarray:
@@ -115,35 +133,22 @@ def solve(
     n = c.size
     b_ub = np.asarray(b_ub, dtype=float).reshape(-1)
     b_eq = np.zeros(0) if b_eq is None else np.asarray(b_eq, dtype=float).reshape(-1)
-    A = _matrix(A_ub, A_eq, n)
+    start, index, value = _matrix(A_ub, A_eq, n)
     m_ub = b_ub.size
     lhs = _finite(np.concatenate([np.full(m_ub, -np.inf), b_eq]))
     rhs = _finite(np.concatenate([b_ub, b_eq]))
     bounds = np.asarray(bounds, dtype=float)
     lb, ub = _finite(bounds[:, 0]), _finite(bounds[:, 1])
-    lp = _hc.HighsLp()
-    lp.num_col_, lp.num_row_ = n, rhs.size
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, rhs.size
-    lp.a_matrix_.format_ = _hc.MatrixFormat.kColwise
-    lp.col_cost_, lp.col_lower_, lp.col_upper_, lp.row_lower_, lp.row_upper_ = c, lb, ub, lhs, rhs
-    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = A.indptr, A.indices, A.data
     highs = _hc._Highs()
-    opts = _hc.HighsOptions()
-    opts.presolve = "on" if presolve else "off"
-    if ipm:
-        opts.solver = "ipm"
-    opts.highs_debug_level = _hc.HighsDebugLevel.kHighsDebugLevelNone
-    opts.log_to_console = False
-    opts.output_flag = False
-    opts.simplex_strategy = _hc.simplex_constants.SimplexStrategy.kSimplexStrategyDual
-    ms, error = _hc.HighsModelStatus, _hc.HighsStatus.kError
-    if highs.passOptions(opts) == error:
+    if highs.passOptions(_options(presolve, ipm)) == _hc.HighsStatus.kError:
         model_status, solved = highs.getModelStatus(), False
-    elif highs.passModel(lp) == error:
-        model_status, solved = ms.kModelError, False
+    elif highs.passModel(n, rhs.size, value.size, int(_hc.MatrixFormat.kColwise), int(_hc.ObjSense.kMinimize), 0.0,
+                         c, lb, ub, lhs, rhs, start, index, value, np.zeros(n, dtype=np.int32)) == _hc.HighsStatus.kError:
+        model_status, solved = _hc.HighsModelStatus.kModelError, False
     else:
-        solved = highs.run() != error
+        solved = highs.run() != _hc.HighsStatus.kError
         model_status = highs.getModelStatus()
+    ms = _hc.HighsModelStatus
     message = f"HiGHS: {highs.modelStatusToString(model_status)}"
     if not solved or model_status != ms.kOptimal:
         return LPResult(_status(model_status) or 4, message, None, None, None)
