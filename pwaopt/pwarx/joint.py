@@ -334,11 +334,15 @@ def cluster_start(
     labels : ndarray of int64, shape (n,)
     """
     from sklearn.cluster import KMeans
+    from threadpoolctl import threadpool_limits
 
     from pwaopt.classifiers.base import sklearn_seed
 
     Z = standardised(C)
-    labels = KMeans(n_models, n_init=3, random_state=sklearn_seed(random_state)).fit_predict(Z)
+    # one thread: on a few thousand points the OpenMP threads' start-up is most of the time (NL1, T = 4000,
+    # N = 8: 0.2-0.3 s against 0.04 s on the shared 2-core machine), and the labels were the same (data seeds 0-3)
+    with threadpool_limits(limits=1):
+        labels = KMeans(n_models, n_init=3, random_state=sklearn_seed(random_state)).fit_predict(Z)
     d = Phi.shape[1]
     theta = np.zeros((n_models, d))
     centres = np.zeros((n_models, Z.shape[1]))
