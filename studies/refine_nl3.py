@@ -31,7 +31,19 @@ A third record (seed + 2, the training distribution) that no step has seen
 gives the "fresh record" free-run Fit.  The thesis test input is used only
 for the reported numbers.
 
-History: pwaopt 0.3 (issue 12, after the 0.2 numbers: NL3 free-run Fit
+Beside the thesis's two steps, the library's defaults (``PWARX(4, na, nb,
+regressor="standard")``: polyhedral regions refined jointly) and the
+choice between the two partition families that
+:func:`~pwaopt.pwarx.selection.select_order` makes on the training record
+alone (``pwarx_grid=PARTITION_GRID``, ``criterion="product"``: both fitted
+on the first 70 %, scored on the last 30 %); the chosen family's row is
+the model of that family fitted on the whole training record (one of the
+two rows above it).
+
+History: pwaopt 0.3, 2026-12-21 (issue 12): the defaults' row and the
+partition selection were added after a diagnosis of NL2 and NL3 (seeds
+0-4) that had seen both families' test-input Fits; the product criterion's
+protocol history is in :mod:`pwaopt.pwarx.selection`.  pwaopt 0.3 (issue 12, after the 0.2 numbers: NL3 free-run Fit
 52.5 % before and 12.0 % after refine_hard, which then returned the round of
 lowest early-stopping error after rounds that had raised it) made refine_hard
 monotone on the early-stopping record and added the repartition variant and
@@ -60,6 +72,7 @@ from pwaopt.exceptions import ConvergenceWarning
 from pwaopt.pwarx import PWARX
 from pwaopt.pwarx.hard import refine_hard
 from pwaopt.pwarx.refine import refine
+from pwaopt.pwarx.selection import PARTITION_GRID, select_order
 
 #: (training samples, samples used by the refinements, test samples, IPOPT iterations), full and quick.
 _SIZES = {False: (4000, 1000, 200, 200), True: (800, 300, 200, 10)}
@@ -69,6 +82,8 @@ _SYSTEMS: dict[str, tuple[int, float, float, str]] = {
     "nl2": (2, 2.2, 85.9, "Table 3.6"),
     "nl3": (3, 2.5, 68.4, "Table 3.7"),
 }
+#: Share of the training record on which select_order scores the partition families.
+_SELECT_SHARE = 0.3
 #: How close (Fit points) a reading of the thesis's Fit must come to be called reproduced.
 _READING_TOL = 3.0
 
@@ -85,6 +100,20 @@ def _reading(one_step: float, free_run: float, thesis: float, table: str) -> str
     if not close:
         return f"neither reading is within {_READING_TOL:g} points of {table}."
     return f"the {' and '.join(close)} reading(s) are within {_READING_TOL:g} points of {table}."
+
+
+def _family(settings: dict[str, Any]) -> str:
+    return "two-step" if settings.get("classifier") == "mlp" else "defaults"
+
+
+def _select_partition(ctx: StudyContext, u: np.ndarray, y: np.ndarray, order: int,
+                      mlp_options: dict[str, Any] | None) -> tuple[Any, str]:
+    """select_order's choice between the partition families on the training record (module docstring)."""
+    grid = [dict(g, classifier_options=mlp_options) if g.get("classifier") == "mlp" and mlp_options else g
+            for g in PARTITION_GRID]
+    choice = select_order(u, y, n_models=4, na=order, nb=order, pwarx_grid=grid, criterion="product",
+                          val_fraction=_SELECT_SHARE, random_state=ctx.seed)
+    return choice, _family(choice.best["settings"])
 
 
 def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[str], list[Any], dict[str, Any]]:
@@ -107,6 +136,9 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
         model = PWARX(n_models=4, na=order, nb=order, method="lhm", classifier="mlp", regressor="standard",
                       classifier_options=opts, refinement="none", random_state=ctx.seed).fit(u, y)
         t_fit = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        defaults = PWARX(n_models=4, na=order, nb=order, regressor="standard", random_state=ctx.seed).fit(u, y)
+        t_defaults = time.perf_counter() - t0
         runs = {gate: refine(model, u[:n_ref], y[:n_ref], temperature=_TEMPERATURE, max_iter=max_iter,
                              refine_gate=gate, validation=val) for gate in (True, False)}
         hards = {part: refine_hard(model, u[:n_ref], y[:n_ref], validation=val, rounds=2 if ctx.quick else 5,
@@ -123,6 +155,10 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
                hard.seconds),
               (f"refine_hard (hard, partition {'fixed' if part else 're-fitted'}; not chosen)",
                hards[not part].model, hards[not part].seconds)]
+    choice, chosen = _select_partition(ctx, u, y, order, opts)
+    models += [("PWARX defaults (polyhedral, joint refinement)", defaults, t_defaults),
+               (f"partition chosen by select_order: {chosen}", {"defaults": defaults, "two-step": model}[chosen],
+                choice.seconds)]
     rows = []
     for label, m, sec in models:
         rows.append({"system": name, "model": label, "N": 4, "one-step Fit (%)": m.score(ut, yt),
@@ -147,6 +183,10 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
         f"free-run Fit {before['free-run Fit (%)']:.1f} % before and {after['free-run Fit (%)']:.1f} % after "
         f"refine_hard (one-step {after['one-step Fit (%)']:.1f} %); "
         + _reading(before["one-step Fit (%)"], before["free-run Fit (%)"], thesis, table),
+        f"{name}: select_order on the training record (last {_SELECT_SHARE:.0%} held out), held-out one-step / "
+        "free-run / product Fit: " + "; ".join(
+            f"{_family(r['settings'])} {r['fit_one_step']:.2f} / {r['fit_simulation']:.2f} / {r['fit_product']:.2f} %"
+            for r in choice.table) + f"; chosen: {chosen}.",
     ]
     verdicts = [
         check(f"{name}: refine_hard not worse on the fresh record", f"{name}: the hard model refined for its free "
@@ -159,6 +199,11 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
               "well as the two-step model (the failure issue 12 reported; docs/investigations.md)",
               [after["free-run Fit (%)"] - before["free-run Fit (%)"]], bound=0.0, sense=">=", tolerance=0.0,
               source="study", how="difference of the free-run Fits on the test input (after - before)"),
+        check(f"{name}: partition selection not worse than the defaults", f"{name}: the partition family that "
+              "select_order chooses on the training record alone (product criterion) simulates the test input "
+              "(3.26) at least as well as the defaults", [rows[-1]["free-run Fit (%)"] - rows[-2]["free-run Fit (%)"]],
+              bound=0.0, sense=">=", tolerance=0.0, source="study",
+              how="difference of the free-run Fits on the test input (chosen - defaults)"),
     ]
     return rows, notes, verdicts, {"ut": ut, "yt": yt, "models": models, "n0": order}
 

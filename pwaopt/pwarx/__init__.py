@@ -15,7 +15,7 @@ module                       job
 :mod:`~.joint_descent`       the joint refinement's descent and split-merge trials
 :mod:`~.joint_moves`         the joint refinement's partition moves (local, global)
 :mod:`~.stability`           Schur-stable autoregressive parts with a margin (reflection coefficients)
-:mod:`~.selection`           :func:`select_order`, choice of N, na, nb
+:mod:`~.selection`           :func:`select_order`, choice of N, na, nb and of the partition family
 :mod:`~.predictability`      how long a free run can follow its plant (Lyapunov exponent, horizon)
 ===========================  ===================================================
 """
@@ -29,7 +29,7 @@ from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
 from pwaopt.pwarx.model_file import FILE_FORMAT, FORMAT_VERSION, FORMATS, load_model
 from pwaopt.pwarx.predictability import lyapunov_exponent, predictability_horizon
 from pwaopt.pwarx.refine import RefineResult, refine, simulation_cost
-from pwaopt.pwarx.selection import OrderSelection, select_order
+from pwaopt.pwarx.selection import PARTITION_GRID, OrderSelection, select_order
 from pwaopt.pwarx.smooth import SmoothPWARX
 
 __all__ = [
@@ -37,6 +37,7 @@ __all__ = [
     "FILE_FORMAT",
     "FORMATS",
     "FORMAT_VERSION",
+    "PARTITION_GRID",
     "PWARX",
     "PWARXModelBase",
     "REFINEMENTS",

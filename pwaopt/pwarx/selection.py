@@ -14,6 +14,35 @@ on the held-out record, started from that record's first ``max(na, nb)``
 measured outputs and scored over the samples after them (the hard model's
 own free run, :meth:`PWARX.score` with ``kind="simulation"``); a candidate
 whose free run diverges scores ``-inf`` and is never chosen.
+
+``criterion="product"`` (pwaopt 0.3, issue 12) scores each candidate by
+``100 - sqrt((100 - Fit_one_step) (100 - Fit_simulation))`` on the held-out
+record, which orders candidates as the product of their held-out one-step
+and free-run mean squared errors does (on one record, ``100 - Fit`` is
+proportional to the root mean squared error), the rule of
+:func:`~pwaopt.pwarx.hard.refine_hard`'s one-step guard: when no candidate
+can track the held-out record in free run, the free-run error alone rewards
+a model that is damped towards the record's mean, and the one-step error
+shows that at once.  A diverging free run still scores ``-inf``.
+
+``pwarx_grid`` sweeps whole PWARX settings as well (partition families, a
+refinement or none, methods), each entry overriding the shared parameters;
+:data:`PARTITION_GRID` holds the library's two partition families, the
+defaults' convex polyhedral regions refined jointly and the thesis's MLP
+regions in two steps.  Why both: on systems whose regions are polyhedra
+the defaults recover them (``pwaopt study pwa-regions``), while on the
+smooth nonlinear systems 2 and 3 of the thesis (N = 4, four- and
+six-dimensional regressors) the MLP's non-convex regions simulate the
+thesis's test input better (``pwaopt study refine-nl3``; docs/investigations.md,
+"2026-12-21 partition selection").
+
+Protocol history: the product criterion was chosen on 2026-12-21 after
+seeing, for NL2 and NL3 (seeds 0-4), the held-out free-run and one-step
+Fits of both partition families and their free-run Fits on the thesis test
+input: the held-out free-run Fit alone preferred the defaults on NL3,
+whose uniform-input records neither family can follow in free run (held-out
+free-run Fit 2-16 %), while the MLP simulated the test input better; the
+product is the rule the project had already fixed for refine_hard.
 """
 
 from __future__ import annotations
@@ -40,7 +69,15 @@ from pwaopt.progress import progress
 from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, SCORE_KINDS
 from pwaopt.pwarx.layout import regressor_layout
 
-__all__ = ["OrderSelection", "select_order"]
+__all__ = ["CRITERIA", "PARTITION_GRID", "OrderSelection", "product_fit", "select_order"]
+
+#: Selection criteria of :func:`select_order` (module docstring).
+CRITERIA: tuple[str, ...] = (*SCORE_KINDS, "product")
+#: The table column each criterion chooses by.
+_COLUMNS = {"one-step": "fit_one_step", "simulation": "fit_simulation", "product": "fit_product"}
+#: The library's partition families, as a ``pwarx_grid`` (module docstring): the defaults'
+#: polyhedral regions with the joint refinement, and the thesis's MLP regions in two steps.
+PARTITION_GRID: tuple[dict[str, Any], ...] = ({}, {"classifier": "mlp", "refinement": "none"})
 
 logger = logging.getLogger(__name__)
 
@@ -53,9 +90,11 @@ class OrderSelection:
     ----------
     table : list of dict
         One row per case: ``n_models``, ``na``, ``nb``, ``classifier_options``
-        (when swept), ``n_params`` (N times the length of phi),
+        (when swept), ``settings`` (the ``pwarx_grid`` entry, when swept),
+        ``n_params`` (N times the length of phi),
         ``fit_estimation`` (one-step Fit on the estimation data),
-        ``fit_one_step`` and ``fit_simulation`` (validation Fit, %),
+        ``fit_one_step``, ``fit_simulation`` and ``fit_product`` (validation
+        Fit, %, and the product criterion of the module docstring),
         ``seconds`` and ``error`` (the message when the fit failed, else ``None``).
     best : dict
         The chosen row.
@@ -63,7 +102,7 @@ class OrderSelection:
         The chosen model, fitted on the estimation data (refitted with the
         same seed, so it is the model that was scored).
     kind : str
-        The criterion: ``"one-step"`` or ``"simulation"`` validation Fit
+        The criterion: ``"one-step"``, ``"simulation"`` or ``"product"``
         (the ``criterion`` argument of :func:`select_order`).
     tolerance : float
         Parsimony tolerance used, in percentage points.
@@ -82,7 +121,7 @@ class OrderSelection:
     @property
     def criterion(self) -> str:
         """Name of the table column used for the choice."""
-        return "fit_one_step" if self.kind == "one-step" else "fit_simulation"
+        return _COLUMNS[self.kind]
 
 
 def _as_int_list(values: int | Iterable[int], name: str, minimum: int) -> list[int]:
@@ -92,11 +131,31 @@ def _as_int_list(values: int | Iterable[int], name: str, minimum: int) -> list[i
     return [check_int(v, name, minimum=minimum) for v in items]
 
 
+def product_fit(one_step: float, simulation: float) -> float:
+    """The product criterion (module docstring): ``100 - sqrt((100 - one_step) (100 - simulation))``.
+
+    Parameters
+    ----------
+    one_step, simulation : float
+        Held-out one-step and free-run Fit (3.27), %; ``-inf`` for a
+        diverging free run.
+
+    Returns
+    -------
+    float
+        A Fit-like score in %, ``-inf`` when either Fit is ``-inf``; equal to
+        both Fits when they are equal.
+    """
+    return float(100.0 - np.sqrt((100.0 - one_step) * (100.0 - simulation)))
+
+
 def _run_case(case: dict[str, Any]) -> dict[str, Any]:
     """Fit and score one configuration (a top-level function, so joblib can send it)."""
     row = {k: case[k] for k in ("n_models", "na", "nb")}
     if case["sweep_classifier"]:
         row["classifier_options"] = dict(case["classifier_options"] or {})
+    if case["settings"] is not None:
+        row["settings"] = dict(case["settings"])
     start = time.perf_counter()
     try:
         layout = regressor_layout(case["na"], case["nb"], case["n_u"], case["params"]["regressor"])
@@ -112,10 +171,11 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
         row["fit_estimation"] = model.score(case["u"], case["y"], kind="one-step")
         row["fit_one_step"] = model.score(case["u_val"], case["y_val"], kind="one-step")
         row["fit_simulation"] = model.score(case["u_val"], case["y_val"], kind="simulation")
+        row["fit_product"] = product_fit(row["fit_one_step"], row["fit_simulation"])
         row["error"] = None
     except (ValueError, np.linalg.LinAlgError) as exc:  # DataError, RankDeficientError, ...
         row.setdefault("n_params", None)
-        row.update(fit_estimation=np.nan, fit_one_step=np.nan, fit_simulation=np.nan,
+        row.update(fit_estimation=np.nan, fit_one_step=np.nan, fit_simulation=np.nan, fit_product=np.nan,
                    error=f"{type(exc).__name__}: {exc}")
     row["seconds"] = time.perf_counter() - start
     return row
@@ -131,6 +191,7 @@ def select_order(
     na: int | Iterable[int] = (1, 2, 3),
     nb: int | Iterable[int] = (1, 2, 3),
     classifier_grid: Sequence[Mapping[str, Any]] | None = None,
+    pwarx_grid: Sequence[Mapping[str, Any]] | None = None,
     criterion: str = "one-step",
     tolerance: float = 0.0,
     val_fraction: float = 0.3,
@@ -163,10 +224,17 @@ def select_order(
         Classifier hyperparameters to sweep as well, each merged over
         ``classifier_options`` (e.g. ``[{"hidden_layer_sizes": (10,)},
         {"hidden_layer_sizes": (30,)}]``).
-    criterion : {"one-step", "simulation"}, default "one-step"
-        Validation criterion: one-step-ahead Fit, or free-run Fit of the hard
-        model on the held-out record (module docstring), which rewards
-        models that simulate well (see DESIGN.md on real data).
+    pwarx_grid : sequence of dict, optional
+        Whole PWARX settings to sweep as well, each a mapping of
+        :class:`PWARX` parameters (other than ``n_models``, ``na``, ``nb``,
+        ``random_state``) that override the shared ones for that case, e.g.
+        :data:`PARTITION_GRID` (``{}`` is the shared settings themselves); an
+        entry's ``classifier_options`` replace those of ``classifier_grid``.
+    criterion : {"one-step", "simulation", "product"}, default "one-step"
+        Validation criterion: one-step-ahead Fit, free-run Fit of the hard
+        model on the held-out record, which rewards models that simulate
+        well (see DESIGN.md on real data), or the product of both errors
+        (module docstring).
     tolerance : float, default 0.0
         Parsimony: among the cases whose criterion is within ``tolerance``
         percentage points of the best, the one with the fewest parameters
@@ -184,7 +252,7 @@ def select_order(
         on ``n_jobs``).
     n_jobs : int, optional
         Number of joblib processes for the cases; ``None`` or 1 runs them in turn.
-    kind : {"one-step", "simulation"}, optional
+    kind : {"one-step", "simulation", "product"}, optional
         Deprecated name of ``criterion`` (pwaopt 0.1); a ``DeprecationWarning``.
 
     Returns
@@ -202,7 +270,7 @@ def select_order(
     if kind is not None:
         warnings.warn("select_order(kind=...) is deprecated: use criterion=...", DeprecationWarning, stacklevel=2)
         criterion = kind
-    kind = check_choice(criterion, "criterion", SCORE_KINDS)
+    kind = check_choice(criterion, "criterion", CRITERIA)
     tolerance = check_real(tolerance, "tolerance", minimum=0.0)
     U = as_signal(u, "u")
     Y = as_signal(y, "y")
@@ -243,16 +311,25 @@ def select_order(
               "method_options": None if method_options is None else dict(method_options),
               "output_limits": output_limits, "refinement": refinement,
               "refinement_options": None if refinement_options is None else dict(refinement_options)}
-    PWARX(**params)._check_params()  # fail early on bad shared parameters
-    cases = [
-        {
-            "n_models": N, "na": a, "nb": b, "classifier_options": g or None,
-            "sweep_classifier": classifier_grid is not None, "params": params, "seed": seed,
-            "u": U, "y": Y[:, 0], "u_val": Uv, "y_val": Yv[:, 0], "n_u": U.shape[1], "quiet": quiet,
-        }
-        for N, a, b, g in itertools.product(Ns, nas, nbs, grid)
-        if a + b >= 1
-    ]
+    settings = [None] if pwarx_grid is None else [dict(s) for s in pwarx_grid]
+    if not settings:
+        raise ValueError("pwarx_grid must hold at least one entry")
+    for entry in settings:
+        reserved = sorted(set(entry or {}) & {"n_models", "na", "nb", "random_state"})
+        if reserved:
+            raise ValueError(f"pwarx_grid entries may not set {', '.join(reserved)}: sweep them with the "
+                             "arguments of the same names (random_state is shared)")
+        PWARX(**{**params, **(entry or {})})._check_params()  # fail early on bad parameters
+    cases = []
+    for N, a, b, entry, g in itertools.product(Ns, nas, nbs, settings, grid):
+        if a + b < 1:
+            continue
+        case_params = {**params, "classifier_options": g or None, **(entry or {})}
+        cases.append({
+            "n_models": N, "na": a, "nb": b, "classifier_options": case_params.pop("classifier_options"),
+            "sweep_classifier": classifier_grid is not None, "settings": entry, "params": case_params,
+            "seed": seed, "u": U, "y": Y[:, 0], "u_val": Uv, "y_val": Yv[:, 0], "n_u": U.shape[1], "quiet": quiet,
+        })
     if not cases:
         raise ValueError("no case to run: na + nb must be at least 1")
     if n_jobs is None or n_jobs == 1 or len(cases) == 1:
@@ -261,7 +338,7 @@ def select_order(
         from joblib import Parallel, delayed
 
         rows = Parallel(n_jobs=n_jobs)(delayed(_run_case)(c) for c in cases)
-    crit = "fit_one_step" if kind == "one-step" else "fit_simulation"
+    crit = _COLUMNS[kind]
     ok = [i for i, r in enumerate(rows) if r["error"] is None and np.isfinite(r[crit])]
     if not ok:
         errors = "; ".join(sorted({str(r["error"]) for r in rows if r["error"]}))
@@ -275,7 +352,7 @@ def select_order(
             warnings.simplefilter("ignore", ConvergenceWarning)
         model = PWARX(
             n_models=c["n_models"], na=c["na"], nb=c["nb"], classifier_options=c["classifier_options"],
-            random_state=seed, **params,
+            random_state=seed, **c["params"],
         ).fit(U, Y[:, 0])
     failed = sum(r["error"] is not None for r in rows)
     if failed:

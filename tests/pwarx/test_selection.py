@@ -159,3 +159,46 @@ def test_simulation_criterion_chooses_by_free_run_and_skips_diverged(data, monke
                        criterion="simulation", random_state=0)
     assert res.best["n_models"] == 1
     assert max(r["fit_one_step"] for r in res.table) > res.best["fit_one_step"]
+
+
+def test_product_fit_formula():
+    from pwaopt.pwarx.selection import product_fit
+
+    assert product_fit(90.0, 90.0) == pytest.approx(90.0)
+    assert product_fit(96.0, 75.0) == pytest.approx(100.0 - np.sqrt(4.0 * 25.0))
+    assert product_fit(99.0, -np.inf) == -np.inf
+    # orders two candidates as the product of their root mean squared errors does (100 - Fit is proportional to RMS)
+    assert (product_fit(80.0, 20.0) > product_fit(60.0, 45.0)) == (20.0 * 80.0 < 40.0 * 55.0)
+
+
+def test_product_criterion_and_pwarx_grid(data):
+    from pwaopt.pwarx.selection import PARTITION_GRID, product_fit
+
+    _, u, y, u_val, y_val = data
+    grid = [{"classifier": "logistic", "classifier_options": {"C": 1e3}, "refinement": "none"},
+            {"classifier": "linear-svm", "refinement": "none"}]
+    res = select_order(u, y, u_val, y_val, n_models=2, na=1, nb=2, pwarx_grid=grid, criterion="product",
+                       random_state=0)
+    assert res.kind == "product" and res.criterion == "fit_product"
+    assert [r["settings"] for r in res.table] == grid
+    for row in res.table:
+        assert row["fit_product"] == pytest.approx(product_fit(row["fit_one_step"], row["fit_simulation"]))
+    assert res.best["fit_product"] == max(r["fit_product"] for r in res.table)
+    # the returned model has the chosen row's settings and is the model that was scored
+    chosen = res.best["settings"]
+    assert res.model.classifier == chosen["classifier"] and res.model.refinement == "none"
+    assert res.model.classifier_options == chosen.get("classifier_options")
+    assert res.model.score(u_val, y_val) == pytest.approx(res.best["fit_one_step"])
+    assert PARTITION_GRID[0] == {} and PARTITION_GRID[1]["classifier"] == "mlp"
+
+
+def test_pwarx_grid_bad_entries(data):
+    _, u, y, u_val, y_val = data
+    with pytest.raises(ValueError, match="n_models"):
+        select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=[{"n_models": 3}])
+    with pytest.raises(ValueError, match="at least one"):
+        select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=[])
+    with pytest.raises(ValueError):  # an unknown classifier fails before any case is fitted
+        select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=[{"classifier": "nope"}])
+    with pytest.raises(TypeError):
+        select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=[{"colour": "red"}])
