@@ -6,11 +6,15 @@ then placed in the middle of the gap between the two pieces' samples by
 :func:`~._margin.place_boundary`), assigns points by the decision DAG (:func:`dag_assign`), and splits pieces by
 weighted 2-means; :func:`dag_leaves` enumerates the non-empty cells of the DAG by HiGHS
 feasibility LPs and :func:`irredundant` removes their redundant rows.  The
-scheme is described in :mod:`pwaopt.classifiers.polyhedral`.
+scheme is described in :mod:`pwaopt.classifiers.polyhedral`.  The hyperplane of a
+pair (:func:`separating_hyperplane`) is remembered for the last few distinct LPs,
+so a fit that repeats another's pairs on the same samples solves them once.
 """
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from typing import Any
 
 import casadi as ca
@@ -25,7 +29,8 @@ from pwaopt.classifiers._lp import (
 )
 from pwaopt.classifiers._margin import place_boundary
 
-__all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_assign", "dag_leaves", "irredundant", "piece_pairs", "weighted_kmeans"]
+__all__ = ["PieceFitter", "cmax", "cmin", "cond_rows", "dag_assign", "dag_leaves", "irredundant", "piece_pairs",
+           "separating_hyperplane", "weighted_kmeans"]
 
 #: Normals shorter than this (relative) count as zero: the LP put every sample
 #: on one side, and the pair's "hyperplane" is the constant sign of its offset.
@@ -207,6 +212,50 @@ def piece_pairs(modes: np.ndarray) -> np.ndarray:
     return np.array(out, dtype=np.int64).reshape(-1, 2)
 
 
+#: Hyperplanes of the last pairwise LPs, by a hash of their data (:func:`separating_hyperplane`).
+_RECENT: OrderedDict[bytes, tuple[np.ndarray, float]] = OrderedDict()
+#: How many :data:`_RECENT` keeps (least recently used dropped).
+_RECENT_SIZE: int = 256
+
+
+def _lp_key(Zs: np.ndarray, sign: np.ndarray, cost: np.ndarray, alpha: float) -> bytes:
+    h = hashlib.blake2b(digest_size=20)
+    h.update(np.asarray(Zs.shape, dtype=np.int64).tobytes())
+    for arr in (Zs, sign, cost, np.float64(alpha)):
+        h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
+    return h.digest()
+
+
+def separating_hyperplane(Zs: np.ndarray, sign: np.ndarray, cost: np.ndarray, alpha: float) -> tuple[np.ndarray, float]:
+    """Unit normal and offset separating ``sign = +1`` from ``-1``: robust LP, then boundary placement.
+
+    :func:`~._lp.binary_rlp` with ``alpha``, placed by
+    :func:`~._margin.place_boundary`, scaled to a unit normal (a normal of
+    relative length below ``_ZERO_NORMAL``: zero, with the offset's sign).
+    The same data give the same hyperplane, so the results of the last
+    :data:`_RECENT_SIZE` distinct LPs are kept by a hash of their data and
+    returned again: the ``"pairwise-select"`` rule
+    (:mod:`pwaopt.classifiers.selected`) fits ``"pairwise"`` and then its
+    probe, whose first pairs are the same LPs on the same samples
+    (nonlinear system 1, N = 8, one PWARX fit: 56 of 728 pairwise LPs).
+    """
+    key = _lp_key(Zs, sign, cost, alpha)
+    if key in _RECENT:
+        _RECENT.move_to_end(key)
+        a, beta = _RECENT[key]
+        return a.copy(), beta
+    a, beta = place_boundary(Zs, sign, cost, *binary_rlp(Zs, sign, cost, alpha))
+    norm = float(np.linalg.norm(a))
+    if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
+        out = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)
+    else:
+        out = (a / norm, beta / norm)
+    _RECENT[key] = (out[0].copy(), out[1])
+    if len(_RECENT) > _RECENT_SIZE:
+        _RECENT.popitem(last=False)
+    return out
+
+
 class PieceFitter:
     """The pieces of the fit and the pairwise LPs between them (cached per pair)."""
 
@@ -243,12 +292,7 @@ class PieceFitter:
             sign = np.concatenate([np.ones(ip.size), -np.ones(iq.size)])
             group = np.concatenate([np.zeros(ip.size, dtype=np.int64), np.ones(iq.size, dtype=np.int64)])
             cost = sample_costs(group, 2, np.concatenate([self.w[ip], self.w[iq]]), self.class_weight)
-            a, beta = place_boundary(Zs, sign, cost, *binary_rlp(Zs, sign, cost, self.alpha))
-            norm = float(np.linalg.norm(a))
-            if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
-                self.lp[key] = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)
-            else:
-                self.lp[key] = (a / norm, beta / norm)
+            self.lp[key] = separating_hyperplane(Zs, sign, cost, self.alpha)
         return self.lp[key]
 
     def fit_pairs(self) -> None:
