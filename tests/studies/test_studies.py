@@ -44,8 +44,12 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
     "refine-nl3": {
         "nl2: refine_hard not worse on the fresh record": "holds",
         "nl3: refine_hard not worse on the fresh record": "holds",
-        "nl2: refine_hard not worse on the test input": "holds",  # quick: no step accepted (full run: fails)
+        # quick: a step is accepted since the 2026-12-21 environment (scikit-learn 1.9.1, numpy 2.4.6), the same at
+        # 2c88243, where it was pinned "holds" (no step accepted); the full run fails too
+        "nl2: refine_hard not worse on the test input": "fails",
         "nl3: refine_hard not worse on the test input": "holds",
+        "nl2: partition selection not worse than the defaults": "holds",  # the MLP's two steps chosen
+        "nl3: partition selection not worse than the defaults": "holds",  # quick: the defaults chosen (difference 0)
     },
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
     "bench-switched-ls": {},  # the growth exponents need T >= 1e4 at two sizes: full version only
