@@ -22,6 +22,7 @@ reached, 2 infeasible, 3 unbounded, 4 numerical trouble (including an
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,6 +36,8 @@ except ImportError:  # pragma: no cover - older SciPy
 
 __all__ = ["LPResult", "solve"]
 
+#: Per-thread HiGHS objects (:func:`_instance`).
+_LOCAL = threading.local()
 #: ``linprog``'s feasibility check of an optimal point: ``sqrt(tol) * 10`` with its default ``tol = 1e-9``.
 _CHECK_TOL: float = float(np.sqrt(1e-9) * 10)
 
@@ -78,6 +81,10 @@ def _matrix(A_ub: Any, A_eq: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.nd
         return A.indptr.astype(np.int32), A.indices.astype(np.int32), A.data
     At = np.vstack([np.zeros((0, n)) if A is None else np.asarray(A, dtype=float) for A in (A_ub, A_eq)]).T
     nonzero = At != 0  # what csc_array(dense) keeps
+    rows = At.shape[1]
+    if nonzero.all():  # the usual case, and the same arrays as the general one
+        return (np.arange(0, rows * n + 1, rows, dtype=np.int32), np.tile(np.arange(rows, dtype=np.int32), n),
+                At.ravel())
     start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int32)
     return start, np.nonzero(nonzero)[1].astype(np.int32), At[nonzero]
 
@@ -94,6 +101,16 @@ def _options(presolve: bool, ipm: bool) -> Any:
     opts.output_flag = False
     opts.simplex_strategy = _hc.simplex_constants.SimplexStrategy.kSimplexStrategyDual
     return opts
+
+
+def _instance() -> Any:
+    """This thread's HiGHS object, cleared (a new one costs 0.2 ms; ``clearModel`` leaves no basis or solution)."""
+    highs = getattr(_LOCAL, "highs", None)
+    if highs is None:
+        highs = _LOCAL.highs = _hc._Highs()
+    else:
+        highs.clearModel()
+    return highs
 
 
 def _finite(x: np.ndarray) -> np.ndarray:
@@ -139,7 +156,7 @@ def solve(
     rhs = _finite(np.concatenate([b_ub, b_eq]))
     bounds = np.asarray(bounds, dtype=float)
     lb, ub = _finite(bounds[:, 0]), _finite(bounds[:, 1])
-    highs = _hc._Highs()
+    highs = _instance()
     if highs.passOptions(_options(presolve, ipm)) == _hc.HighsStatus.kError:
         model_status, solved = highs.getModelStatus(), False
     elif highs.passModel(n, rhs.size, value.size, int(_hc.MatrixFormat.kColwise), int(_hc.ObjSense.kMinimize), 0.0,
