@@ -144,11 +144,12 @@ class HardRefineResult:
         Held-out free-run mean squared error (NaN without a held-out record).
     validation_history : ndarray
         Held-out cost after every accepted step (non-increasing; empty without a held-out record).
-    given_validation_cost : float
-        Held-out free-run cost of ``model`` as given, before the projection
-        of ``stable_margin`` (equal to ``initial_validation_cost`` without
-        it; NaN without a held-out record): the projection alone can make the
-        start simulate worse, and a caller may prefer the given model then.
+    given_cost, given_validation_cost : float
+        Training and held-out free-run costs of ``model`` as given, before
+        the projection of ``stable_margin`` (equal to ``initial_cost`` and
+        ``initial_validation_cost`` without it; the held-out one NaN without
+        a held-out record): the projection alone can make the start simulate
+        worse, and a caller may prefer the given model then.
     initial_one_step_cost, one_step_cost : float
         Held-out one-step prediction mean squared error of the start and of
         ``model`` (NaN without a held-out record).
@@ -174,6 +175,7 @@ class HardRefineResult:
     initial_validation_cost: float
     validation_cost: float
     validation_history: np.ndarray = field(repr=False)
+    given_cost: float
     given_validation_cost: float
     initial_one_step_cost: float
     one_step_cost: float
@@ -423,7 +425,8 @@ def refine_hard(
 
     current, J = start, costs(start)
     J0 = J
-    given = J[1] if stab is None or held_out is None else simulation_cost(model, *held_out)
+    given = J[:2] if stab is None else (simulation_cost(model, U, Y),
+                                        J[1] if held_out is None else simulation_cost(model, *held_out))
     history, val_history = [J[0]], [J[1]]
     n_round = n_parts = 0
     for n_round in range(1, rounds + 1):
@@ -456,7 +459,7 @@ def refine_hard(
         model=current, start=start, initial_cost=float(history[0]), final_cost=float(J[0]),
         cost_history=np.asarray(history), initial_validation_cost=float(val_history[0]),
         validation_cost=float(J[1]), validation_history=np.asarray(val_history if held_out is not None else []),
-        given_validation_cost=given, initial_one_step_cost=float(J0[2]), one_step_cost=float(J[2]), accepted=len(history) > 1,
+        given_cost=given[0], given_validation_cost=given[1], initial_one_step_cost=float(J0[2]), one_step_cost=float(J[2]), accepted=len(history) > 1,
         rejections=rejections, rounds=n_round, repartitions=n_parts, seconds=time.perf_counter() - t0,
     )
 

@@ -53,6 +53,15 @@ def test_refine_hard_with_stable_margin(record):
     res = refine_hard(unstable, u, y, rounds=2, stable_margin=0.1)
     for m in (res.start, res.model):
         assert max(spectral_radius(th[:1]) for th in m.theta_) <= 0.9 + 1e-9
+    # the given (unprojected) model's training cost is reported beside the projected start's
+    assert res.given_cost == pytest.approx(simulation_cost(unstable, u, y))
+    assert res.initial_cost == pytest.approx(simulation_cost(res.start, u, y)) != res.given_cost
+
+
+def test_without_a_margin_the_given_model_is_the_start(record):
+    _, start, u, y = record
+    res = refine_hard(start, u[:300], y[:300], rounds=1, validation=(u[300:], y[300:]))
+    assert res.given_cost == res.initial_cost and res.given_validation_cost == res.initial_validation_cost
 
 
 def test_anneal_stages_and_choice(record):
