@@ -80,6 +80,21 @@ otherwise the "refine_hard" variant is the defaults' model.  The chosen variant 
 estimation record, validated once, and is the model of the verdict and of
 the fresh check.
 
+Hard PWARX model (pwaopt 0.3, issue 12, 2026-12-21 session; rule written
+before its first full run, after fold runs on the estimation record only,
+listed in the history below): candidates (na, nb, N, margin, early
+stopping), the previous search's with refine_hard's early stopping a
+candidate setting too: the last quarter as before (``holdout=0.25``) or none
+(``holdout=None``: refine_hard trains on the whole fitting record, 5 rounds,
+every accepted step lowers its free-run error there, with no held-out test
+and so no one-step guard).  Without early stopping the refinement replaces
+the defaults' model only if its training free-run error is below the
+defaults' model's (unprojected; ``HardRefineResult.given_cost``), the
+record it saw instead of the quarter it did not train on.  Chosen by the
+same 2-fold cross-validation among both variants of all 16 candidates,
+re-identified on the whole estimation record (without early stopping:
+refine_hard trains on all 1024 samples) and validated once.
+
 Fresh check (issue 16, rule frozen before its first run): every chosen
 pipeline, with the settings the cross-validation chose (not chosen again),
 is identified on estimation samples 0..511 and scored by its free-run RMS on
@@ -137,6 +152,22 @@ validation record):
   a full run of this study at 311ff70 in which the defaults' model of fold
   A, N=2, na=nb=3 diverged (61 of 64 cross-validation free runs finite;
   validation 0.587 V hard, chosen N=2, na=nb=2, margin 0.02, refine_hard).
+* pwaopt 0.3, 2026-12-21 (issue 12): refine_hard without early stopping added
+  as a candidate setting (described above), after a full run whose hard model
+  validated at 0.3572 V (N=2, na=nb=2, refine_hard; fresh check 2.133 V;
+  smooth 0.3396 V; 64 of 64 cross-validation free runs finite) and after fold
+  runs of this session (estimation record only, the study's seed and
+  settings): refine_hard without early stopping, held-out RMS on folds A / B /
+  the fresh window, N=2, na=nb=2, no margin 0.277 / 0.429 / 0.843 V (with the
+  quarter 0.513 / 0.527 / 0.346 V), N=3, na=nb=2, no margin 0.702 / 0.504 /
+  0.465 V (0.782 / 0.620 / 1.137 V), N=2, na=nb=3, no margin 0.986 / 0.412 /
+  0.435 V (0.986 / 0.795 / 0.620 V): training on the whole fitting record
+  was better on most windows, not on all.  In the same runs an output
+  transform z = sqrt(y) (the outflow law; PWARX on z, y = z^2) gave no
+  clear gain (hard models with the quarter's early stopping, best mean over
+  folds A and B 0.45 V against 0.52 V, fresh window 0.48 against 0.35 V;
+  the smooth search's chosen setting 0.50 against 0.53 V, fresh 0.50 against
+  0.40 V) and was not added: the model would no longer be piecewise affine in y.
 """
 
 from __future__ import annotations
@@ -178,8 +209,10 @@ _HARD_MARGIN = 0.02
 _HARD_MARGINS: tuple[float | None, ...] = (_HARD_MARGIN, None)
 #: Rounds of refine_hard (full, quick).
 _HARD_ROUNDS = {False: 5, True: 1}
-#: Hard PWARX search (pwaopt 0.3): refine_hard early-stops on this last share of its fitting record.
+#: Hard PWARX search (pwaopt 0.3): refine_hard early-stops on this last share of its fitting record; since
+#: 2026-12-21 one of the candidate settings (None: no early stopping, refine_hard trains on the whole record).
 _HARD_HOLDOUT = 0.25
+_HARD_HOLDOUTS: tuple[float | None, ...] = (_HARD_HOLDOUT, None)
 #: The two hard models of a hard candidate (the variants the cross-validation chooses between) and their labels.
 _HARD_LABELS = {"defaults": "hard PWARX, defaults (pairwise-select + joint)",
                 "refine_hard": "hard PWARX, refine_hard"}
@@ -216,6 +249,7 @@ class _Candidate:
     limited: bool
     repartition: bool = False
     stable_margin: float | None = None
+    holdout: float | None = _HARD_HOLDOUT
 
     @property
     def label(self) -> str:
@@ -224,6 +258,10 @@ class _Candidate:
 
 def _margin_label(cand: _Candidate) -> str:
     return "none" if cand.stable_margin is None else f"{cand.stable_margin:g}"
+
+
+def _holdout_label(cand: _Candidate) -> str:
+    return "none" if cand.holdout is None else f"last {cand.holdout:g}"
 
 
 def _limits(limited: bool) -> tuple[None, float] | None:
@@ -295,15 +333,18 @@ def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[
 
 
 def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, rounds: int) -> tuple[PWARX, PWARX]:
-    """Hard PWARX by the defaults (pairwise-select + joint) and its refine_hard refinement, early-stopped on the record's tail."""
+    """Hard PWARX by the defaults (pairwise-select + joint) and its refine_hard refinement (module docstring)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         start = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, random_state=seed,
                       output_limits=_limits(cand.limited)).fit(u, y)
         res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=cand.stable_margin,
-                          holdout=_HARD_HOLDOUT, repartition=cand.repartition)
+                          holdout=cand.holdout, repartition=cand.repartition)
     # the refinement replaces the defaults' model only where it simulates the early-stopping quarter better
-    return start, (res.model if res.validation_cost < res.given_validation_cost else start)
+    # (without early stopping: the training record, the only record refine_hard saw)
+    better = (res.validation_cost < res.given_validation_cost if cand.holdout is not None
+              else res.final_cost < res.given_cost)
+    return start, (res.model if better else start)
 
 
 def _cv_hard_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[str, Any]:
@@ -337,7 +378,7 @@ def _choose_hard(cands: list[_Candidate], cv: list[dict[str, Any]]
         for variant, vals in (("defaults", r["joint"]), ("refine_hard", r["hard"])):
             score = float(np.mean(vals))
             rows.append({"model": f"{_HARD_LABELS[variant]}, {c.label}", "na": c.na, "nb": c.nb,
-                         "N": c.n_models, "margin": _margin_label(c),
+                         "N": c.n_models, "margin": _margin_label(c), "early stopping": _holdout_label(c),
                          "CV RMS (V)": score, "fold A (V)": vals[0], "fold B (V)": vals[1],
                          **({"seconds": r["seconds"]} if variant == "refine_hard" else {}),
                          **({"error": r["error"]} if r["error"] else {})})
@@ -383,8 +424,8 @@ def _candidates(quick: bool) -> list[_Candidate]:
 def _hard_candidates(quick: bool) -> list[_Candidate]:
     if quick:
         return [_Candidate(2, 2, 2, float("nan"), True, stable_margin=_HARD_MARGINS[0])]
-    return [_Candidate(na, nb, N, float("nan"), True, stable_margin=margin) for na, nb in _ORDERS
-            for N in _N_MODELS for margin in _HARD_MARGINS]
+    return [_Candidate(na, nb, N, float("nan"), True, stable_margin=margin, holdout=holdout) for na, nb in _ORDERS
+            for N in _N_MODELS for margin in _HARD_MARGINS for holdout in _HARD_HOLDOUTS]
 
 
 @study("tanks", title="Cascaded Tanks benchmark: free-run validation RMS of ARX, PWARX, refined and hard PWARX")
@@ -496,12 +537,13 @@ def run(ctx: StudyContext) -> StudyResult:
             start, refined_hard = _identify_hard(uE, yE, hc, ctx.seed, rounds)
             rows += [
                 {"model": f"{_HARD_LABELS[variant]}, {label}", "na": hc.na, "nb": hc.nb, "N": hc.n_models,
-                 "margin": _margin_label(hc), "chosen": "yes" if variant == hard_variant else "no",
+                 "margin": _margin_label(hc), "early stopping": _holdout_label(hc), "chosen": "yes" if variant == hard_variant else "no",
                  "est RMS (V)": _rms_sim(m, uE, yE), "val RMS (V)": _rms_sim(m, uV, yV)}
                 for variant, m in (("defaults", start), ("refine_hard", refined_hard))
             ]
             notes.append(f"Chosen hard PWARX ({label}): N={hc.n_models}, na={hc.na}, nb={hc.nb}, partition "
                          f"{'re-fitted' if hc.repartition else 'fixed'}, stability margin {_margin_label(hc)}, "
+                         f"early stopping {_holdout_label(hc)}, "
                          f"variant {hard_variant} (CV RMS "
                          f"{hard_score:.4g} V); validation RMS {rows[-2]['val RMS (V)']:.4g} V (defaults), "
                          f"{rows[-1]['val RMS (V)']:.4g} V (refine_hard).")

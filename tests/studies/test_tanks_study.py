@@ -54,11 +54,13 @@ def test_fresh_check_scores_a_window_no_earlier_version_held_out():
 
 def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
     # pwaopt 0.3: every hard candidate has the 10 V limit, and refine_hard early-stops on the last quarter of
-    # the record it is given (never on a scored part); 2026-12-20: the margin is searched, the partition fixed
+    # the record it is given (never on a scored part); 2026-12-20: the margin is searched, the partition fixed;
+    # 2026-12-21: early stopping on the quarter or none is searched too
     cands = tanks._hard_candidates(quick=False)
     assert all(c.limited for c in cands) and {c.stable_margin for c in cands} == {0.02, None}
+    assert {c.holdout for c in cands} == {0.25, None}
     assert not any(c.repartition for c in cands)
-    assert len({(c.na, c.n_models, c.stable_margin) for c in cands}) == len(cands) == 8
+    assert len({(c.na, c.n_models, c.stable_margin, c.holdout) for c in cands}) == len(cands) == 16
     seen = {}
 
     def fake_refine_hard(start, u, y, **kwargs):
@@ -66,7 +68,7 @@ def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
 
         class Result:
             model = start
-            validation_cost = given_validation_cost = 1.0
+            validation_cost = given_validation_cost = final_cost = given_cost = 1.0
 
         return Result()
 
@@ -99,6 +101,33 @@ def test_refine_hard_replaces_the_defaults_only_where_it_is_better_on_the_early_
     start, hard = tanks._identify_hard(u, y, cand, 0, 1)
     assert hard is refined and start is not refined
     costs.update(refined=1.0, given=1.0)  # not below: the defaults' model stays
+    start, hard = tanks._identify_hard(u, y, cand, 0, 1)
+    assert hard is start
+
+
+def test_without_early_stopping_refine_hard_replaces_the_defaults_only_where_it_trains_better(monkeypatch):
+    # 2026-12-21: without a held-out quarter the test is the training free-run cost against the unprojected start's
+    refined = PWARX.from_parts(np.array([[0.5, 0.3, 0.0]]), None, 1, 1, "standard")
+    costs = {}
+
+    def fake_refine_hard(start, u, y, **kwargs):
+        assert kwargs["holdout"] is None
+
+        class Result:
+            model = refined
+            validation_cost = given_validation_cost = float("nan")
+            final_cost = costs["refined"]
+            given_cost = costs["given"]
+
+        return Result()
+
+    monkeypatch.setattr(tanks, "refine_hard", fake_refine_hard)
+    u = np.sin(np.arange(300) / 7.0)
+    y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
+    cand = tanks._Candidate(1, 1, 2, float("nan"), True, holdout=None)
+    costs.update(refined=0.5, given=1.0)
+    assert tanks._identify_hard(u, y, cand, 0, 1)[1] is refined
+    costs.update(refined=1.0, given=1.0)
     start, hard = tanks._identify_hard(u, y, cand, 0, 1)
     assert hard is start
 
