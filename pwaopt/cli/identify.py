@@ -34,7 +34,7 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
     from sklearn.base import clone
 
     from pwaopt.exceptions import DataError
-    from pwaopt.pwarx.selection import select_order
+    from pwaopt.pwarx.selection import PARTITION_GRID, select_order
     from pwaopt.studies.report import markdown_table
 
     T = est.n
@@ -63,18 +63,27 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
         raise DataError(f"--select: {est.label} has {T} samples, too few to split {split}: " + "; ".join(short)
                         + " (give more data, shorter lists, or a --validation record)")
     part = est.part(0, n_fit + n_choose, "fitting and choosing")
-    with busy(f"order selection: {len(Ns) * len(nas) * len(nbs)} candidates"):
-        sel = select_order(part.u, part.y, n_models=Ns, na=nas, nb=nbs, criterion=args.criterion,
+    grid = PARTITION_GRID if args.partitions else None
+    n_cases = len(Ns) * len(nas) * len(nbs) * (len(grid) if grid else 1)
+    with busy(f"order selection: {n_cases} candidates"):
+        sel = select_order(part.u, part.y, n_models=Ns, na=nas, nb=nbs, criterion=args.criterion, pwarx_grid=grid,
                            val_fraction=n_choose / part.n, random_state=args.seed, n_jobs=args.jobs, **params)
-    cols = ("n_models", "na", "nb", "n_params", "fit_estimation", "fit_one_step", "fit_simulation", "error")
+    cols = ("n_models", "na", "nb", *(("settings",) if grid else ()), "n_params", "fit_estimation", "fit_one_step",
+            "fit_simulation", "fit_product", "error")
     print(f"order selection: candidates fitted on samples 0..{n_fit - 1} of {est.path.name}, scored on samples "
           f"{n_fit}..{n_fit + n_choose - 1} ({sel.kind} Fit chooses; these scores are the selection scores, "
           "biased upward for the chosen row):")
-    print(markdown_table([{c: r.get(c) for c in cols} for r in sel.table]))
+    def cell(row: dict[str, Any], col: str) -> Any:
+        if col != "settings":
+            return row.get(col)
+        return ", ".join(f"{k}={v}" for k, v in row[col].items()) or "as given (--classifier, --refinement)"
+
+    print(markdown_table([{c: cell(r, c) for c in cols} for r in sel.table]))
     for note in sel.notes:
         print(f"note: {note}")
     chosen = sel.model
-    print(f"chosen: N={chosen.n_models}, na={chosen.na}, nb={chosen.nb}")
+    print(f"chosen: N={chosen.n_models}, na={chosen.na}, nb={chosen.nb}"
+          + (f", classifier={chosen.classifier}, refinement={chosen.refinement}" if grid else ""))
     if val is None:
         test = est.part(T - n_test, T, "test part")
         s = evaluate(chosen, test, "the chosen model (fitted on the fitting part)")
@@ -94,6 +103,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from pwaopt.pwarx.params import DEFAULT_CLASSIFIER
     from pwaopt.regressors import arx_regressors
 
+    if args.partitions and not args.select:
+        raise ValueError("--partitions chooses the partition family and needs --select")
     Ns = int_list(args.models or ("1,2,4" if args.select else "4"), "-N/--models", 1)
     nas = int_list(args.na or ("1,2,3" if args.select else "2"), "--na", 0)
     nbs = int_list(args.nb or ("1,2,3" if args.select else "2"), "--nb", 0)

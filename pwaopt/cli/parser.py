@@ -145,8 +145,13 @@ def build_parser() -> argparse.ArgumentParser:
                      "alone: candidates fitted on its first part, chosen on the next; the chosen orders are "
                      "tested on data the choice has not seen (the validation record, else the last 20%% of "
                      "DATA) and the saved model is refitted on all of DATA")
-    ide.add_argument("--criterion", default="one-step", choices=("one-step", "simulation"),
-                     help="--select criterion: one-step or free-run Fit on the choosing part (default: one-step)")
+    ide.add_argument("--criterion", default="one-step", choices=("one-step", "simulation", "product"),
+                     help="--select criterion: one-step or free-run Fit on the choosing part, or 'product' (both "
+                     "errors multiplied: a free run damped towards the mean does not win) (default: one-step)")
+    ide.add_argument("--partitions", action="store_true",
+                     help="with --select, also choose the partition family: the defaults' polyhedral regions "
+                     "with the joint refinement, or the thesis's MLP regions in two steps "
+                     "(pwaopt.pwarx.selection.PARTITION_GRID; --classifier/--refinement set the first)")
     ide.add_argument("--validation", type=Path, default=None, metavar="VAL.csv",
                      help="validation record (columns --validation-u/--validation-y, by default --u/--y)")
     ide.add_argument("--output-limits", nargs=2, default=None, metavar=("LO", "HI"),

@@ -503,6 +503,17 @@ def test_select_tests_on_a_third_split_and_refits_on_all_data(capsys, d, tmp_pat
     assert "Fit on the validation data bench.csv (uVal -> yVal)" in out
 
 
+def test_select_partitions_by_the_product_criterion(capsys, d, tmp_path):
+    code, out, err = run(capsys, "-q", "identify", d / "data.csv", "--select", "--partitions", "-N", "2", "--na", "1",
+                         "--nb", "1", "--criterion", "product", "-o", tmp_path / "p.json", "--no-figure")
+    assert code == 0, err
+    assert "(product Fit chooses" in out and "| settings |" in out and "fit_product" in out
+    # the table names both partition families
+    assert "| classifier=mlp, refinement=none |" in out and "| as given (--classifier, --refinement) |" in out
+    chosen = re.search(r"chosen: N=2, na=1, nb=1, classifier=([\w-]+), refinement=(\w+)", out)
+    assert chosen and chosen.groups() in {("pairwise-select", "joint"), ("mlp", "none")}
+
+
 # --------------------------------------------------------------------------- 8. progress, help, set-up
 def test_progress_only_on_a_terminal(capsys, d, tmp_path):
     from pwaopt import progress
