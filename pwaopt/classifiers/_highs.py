@@ -114,11 +114,8 @@ def _instance() -> Any:
 
 
 def _finite(x: np.ndarray) -> np.ndarray:
-    """``x`` with +-inf replaced by HiGHS's infinity (as ``linprog`` passes bounds)."""
-    x = np.array(x, dtype=float)
-    inf = np.isinf(x)
-    x[inf] = np.sign(x[inf]) * _hc.kHighsInf
-    return x
+    """``x`` with +-inf as HiGHS's infinity (``linprog`` replaces them; HiGHS reads larger values as infinite too)."""
+    return np.clip(x, -_hc.kHighsInf, _hc.kHighsInf)
 
 
 def solve(
@@ -146,7 +143,7 @@ def solve(
     """
     if _hc is None:  # older SciPy (the tests take this path as the reference)
         return _by_linprog(c, A_ub, b_ub, bounds, presolve, ipm, A_eq, b_eq)
-    c = np.array(c, dtype=float).reshape(-1)
+    c = np.asarray(c, dtype=float).reshape(-1)
     n = c.size
     b_ub = np.asarray(b_ub, dtype=float).reshape(-1)
     b_eq = np.zeros(0) if b_eq is None else np.asarray(b_eq, dtype=float).reshape(-1)
@@ -165,21 +162,18 @@ def solve(
     else:
         solved = highs.run() != _hc.HighsStatus.kError
         model_status = highs.getModelStatus()
-    ms = _hc.HighsModelStatus
-    message = f"HiGHS: {highs.modelStatusToString(model_status)}"
-    if not solved or model_status != ms.kOptimal:
-        return LPResult(_status(model_status) or 4, message, None, None, None)
+    if not solved or model_status != _hc.HighsModelStatus.kOptimal:
+        return LPResult(_status(model_status) or 4, f"HiGHS: {highs.modelStatusToString(model_status)}", None, None,
+                        None)
     sol = highs.getSolution()
     x = np.array(sol.col_value)
     row_dual = np.array(sol.row_dual)
     slack = rhs - np.array(sol.row_value)
-    tol = _CHECK_TOL
-    feasible = not (np.isnan(x).any() or np.isnan(slack).any()) and bool(
-        np.all((x >= bounds[:, 0] - tol) & (x <= bounds[:, 1] + tol)) and not (slack[:m_ub] < -tol).any()
-        and not (np.abs(slack[m_ub:]) > tol).any())
-    if not feasible:
-        return LPResult(4, message + " (the point violates the constraints)", None, None, None)
-    return LPResult(0, message, x, row_dual[:m_ub], row_dual[m_ub:])
+    tol = _CHECK_TOL  # linprog's check; a NaN fails every comparison
+    if not (np.all(x >= bounds[:, 0] - tol) and np.all(x <= bounds[:, 1] + tol) and np.all(slack[:m_ub] >= -tol)
+            and np.all(np.abs(slack[m_ub:]) <= tol)):
+        return LPResult(4, "HiGHS: Optimal, but the point violates the constraints", None, None, None)
+    return LPResult(0, "HiGHS: Optimal", x, row_dual[:m_ub], row_dual[m_ub:])
 
 
 def _by_linprog(
