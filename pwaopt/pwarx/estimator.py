@@ -111,6 +111,16 @@ class PWARX(PWARXModelBase, BaseEstimator):
     ``PWARX(classifier="mlp", regressor=..., refinement="none")``;
     Classifier II (``regressor="modified"``) is needed by Method V only.
 
+    Convex regions are not the best partition everywhere: on the thesis's
+    smooth nonlinear systems 2 and 3 (N = 4) the MLP's regions simulate the
+    test input (3.26) better (``pwaopt study refine-nl3``).  To choose
+    between the two families on the estimation record alone, use
+    ``select_order(u, y, n_models=N, na=na, nb=nb,
+    pwarx_grid=PARTITION_GRID, criterion="product")``
+    (:mod:`pwaopt.pwarx.selection`; ``pwaopt identify --select
+    --partitions``); it costs both fits, which is why the defaults do not
+    do it (the MLP alone takes several times the defaults' time on NL1).
+
     Parameters
     ----------
     n_models : int, default 4
