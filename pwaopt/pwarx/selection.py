@@ -41,7 +41,7 @@ seeing, for NL2 and NL3 (seeds 0-4), the held-out free-run and one-step
 Fits of both partition families and their free-run Fits on the thesis test
 input: the held-out free-run Fit alone preferred the defaults on NL3,
 whose uniform-input records neither family can follow in free run (held-out
-free-run Fit 2-16 %), while the MLP simulated the test input better; the
+free-run Fit 1.5-19 %), while the MLP simulated the test input better; the
 product is the rule the project had already fixed for refine_hard.
 """
 
