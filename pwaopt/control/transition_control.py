@@ -44,14 +44,15 @@ starts at rest, ``xi(0) = 0``, whatever modes are assumed before ``t = 0``.
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_array, as_generator, check_int, check_real
-from pwaopt.exceptions import DataError
+from pwaopt._validation import as_array, as_generator, check_int, check_real, divergence_bound
+from pwaopt.exceptions import DataError, DivergenceWarning
 from pwaopt.transition.identification import NpModelMatch, NpModelSetup, np_model_setup
 from pwaopt.transition.linear import transition_models
 from pwaopt.transition.model import TransitionModel
@@ -317,6 +318,11 @@ class TransitionControlResult:
         Key of the model the controller used at each step.
     use_transitions : bool
         Whether the transition models were used.
+    diverged_at : int or None
+        First sample whose output left the divergence bound
+        (:func:`pwaopt._validation.divergence_bound` of the reference and
+        ``y[0]``), ``None`` if none did; a
+        :class:`~pwaopt.exceptions.DivergenceWarning` names it.
     """
 
     y: np.ndarray
@@ -327,6 +333,7 @@ class TransitionControlResult:
     sigma: np.ndarray
     sequences: np.ndarray
     use_transitions: bool
+    diverged_at: int | None = None
 
     def rms(self, start: int = 1) -> float:
         """Root-mean-square tracking error over ``t >= start`` (default 1)."""
@@ -395,6 +402,14 @@ def simulate_transition_control(
         gain ``C B_i`` lacks full row rank.
     UnobservableError
         If the system is not uniformly observable (Assumption 5.1).
+
+    Warns
+    -----
+    DivergenceWarning
+        When an output leaves the divergence bound (the controller's models
+        do not fit the switching, or the inverse of the switching sequence
+        is unstable and float rounding grows with the input); the run is
+        kept whole and ``diverged_at`` names the first such sample.
     """
     if models is None:
         models = transition_models(As, Bs, C)
@@ -442,7 +457,17 @@ def simulate_transition_control(
     def shape(a: np.ndarray) -> np.ndarray:
         return a[:, 0].copy() if a.shape[1] == 1 else a
 
+    bound = divergence_bound(ref2, ys[0])
+    outside = ~(np.abs(ys).max(axis=1) <= bound)
+    diverged_at = int(np.argmax(outside)) if outside.any() else None
+    if diverged_at is not None:
+        warnings.warn(
+            f"the closed loop diverged at sample t={diverged_at}: |y(t)| = {np.abs(ys[diverged_at]).max():.3g} "
+            f"exceeds the bound {bound:.3g} (1e3 x max(|reference|, |y(0)|)); largest |u| {np.abs(us).max():.3g}",
+            DivergenceWarning, stacklevel=2,
+        )
     return TransitionControlResult(
         y=shape(ys), y_measured=shape(ym), u=shape(us), error=shape(ref2 - ys),
         reference=shape(ref2.copy()), sigma=sig, sequences=keys, use_transitions=use_transitions,
+        diverged_at=diverged_at,
     )

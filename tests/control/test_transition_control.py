@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import itertools
+import warnings
 
 import numpy as np
 import pytest
 
 import pwaopt as po
-from pwaopt.exceptions import DataError, UnobservableError
+from pwaopt.exceptions import DataError, DivergenceWarning, UnobservableError
 from pwaopt.control.transition_control import (
     TransitionController,
     np_model_setup,
@@ -27,6 +28,22 @@ def random_system(rng: np.random.Generator, n_modes: int, p: int, q: int = 1, r:
     return As, Bs, C
 
 
+def test_divergence_is_reported_with_its_sample():
+    rng = np.random.default_rng(1)
+    As, Bs, C = random_system(rng, 3, 2)
+    ref = po.signals.square_wave(120, period=16)
+    sigma = rng.integers(0, 3, 120)
+    with pytest.warns(DivergenceWarning, match=r"diverged at sample t=\d+") as record:
+        naive = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=False)
+    t = naive.diverged_at
+    assert t is not None and f"t={t}:" in str(record[0].message)
+    assert np.all(np.abs(naive.y[:t]) <= 1e3) and abs(naive.y[t]) > 1e3  # 1e3 x max(|reference|, |y(0)|) = 1e3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DivergenceWarning)
+        exact = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=True)
+    assert exact.diverged_at is None
+
+
 #: Largest |u| up to which the float computation is held to exact tracking.
 INPUT_BOUND = 1e6
 
@@ -38,12 +55,15 @@ def test_transition_aware_control_tracks_exactly(n_modes, p, seed):
     T = 120
     ref = po.signals.square_wave(T, period=16)
     sigma = rng.integers(0, n_modes, T)
-    res = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DivergenceWarning)  # seed 4 diverges in floats (below)
+        res = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=True)
     # exact in exact arithmetic; in floats only while the input stays bounded: where the inverse's zero dynamics
     # are unstable (seed 4: |u| > 1e6 from t = 12 on, 1e55 at the end) rounding errors grow as fast as u does
     big = np.abs(res.u) > INPUT_BOUND
     window = int(np.argmax(big)) if big.any() else T
     assert window >= 10
+    assert (res.diverged_at is None) == (window == T)  # the float run that grows with u is reported
     scale = max(1.0, np.max(np.abs(res.u[:window])))
     assert np.max(np.abs(res.error[1:window])) <= 1e-9 * scale
     assert res.y.shape == (T,) and res.u.shape == (T,) and res.sequences.shape == (T, p)
@@ -52,7 +72,9 @@ def test_transition_aware_control_tracks_exactly(n_modes, p, seed):
         assert tuple(res.sequences[t]) == tuple(sigma[t - p + 1 : t + 1])
     assert tuple(res.sequences[0]) == (sigma[0],) * p
     if p > 1:  # with switching, the naive controller (N models only) does not track
-        naive = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DivergenceWarning)
+            naive = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=False)
         exact, plain = (np.sqrt(np.mean(r.error[1:window] ** 2)) for r in (res, naive))
         assert plain > 1e3 * max(exact, 1e-15)
         assert plain > 1e-3
