@@ -40,21 +40,28 @@ on the first 70 %, scored on the last 30 %); the chosen family's row is
 the model of that family fitted on the whole training record (one of the
 two rows above it).
 
-History: pwaopt 0.3, 2026-12-21 (issue 12): the defaults' row and the
-partition selection were added after a diagnosis of NL2 and NL3 (seeds
-0-4) that had seen both families' test-input Fits; the product criterion's
-protocol history is in :mod:`pwaopt.pwarx.selection`.  pwaopt 0.3 (issue 12, after the 0.2 numbers: NL3 free-run Fit
-52.5 % before and 12.0 % after refine_hard, which then returned the round of
-lowest early-stopping error after rounds that had raised it) made refine_hard
-monotone on the early-stopping record and added the repartition variant and
-the rule choosing between the two.  pwaopt 0.3, 2026-12-20 (issue 12):
-refine_hard's one-step guard, after the full-run numbers above (52.5 ->
-12.0 %, every round having lowered the early-stopping free-run error) and
-a diagnosis of NL3's first round on the test input (the module docstring of
-:mod:`pwaopt.pwarx.hard` gives it); the study itself is unchanged.  Before pwaopt 0.2 this study covered NL3 only and early-stopped on
-training samples n_ref..2 n_ref-1, which were part of the two-step model's
-training data (issue 16); the settings (temperature 0.1, 200 IPOPT
-iterations, n_ref = 1000) are those of that version, not re-chosen.
+History, oldest first:
+
+* Before pwaopt 0.2 this study covered NL3 only and early-stopped on
+  training samples n_ref..2 n_ref-1, which were part of the two-step
+  model's training data (issue 16); the settings (temperature 0.1, 200
+  IPOPT iterations, n_ref = 1000) are those of that version, not re-chosen.
+* pwaopt 0.3 (issue 12), after the 0.2 numbers (NL3 free-run Fit 52.5 %
+  before and 12.0 % after refine_hard, which then returned the round of
+  lowest early-stopping error after rounds that had raised it): refine_hard
+  monotone on the early-stopping record, the repartition variant and the
+  rule choosing between the two.
+* pwaopt 0.3, 2026-12-20 (issue 12): refine_hard's one-step guard, after
+  the full-run numbers above (52.5 -> 12.0 %, every round having lowered
+  the early-stopping free-run error) and a diagnosis of NL3's first round
+  on the test input (the module docstring of :mod:`pwaopt.pwarx.hard` gives
+  it); the study itself unchanged.
+* pwaopt 0.3, 2026-12-21 (issue 12): the defaults' row and the partition
+  selection, added after a diagnosis of NL2 and NL3 (seeds 0-4) that had
+  seen both families' test-input Fits; the product criterion's protocol
+  history is in :mod:`pwaopt.pwarx.selection`.  The selection's seconds
+  are those of ``select_order`` (both families fitted on 70 % and the
+  chosen one refitted there), not of the row's model.
 """
 
 from __future__ import annotations
@@ -165,6 +172,7 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
                      "free-run Fit (%)": _free_fit(m, ut, yt), "fresh record free-run Fit (%)": _free_fit(m, *fresh),
                      "seconds": sec})
     before, after = rows[0], rows[3]
+    two_step, defaults_row, chosen_row = rows[0], rows[-2], rows[-1]
     notes = [
         (f"{name}: training {n_train} samples, u uniform in [-{amp:g}, {amp:g}] (seed {ctx.seed}), noiseless; LHM + "
         f"MLP on x(t), na = nb = {order}; refinements fitted on training samples 0..{n_ref - 1}, early-stopped on "
@@ -201,9 +209,14 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
               source="study", how="difference of the free-run Fits on the test input (after - before)"),
         check(f"{name}: partition selection not worse than the defaults", f"{name}: the partition family that "
               "select_order chooses on the training record alone (product criterion) simulates the test input "
-              "(3.26) at least as well as the defaults", [rows[-1]["free-run Fit (%)"] - rows[-2]["free-run Fit (%)"]],
+              "(3.26) at least as well as the defaults",
+              [chosen_row["free-run Fit (%)"] - defaults_row["free-run Fit (%)"]], bound=0.0, sense=">=",
+              tolerance=0.0, source="study", how="difference of the free-run Fits on the test input (chosen - defaults)"),
+        check(f"{name}: partition selection picks the better family", f"{name}: of the two partition families, "
+              "select_order's choice on the training record is the one that simulates the test input (3.26) better",
+              [chosen_row["free-run Fit (%)"] - max(two_step["free-run Fit (%)"], defaults_row["free-run Fit (%)"])],
               bound=0.0, sense=">=", tolerance=0.0, source="study",
-              how="difference of the free-run Fits on the test input (chosen - defaults)"),
+              how="free-run Fit of the chosen family - the better of the two families' (test input)"),
     ]
     return rows, notes, verdicts, {"ut": ut, "yt": yt, "models": models, "n0": order}
 

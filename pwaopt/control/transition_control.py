@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_array, as_generator, check_int, check_real, divergence_bound
+from pwaopt._validation import as_array, as_generator, check_int, check_real, divergence_bound, first_divergence
 from pwaopt.exceptions import DataError, DivergenceWarning
 from pwaopt.transition.identification import NpModelMatch, NpModelSetup, np_model_setup
 from pwaopt.transition.linear import transition_models
@@ -319,10 +319,12 @@ class TransitionControlResult:
     use_transitions : bool
         Whether the transition models were used.
     diverged_at : int or None
-        First sample whose output left the divergence bound
-        (:func:`pwaopt._validation.divergence_bound` of the reference and
-        ``y[0]``), ``None`` if none did; a
-        :class:`~pwaopt.exceptions.DivergenceWarning` names it.
+        First sample whose measured output left the divergence bound (the
+        rule of :mod:`pwaopt.control.closed_loop`: 1e3 times the largest of
+        ``max |reference|`` and ``|y(0)|``), ``None`` if none did; a
+        :class:`~pwaopt.exceptions.DivergenceWarning` names it and the run
+        stopped there: ``y`` and ``y_measured`` are NaN after it, ``u`` and
+        ``error`` from it on (``sequences`` -1), and :meth:`rms` is inf.
     """
 
     y: np.ndarray
@@ -336,11 +338,13 @@ class TransitionControlResult:
     diverged_at: int | None = None
 
     def rms(self, start: int = 1) -> float:
-        """Root-mean-square tracking error over ``t >= start`` (default 1)."""
+        """Root-mean-square tracking error over ``t >= start`` (default 1); inf for a diverged run."""
         start = check_int(start, "start", minimum=0)
         e = np.asarray(self.error)[start:]
         if e.size == 0:
             raise DataError(f"start={start} leaves no sample of the {len(self.error)}")
+        if self.diverged_at is not None:
+            return float("inf")
         return float(np.sqrt(np.mean(e**2)))
 
 
@@ -406,10 +410,10 @@ def simulate_transition_control(
     Warns
     -----
     DivergenceWarning
-        When an output leaves the divergence bound (the controller's models
-        do not fit the switching, or the inverse of the switching sequence
-        is unstable and float rounding grows with the input); the run is
-        kept whole and ``diverged_at`` names the first such sample.
+        When the measured output leaves the divergence bound (the
+        controller's models do not fit the switching, or the inverse of the
+        switching sequence is unstable and float rounding grows with the
+        input); the run stops there and ``diverged_at`` names the sample.
     """
     if models is None:
         models = transition_models(As, Bs, C)
@@ -446,10 +450,24 @@ def simulate_transition_control(
     us = np.empty((T, q))
     keys = np.empty((T, ctrl.order), dtype=int)
     e = rng.standard_normal((T, r)) * noise if noise > 0 else np.zeros((T, r))
+    ys[:], ym[:], us[:], keys[:] = np.nan, np.nan, np.nan, -1
+    bound = np.inf
+    diverged_at = None
     for t in range(T):
         s = int(sig[t])
         ys[t] = Cs[0] @ x
         ym[t] = ys[t] + e[t]
+        if t == 0:
+            bound = divergence_bound(ref2, ym[0])
+        if first_divergence(ym[t], bound) is not None:  # the rule of closed_loop, on the measured output
+            diverged_at = t
+            warnings.warn(
+                f"the closed loop diverged at sample t={t}: |y(t)| = {np.abs(ym[t]).max():.3g} exceeds the bound "
+                f"{bound:.3g} (1e3 x max(|reference|, |y(0)|)); largest |u| before it "
+                f"{np.abs(us[:t]).max() if t else 0.0:.3g}; the run stops (y after t={t} and u from t={t} on are NaN)",
+                DivergenceWarning, stacklevel=2,
+            )
+            break
         us[t] = ctrl.control(ym[t], s, ref2[min(t + 1, T - 1)])
         keys[t] = ctrl.last_sequence_
         x = A[s] @ x + B[s] @ us[t]
@@ -457,17 +475,11 @@ def simulate_transition_control(
     def shape(a: np.ndarray) -> np.ndarray:
         return a[:, 0].copy() if a.shape[1] == 1 else a
 
-    bound = divergence_bound(ref2, ys[0])
-    outside = ~(np.abs(ys).max(axis=1) <= bound)
-    diverged_at = int(np.argmax(outside)) if outside.any() else None
+    err = ref2 - ys
     if diverged_at is not None:
-        warnings.warn(
-            f"the closed loop diverged at sample t={diverged_at}: |y(t)| = {np.abs(ys[diverged_at]).max():.3g} "
-            f"exceeds the bound {bound:.3g} (1e3 x max(|reference|, |y(0)|)); largest |u| {np.abs(us).max():.3g}",
-            DivergenceWarning, stacklevel=2,
-        )
+        err[diverged_at:] = np.nan
     return TransitionControlResult(
-        y=shape(ys), y_measured=shape(ym), u=shape(us), error=shape(ref2 - ys),
+        y=shape(ys), y_measured=shape(ym), u=shape(us), error=shape(err),
         reference=shape(ref2.copy()), sigma=sig, sequences=keys, use_transitions=use_transitions,
         diverged_at=diverged_at,
     )

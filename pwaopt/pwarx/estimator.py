@@ -118,8 +118,10 @@ class PWARX(PWARXModelBase, BaseEstimator):
     ``select_order(u, y, n_models=N, na=na, nb=nb,
     pwarx_grid=PARTITION_GRID, criterion="product")``
     (:mod:`pwaopt.pwarx.selection`; ``pwaopt identify --select
-    --partitions``); it costs both fits, which is why the defaults do not
-    do it (the MLP alone takes several times the defaults' time on NL1).
+    --partitions``), whose ``model`` is fitted on the record's first 70 %
+    (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs both
+    fits, which is why the defaults do not do it (the MLP alone takes
+    several times the defaults' time on NL1).
 
     Parameters
     ----------

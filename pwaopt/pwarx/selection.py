@@ -17,13 +17,17 @@ whose free run diverges scores ``-inf`` and is never chosen.
 
 ``criterion="product"`` (pwaopt 0.3, issue 12) scores each candidate by
 ``100 - sqrt((100 - Fit_one_step) (100 - Fit_simulation))`` on the held-out
-record, which orders candidates as the product of their held-out one-step
-and free-run mean squared errors does (on one record, ``100 - Fit`` is
-proportional to the root mean squared error), the rule of
+record, which orders candidates of the same orders (scored over the same
+samples) as the product of their held-out one-step and free-run mean
+squared errors does (there ``100 - Fit`` is proportional to the root mean
+squared error), the rule of
 :func:`~pwaopt.pwarx.hard.refine_hard`'s one-step guard: when no candidate
 can track the held-out record in free run, the free-run error alone rewards
 a model that is damped towards the record's mean, and the one-step error
-shows that at once.  A diverging free run still scores ``-inf``.
+shows that at once.  A diverging free run still scores ``-inf``.  It is a
+geometric mean of the two errors: a near-perfect one-step Fit (noiseless
+data) pulls the score up even where the free run is poor, so it ranks
+candidates rather than saying how well any of them simulates.
 
 ``pwarx_grid`` sweeps whole PWARX settings as well (partition families, a
 refinement or none, methods), each entry overriding the shared parameters;
@@ -143,10 +147,33 @@ def product_fit(one_step: float, simulation: float) -> float:
     Returns
     -------
     float
-        A Fit-like score in %, ``-inf`` when either Fit is ``-inf``; equal to
-        both Fits when they are equal.
+        A Fit-like score in %: ``-inf`` when either Fit is ``-inf``, NaN when
+        either is NaN, and equal to both Fits when they are equal.
     """
+    if np.isnan(one_step) or np.isnan(simulation):
+        return float("nan")
+    if -np.inf in (one_step, simulation):
+        return -np.inf
     return float(100.0 - np.sqrt((100.0 - one_step) * (100.0 - simulation)))
+
+
+def _grid_entries(pwarx_grid: Sequence[Mapping[str, Any]] | None) -> list[dict[str, Any] | None]:
+    """The ``pwarx_grid`` entries as dicts (``[None]`` without a grid), checked."""
+    if pwarx_grid is None:
+        return [None]
+    if isinstance(pwarx_grid, Mapping) or isinstance(pwarx_grid, str):
+        raise TypeError(f"pwarx_grid must be a sequence of mappings (one per setting), got {type(pwarx_grid).__name__}")
+    entries = list(pwarx_grid)
+    if not entries:
+        raise ValueError("pwarx_grid must hold at least one entry")
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, Mapping):
+            raise TypeError(f"pwarx_grid[{i}] must be a mapping of PWARX parameters, got {entry!r}")
+        reserved = sorted(set(entry) & {"n_models", "na", "nb", "random_state"})
+        if reserved:
+            raise ValueError(f"pwarx_grid entries may not set {', '.join(reserved)}: sweep them with the "
+                             "arguments of the same names (random_state is shared)")
+    return [dict(e) for e in entries]
 
 
 def _run_case(case: dict[str, Any]) -> dict[str, Any]:
@@ -208,7 +235,7 @@ def select_order(
     n_jobs: int | None = None,
     kind: str | None = None,
 ) -> OrderSelection:
-    """Choose N, na, nb (and classifier sizes) of a PWARX model by validation Fit.
+    """Choose N, na, nb (and classifier sizes, and whole PWARX settings) of a PWARX model by validation Fit.
 
     Parameters
     ----------
@@ -228,8 +255,10 @@ def select_order(
         Whole PWARX settings to sweep as well, each a mapping of
         :class:`PWARX` parameters (other than ``n_models``, ``na``, ``nb``,
         ``random_state``) that override the shared ones for that case, e.g.
-        :data:`PARTITION_GRID` (``{}`` is the shared settings themselves); an
-        entry's ``classifier_options`` replace those of ``classifier_grid``.
+        :data:`PARTITION_GRID` (``{}`` is the shared settings themselves).  An
+        entry that sets ``classifier`` or ``classifier_options`` uses its own
+        options only (``None`` if it gives none), not ``classifier_options``
+        nor ``classifier_grid``, which belong to the shared classifier.
     criterion : {"one-step", "simulation", "product"}, default "one-step"
         Validation criterion: one-step-ahead Fit, free-run Fit of the hard
         model on the held-out record, which rewards models that simulate
@@ -264,7 +293,8 @@ def select_order(
     DataError
         On bad data, or when no case could be fitted.
     ValueError, TypeError
-        On bad option values.
+        On bad option values, before any case is fitted (also those of a
+        ``pwarx_grid`` entry and its classifier's options).
     """
     start = time.perf_counter()
     if kind is not None:
@@ -311,25 +341,26 @@ def select_order(
               "method_options": None if method_options is None else dict(method_options),
               "output_limits": output_limits, "refinement": refinement,
               "refinement_options": None if refinement_options is None else dict(refinement_options)}
-    settings = [None] if pwarx_grid is None else [dict(s) for s in pwarx_grid]
-    if not settings:
-        raise ValueError("pwarx_grid must hold at least one entry")
-    for entry in settings:
-        reserved = sorted(set(entry or {}) & {"n_models", "na", "nb", "random_state"})
-        if reserved:
-            raise ValueError(f"pwarx_grid entries may not set {', '.join(reserved)}: sweep them with the "
-                             "arguments of the same names (random_state is shared)")
-        PWARX(**{**params, **(entry or {})})._check_params()  # fail early on bad parameters
-    cases = []
-    for N, a, b, entry, g in itertools.product(Ns, nas, nbs, settings, grid):
-        if a + b < 1:
-            continue
-        case_params = {**params, "classifier_options": g or None, **(entry or {})}
-        cases.append({
-            "n_models": N, "na": a, "nb": b, "classifier_options": case_params.pop("classifier_options"),
-            "sweep_classifier": classifier_grid is not None, "settings": entry, "params": case_params,
-            "seed": seed, "u": U, "y": Y[:, 0], "u_val": Uv, "y_val": Yv[:, 0], "n_u": U.shape[1], "quiet": quiet,
-        })
+    variants = []  # (pwarx_grid entry, PWARX parameters with classifier_options, classifier options swept?)
+    for entry in _grid_entries(pwarx_grid):
+        # an entry that names its own classifier or options does not take the shared ones, nor the grid's
+        own = entry is not None and ("classifier" in entry or "classifier_options" in entry)
+        for g in [entry.get("classifier_options")] if own else grid:
+            case_params = {**params, **(entry or {}), "classifier_options": g or None}
+            probe = PWARX(**case_params)
+            probe._check_params()  # fail early, before any fit, on bad parameters or classifier options
+            probe._make_classifier(0)
+            variants.append((entry, case_params, classifier_grid is not None and not own))
+    cases = [
+        {
+            "n_models": N, "na": a, "nb": b, "classifier_options": case_params["classifier_options"],
+            "sweep_classifier": swept, "settings": entry,
+            "params": {k: v for k, v in case_params.items() if k != "classifier_options"}, "seed": seed,
+            "u": U, "y": Y[:, 0], "u_val": Uv, "y_val": Yv[:, 0], "n_u": U.shape[1], "quiet": quiet,
+        }
+        for N, a, b, (entry, case_params, swept) in itertools.product(Ns, nas, nbs, variants)
+        if a + b >= 1
+    ]
     if not cases:
         raise ValueError("no case to run: na + nb must be at least 1")
     if n_jobs is None or n_jobs == 1 or len(cases) == 1:

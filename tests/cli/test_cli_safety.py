@@ -585,3 +585,13 @@ def test_source_tree_finder_maps_exactly_three_names(tmp_path):
     proc = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split("\n")[:2] == ["no pwaopt.tests", str(ROOT / "solvers" / "__init__.py")]
+
+
+def test_criterion_choices_are_select_orders():
+    """The parser lists its --criterion choices itself (it imports no numerics); they must be select_order's."""
+    from pwaopt.cli.parser import build_parser
+    from pwaopt.pwarx.selection import CRITERIA
+
+    ide = next(a for a in build_parser()._subparsers._group_actions[0].choices["identify"]._actions
+               if "--criterion" in a.option_strings)
+    assert tuple(ide.choices) == CRITERIA

@@ -38,6 +38,16 @@ def test_divergence_is_reported_with_its_sample():
     t = naive.diverged_at
     assert t is not None and f"t={t}:" in str(record[0].message)
     assert np.all(np.abs(naive.y[:t]) <= 1e3) and abs(naive.y[t]) > 1e3  # 1e3 x max(|reference|, |y(0)|) = 1e3
+    # the run stops there, as closed_loop's does: nothing after it is computed from overflowing values
+    assert np.isnan(naive.y[t + 1 :]).all() and np.isnan(naive.u[t:]).all() and np.isnan(naive.error[t:]).all()
+    assert (naive.sequences[t:] == -1).all() and naive.rms() == np.inf and np.isfinite(naive.u[:t]).all()
+    # a long run of the unstable inverse (seed 4) stops at the bound instead of overflowing
+    rng4 = np.random.default_rng(4)
+    system4 = random_system(rng4, 2, 4)
+    with pytest.warns(DivergenceWarning):
+        long = simulate_transition_control(*system4, po.signals.square_wave(3000, period=16),
+                                           rng4.integers(0, 2, 3000))
+    assert long.diverged_at is not None and long.rms() == np.inf
     with warnings.catch_warnings():
         warnings.simplefilter("error", DivergenceWarning)
         exact = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=True)
@@ -63,19 +73,21 @@ def test_transition_aware_control_tracks_exactly(n_modes, p, seed):
     big = np.abs(res.u) > INPUT_BOUND
     window = int(np.argmax(big)) if big.any() else T
     assert window >= 10
-    assert (res.diverged_at is None) == (window == T)  # the float run that grows with u is reported
+    assert res.diverged_at is None or res.diverged_at >= window  # a float run that grows with u is reported
+    end = T if res.diverged_at is None else res.diverged_at
     scale = max(1.0, np.max(np.abs(res.u[:window])))
     assert np.max(np.abs(res.error[1:window])) <= 1e-9 * scale
     assert res.y.shape == (T,) and res.u.shape == (T,) and res.sequences.shape == (T, p)
     # the key used at t is (sigma(t-p+1), ..., sigma(t)), padded with sigma(0)
-    for t in range(p - 1, T):
+    for t in range(p - 1, end):
         assert tuple(res.sequences[t]) == tuple(sigma[t - p + 1 : t + 1])
     assert tuple(res.sequences[0]) == (sigma[0],) * p
     if p > 1:  # with switching, the naive controller (N models only) does not track
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DivergenceWarning)
             naive = simulate_transition_control(As, Bs, C, ref, sigma, use_transitions=False)
-        exact, plain = (np.sqrt(np.mean(r.error[1:window] ** 2)) for r in (res, naive))
+        exact = np.sqrt(np.mean(res.error[1:window] ** 2))
+        plain = naive.rms() if naive.diverged_at is not None else np.sqrt(np.mean(naive.error[1:window] ** 2))
         assert plain > 1e3 * max(exact, 1e-15)
         assert plain > 1e-3
 

@@ -166,7 +166,8 @@ def test_product_fit_formula():
 
     assert product_fit(90.0, 90.0) == pytest.approx(90.0)
     assert product_fit(96.0, 75.0) == pytest.approx(100.0 - np.sqrt(4.0 * 25.0))
-    assert product_fit(99.0, -np.inf) == -np.inf
+    assert product_fit(99.0, -np.inf) == -np.inf and product_fit(100.0, -np.inf) == -np.inf
+    assert np.isnan(product_fit(np.nan, 50.0)) and np.isnan(product_fit(np.float64(100.0), np.nan))
     # orders two candidates as the product of their root mean squared errors does (100 - Fit is proportional to RMS)
     assert (product_fit(80.0, 20.0) > product_fit(60.0, 45.0)) == (20.0 * 80.0 < 40.0 * 55.0)
 
@@ -202,3 +203,22 @@ def test_pwarx_grid_bad_entries(data):
         select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=[{"classifier": "nope"}])
     with pytest.raises(TypeError):
         select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=[{"colour": "red"}])
+    for grid in (["mlp"], [None], {"classifier": "logistic"}):
+        with pytest.raises(TypeError, match="pwarx_grid"):
+            select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, pwarx_grid=grid)
+    # an entry's classifier options are checked before any case is fitted
+    with pytest.raises(TypeError, match="bogus"):
+        select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1,
+                     pwarx_grid=[{}, {"classifier": "logistic", "classifier_options": {"bogus": 1}}])
+
+
+def test_an_entry_with_its_own_classifier_takes_neither_shared_nor_grid_options(data):
+    _, u, y, u_val, y_val = data
+    # "pieces" belongs to the shared pairwise classifier: the logistic entry must not receive it
+    grid = [{}, {"classifier": "logistic", "refinement": "none"}]
+    res = select_order(u, y, u_val, y_val, n_models=2, na=1, nb=1, classifier="pairwise",
+                       classifier_options={"pieces": 1}, classifier_grid=[{"pieces": 1}, {"pieces": 2}],
+                       pwarx_grid=grid, refinement="none", random_state=0)
+    # the shared entry is swept over classifier_grid, the logistic entry once, with no options
+    assert [(r["settings"], r.get("classifier_options")) for r in res.table] == [
+        ({}, {"pieces": 1}), ({}, {"pieces": 2}), (grid[1], None)]

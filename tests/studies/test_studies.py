@@ -50,6 +50,8 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
         "nl3: refine_hard not worse on the test input": "holds",
         "nl2: partition selection not worse than the defaults": "holds",  # the MLP's two steps chosen
         "nl3: partition selection not worse than the defaults": "holds",  # quick: the defaults chosen (difference 0)
+        "nl2: partition selection picks the better family": "holds",
+        "nl3: partition selection picks the better family": "holds",  # quick: the defaults, 28.3 against -3.9 %
     },
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
     "bench-switched-ls": {},  # the growth exponents need T >= 1e4 at two sizes: full version only
