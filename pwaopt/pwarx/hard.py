@@ -59,6 +59,20 @@ QP/MILP control, analysis) needs the hard one to simulate well.  Two routes:
     the guard): the guard stops the damping, not every loss on an input
     class no record showed.
 
+    Mode retries (``mode_retries=k``, default 0; pwaopt 0.3, 2026-12-21):
+    when every step of a round is rejected, the round is solved again, up to
+    ``k`` times, with the mode sequence of its own rejected full step's free
+    run (the modes the new theta actually visits) instead of the current
+    model's, and its steps tried under the same acceptance test.  Every
+    accepted step still passes that test, so the cost histories stay
+    non-increasing, and the runs agree up to the first round without an
+    acceptable step, where the run without retries stops: the final training
+    cost with retries is never above the one without.  Why: from a poor
+    start the fixed-mode optimum leaves the modes it was computed for, and
+    refine_hard stopped after one step (Cascaded Tanks, N = 2, na = nb = 2,
+    fitted on estimation samples 0..511: training free-run RMS 0.751 V,
+    0.273 V with three retries).
+
     A round whose every step is rejected ends the rounds, and the result
     says which test rejected each tried step (``rejections``) and whether
     any step was accepted (``accepted``; otherwise ``model`` is the start).
@@ -326,6 +340,7 @@ def refine_hard(
     holdout: float | None = None,
     repartition: bool = False,
     one_step_guard: bool = True,
+    mode_retries: int = 0,
 ) -> HardRefineResult:
     """Refine the submodels of a hard model for its free-run error, partition fixed (module docstring).
 
@@ -358,6 +373,9 @@ def refine_hard(
         With a held-out record, also reject a step that raises the product of
         the held-out free-run and one-step prediction errors (module
         docstring); no effect without one.
+    mode_retries : int, default 0
+        Re-solves of a round whose every step is rejected, each with the mode
+        sequence of the previous solve's full step (module docstring).
 
     Returns
     -------
@@ -381,6 +399,7 @@ def refine_hard(
     rounds = check_int(rounds, "rounds", minimum=1)
     reg = check_real(reg, "reg", minimum=0.0)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
+    mode_retries = check_int(mode_retries, "mode_retries", minimum=0)
     for name, flag in (("repartition", repartition), ("one_step_guard", one_step_guard)):
         if not isinstance(flag, (bool, np.bool_)):
             raise TypeError(f"{name} must be True or False, got {type(flag).__name__}")
@@ -433,17 +452,21 @@ def refine_hard(
         _, sigma = free_run_modes(current, U, Y[:n0])
         if np.any(sigma < 0):
             logger.info("refine_hard: the free run diverges; modes after it are taken as mode 0")
-        new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
-        step = new - current.theta_.ravel()
         moved = False
-        for h in range(HALVINGS + 1):
-            cand = _with_theta(current, current.theta_.ravel() + step / 2**h)
-            Jc = costs(cand)
-            if acceptable(Jc, J):
-                current, J, moved = cand, Jc, True
-                history.append(J[0])
-                val_history.append(J[1])
+        for _ in range(mode_retries + 1):
+            new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
+            step = new - current.theta_.ravel()
+            for h in range(HALVINGS + 1):
+                cand = _with_theta(current, current.theta_.ravel() + step / 2**h)
+                Jc = costs(cand)
+                if acceptable(Jc, J):
+                    current, J, moved = cand, Jc, True
+                    history.append(J[0])
+                    val_history.append(J[1])
+                    break
+            if moved:
                 break
+            _, sigma = free_run_modes(_with_theta(current, new), U, Y[:n0])  # the modes the full step visits
         if repartition:
             clf = _simulated_partition(current, U, Y)
             cand = None if clf is None else _with_theta(current, current.theta_.ravel(), clf)

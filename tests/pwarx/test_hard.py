@@ -58,6 +58,33 @@ def test_refine_hard_with_stable_margin(record):
     assert res.initial_cost == pytest.approx(simulation_cost(res.start, u, y)) != res.given_cost
 
 
+def test_a_rejected_round_is_solved_again_with_its_full_steps_modes(record, monkeypatch):
+    import pwaopt.pwarx.hard as hard
+
+    _, start, u, y = record
+    real_round, calls = hard._round, []
+
+    def first_solve_useless(model, U, Y, sigma, theta_start, *args):
+        calls.append(sigma.copy())
+        if len(calls) == 1:  # a step every halving of which raises the training cost
+            return theta_start + np.array([0.0, 0.0, 5.0, 0.0, 0.0, -5.0])
+        return real_round(model, U, Y, calls[0], theta_start, *args)  # a useful step, whatever modes it is given
+
+    monkeypatch.setattr(hard, "_round", first_solve_useless)
+    plain = refine_hard(start, u, y, rounds=1)
+    assert not plain.accepted and plain.rejections["training"] == hard.HALVINGS + 1
+    calls.clear()
+    retry = refine_hard(start, u, y, rounds=1, mode_retries=1)
+    assert retry.accepted and retry.final_cost < retry.initial_cost and len(calls) == 2
+    # the retry's modes are those of the rejected full step's own free run
+    _, expected = free_run_modes(PWARX.from_parts(start.theta_ + np.array([[0.0, 0.0, 5.0], [0.0, 0.0, -5.0]]),
+                                                  start.classifier_, 1, 1, "modified"), u, y[:1])
+    np.testing.assert_array_equal(calls[1], expected)
+    assert not np.array_equal(calls[0], calls[1])
+    with pytest.raises(ValueError, match="mode_retries"):
+        refine_hard(start, u, y, mode_retries=-1)
+
+
 def test_without_a_margin_the_given_model_is_the_start(record):
     _, start, u, y = record
     res = refine_hard(start, u[:300], y[:300], rounds=1, validation=(u[300:], y[300:]))
