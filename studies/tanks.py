@@ -93,7 +93,13 @@ defaults' model's (unprojected; ``HardRefineResult.given_cost``), the
 record it saw instead of the quarter it did not train on.  Chosen by the
 same 2-fold cross-validation among both variants of all 16 candidates,
 re-identified on the whole estimation record (without early stopping:
-refine_hard trains on all 1024 samples) and validated once.
+refine_hard trains on all 1024 samples) and validated once.  Later in the
+same session (rule written after that first full run, validation numbers
+included, had been seen): every refine_hard run of the search, the final
+fit and the fresh check re-solves a round whose every step is rejected up to
+three times with the rejected full step's own mode sequence
+(``refine_hard(mode_retries=3)``); the candidates and the choice rule are
+unchanged.
 
 Fresh check (issue 16, rule frozen before its first run): every chosen
 pipeline, with the settings the cross-validation chose (not chosen again),
@@ -168,6 +174,19 @@ validation record):
   folds A and B 0.45 V against 0.52 V, fresh window 0.48 against 0.35 V;
   the smooth search's chosen setting 0.50 against 0.53 V, fresh 0.50 against
   0.40 V) and was not added: the model would no longer be piecewise affine in y.
+* pwaopt 0.3, 2026-12-21, later: ``mode_retries=3`` (above), after the full
+  run of the previous version (1389 s at load about 5): chosen N=2, na=nb=2,
+  no margin, no early stopping (CV 0.3532 V), validation 0.3466 V
+  (defaults 0.8924 V), fresh check 0.8435 V (defaults 2.133 V), smooth
+  0.3396 V, 96 of 96 cross-validation free runs finite; and after fold runs
+  (estimation record only, without early stopping, no margin): refine_hard
+  had stopped after one accepted step in the fresh window (N=2, na=nb=2,
+  training RMS 0.751 V, held-out 0.843 V; with the retries 0.273 / 0.325 V)
+  and after none on fold A for N=2, na=nb=3 (0.549 / 0.986 V; with them
+  0.284 / 0.592 V); the other seven fold runs tried were unchanged.  More
+  rounds (10) and more step halvings (8) were tried on the same windows and
+  helped none (the fresh window's N=3, na=nb=3, margin 0.02 model got worse
+  with 10 rounds, 0.361 -> 0.902 V).
 """
 
 from __future__ import annotations
@@ -213,6 +232,8 @@ _HARD_ROUNDS = {False: 5, True: 1}
 #: 2026-12-21 one of the candidate settings (None: no early stopping, refine_hard trains on the whole record).
 _HARD_HOLDOUT = 0.25
 _HARD_HOLDOUTS: tuple[float | None, ...] = (_HARD_HOLDOUT, None)
+#: Re-solves of a refine_hard round whose every step is rejected, with the rejected step's own modes (2026-12-21).
+_HARD_MODE_RETRIES = 3
 #: The two hard models of a hard candidate (the variants the cross-validation chooses between) and their labels.
 _HARD_LABELS = {"defaults": "hard PWARX, defaults (pairwise-select + joint)",
                 "refine_hard": "hard PWARX, refine_hard"}
@@ -339,7 +360,7 @@ def _identify_hard(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, ro
         start = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, random_state=seed,
                       output_limits=_limits(cand.limited)).fit(u, y)
         res = refine_hard(start, u, y, rounds=rounds, reg=_REG, stable_margin=cand.stable_margin,
-                          holdout=cand.holdout, repartition=cand.repartition)
+                          holdout=cand.holdout, repartition=cand.repartition, mode_retries=_HARD_MODE_RETRIES)
     # the refinement replaces the defaults' model only where it simulates the early-stopping quarter better
     # (without early stopping: the training record, the only record refine_hard saw)
     better = (res.validation_cost < res.given_validation_cost if cand.holdout is not None

@@ -77,6 +77,7 @@ def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
     y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
     tanks._identify_hard(u, y, tanks._Candidate(1, 1, 2, float("nan"), True, True), 0, 1)
     assert seen["holdout"] == tanks._HARD_HOLDOUT == 0.25 and seen["repartition"] is True and seen["n"] == 300
+    assert seen["mode_retries"] == tanks._HARD_MODE_RETRIES == 3  # 2026-12-21
     assert seen["stable_margin"] is None
 
 
