@@ -31,6 +31,7 @@ __all__ = [
     "root_solver",
     "solve_gram",
     "solve_qp",
+    "solver_stats",
     "weighted_gram",
     "weighted_lstsq",
 ]
@@ -39,8 +40,8 @@ __all__ = [
 _LAZY: dict[str, str] = {
     **dict.fromkeys(("LstsqResult", "solve_gram", "weighted_gram", "weighted_lstsq"), "pwaopt.solvers.lstsq"),
     **dict.fromkeys(("LinearConstraints", "constrained_gram", "constrained_lstsq", "solve_qp"), "pwaopt.solvers.qp"),
-    **dict.fromkeys(("check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver", "root_solver"),
-                    "pwaopt.solvers.plugins"),
+    **dict.fromkeys(("check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver", "root_solver",
+                     "solver_stats"), "pwaopt.solvers.plugins"),
 }
 
 

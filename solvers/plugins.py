@@ -37,6 +37,7 @@ __all__ = [
     "nlp_solver",
     "qp_solver",
     "root_solver",
+    "solver_stats",
 ]
 
 #: Solver families: CasADi's ``nlpsol`` plugins, its ``conic`` (= ``qpsol``) plugins and its ``rootfinder`` plugins.
@@ -173,3 +174,28 @@ def root_solver(name: str, plugin: str, residual: ca.Function, options: Mapping[
     Raises :class:`SolverError` as :func:`nlp_solver` does.
     """
     return _build("rootfinder", ca.rootfinder, name, plugin, residual, options)
+
+
+def solver_stats(solver: ca.Function) -> dict[str, Any]:
+    """The statistics of a solver's last call (``solver.stats()``), or a failure record if CasADi cannot give them.
+
+    CasADi 3.8.2's ``sqpmethod`` can raise ``RuntimeError: basic_string:
+    construction from null is not valid`` from ``stats()`` after a call whose
+    QP step failed (found in ``pwaopt study mpc-nl3``, 2026-12-21); a caller
+    then gets ``{"success": False, "return_status": "stats unavailable: ..."}``
+    and treats the call as failed (a fallback, a rejected step) instead of
+    stopping.
+
+    Parameters
+    ----------
+    solver : casadi.Function
+        A solver built by this module, after at least one call.
+
+    Returns
+    -------
+    dict
+    """
+    try:
+        return dict(solver.stats())
+    except RuntimeError as exc:
+        return {"success": False, "return_status": f"stats unavailable: {str(exc).splitlines()[-1].strip()}"}

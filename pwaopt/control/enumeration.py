@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from pwaopt.control._horizon import HardModel, Solution, StepData, polyhedral_pieces
-from pwaopt.solvers.plugins import conic_solver
+from pwaopt.solvers.plugins import conic_solver, solver_stats
 
 __all__ = ["COST_TOL", "FEAS_TOL", "RIDGE", "EnumerateBackend"]
 
@@ -77,7 +77,7 @@ class EnumerateBackend:
                              {"highs": {"output_flag": False}, "error_on_fail": False})
             self._backup[k] = S
         sol = S(h=lv.H, g=lv.g, a=lv.A, lba=lv.lba, uba=lv.uba, lbx=lv.lbx, ubx=lv.ubx)
-        if not S.stats().get("success", False):
+        if not solver_stats(S).get("success", False):
             return None, np.inf
         x = np.asarray(sol["x"], dtype=float).reshape(-1)
         if not lv.feasible(x):

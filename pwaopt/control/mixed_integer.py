@@ -60,7 +60,7 @@ from pwaopt.control._horizon import (
     interval_affine,
     polyhedral_pieces,
 )
-from pwaopt.solvers.plugins import conic_solver, nlp_solver
+from pwaopt.solvers.plugins import conic_solver, nlp_solver, solver_stats
 
 __all__ = ["MI_SOLVERS", "MixedIntegerBackend", "polyhedral_pieces"]
 
@@ -402,7 +402,7 @@ class MixedIntegerBackend:
                 logger.debug("Bonmin failed: %s", exc)
                 return Solution(np.zeros((H, n_u)), np.inf, False, False, np.inf, "Bonmin error")
             elapsed = time.perf_counter() - start
-            stats = self._solver.stats()
+            stats = solver_stats(self._solver)
             x = np.asarray(sol["x"], dtype=float).reshape(-1)
             obj = float(sol["f"])
             success = bool(stats.get("success", False))
@@ -419,13 +419,13 @@ class MixedIntegerBackend:
                 lbp[self.idelta: self.idelta + H * P] = ubp[self.idelta: self.idelta + H * P] = d
                 pol = self._polish(h=ca.DM(self.sp_h, Hq[self.h_rows, self.h_cols]), g=g, a=ca.DM(self.sp_a, a_nz), lba=lba, uba=uba, lbx=lbp,
                                    ubx=ubp, x0=x)
-                if self._polish.stats().get("success", False):
+                if solver_stats(self._polish).get("success", False):
                     # exact for these binaries (IPOPT inside Bonmin relaxes bounds by ~1e-8)
                     x, obj = np.asarray(pol["x"], dtype=float).reshape(-1), float(pol["cost"])
         else:
             h_nz = Hq[self.h_rows, self.h_cols]
             sol = self._solver(h=ca.DM(self.sp_h, h_nz), g=g, a=ca.DM(self.sp_a, a_nz), lba=lba, uba=uba, lbx=lbx, ubx=ubx, x0=x0)
-            stats = self._solver.stats()
+            stats = solver_stats(self._solver)
             x = np.asarray(sol["x"], dtype=float).reshape(-1)
             obj = float(sol["cost"])
             status = str(stats.get("return_status", ""))

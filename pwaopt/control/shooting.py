@@ -59,7 +59,7 @@ from pwaopt.control._horizon import (
 )
 from pwaopt.control.checks import as_box
 from pwaopt.exceptions import DataError
-from pwaopt.solvers.plugins import check_plugin, nlp_solver
+from pwaopt.solvers.plugins import check_plugin, nlp_solver, solver_stats
 
 __all__ = ["NLP_SOLVERS", "OracleNMPC", "PWARXShooting", "ShootingNLP"]
 
@@ -227,7 +227,7 @@ class ShootingNLP:
         args = {"x0": w0, "p": p, "lbx": self._lbw, "ubx": self._ubw, "lbg": np.concatenate(lbg),
                 "ubg": np.concatenate(ubg)}
         sol = self._nlp(**args)
-        stats = self._nlp.stats()
+        stats = solver_stats(self._nlp)
         iters = int(stats.get("iter_count", -1) or -1)
         x = np.asarray(sol["x"], dtype=float).reshape(-1)
         stride = n_z + n_u

@@ -59,7 +59,7 @@ from pwaopt.identification.assignment import (
     one_solution_fit,
 )
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.solvers.plugins import nlp_solver, qp_solver
+from pwaopt.solvers.plugins import nlp_solver, qp_solver, solver_stats
 
 __all__ = ["MAX_BINARIES", "mip"]
 
@@ -224,7 +224,7 @@ def mip(
             sol = S(**bounds)
     except RuntimeError as exc:
         raise SolverError(f"mip: {solver} failed: {exc}") from None
-    stats = S.stats()
+    stats = solver_stats(S)
     if not stats.get("success", False):
         raise SolverError(
             f"mip: {solver} did not report an optimal solution (status "

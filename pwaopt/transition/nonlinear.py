@@ -40,7 +40,7 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.exceptions import DataError, SolverError
-from pwaopt.solvers import root_solver
+from pwaopt.solvers import root_solver, solver_stats
 from pwaopt.transition.linear import DEFAULT_TOL, transition_models
 from pwaopt.transition.model import TransitionModel
 
@@ -341,7 +341,7 @@ class NonlinearTransitionModel:
         x0 = self.guess(Yw, Uw)
         par = np.concatenate([Yw.ravel(order="F"), Uw.ravel(order="F")])
         xi = np.array(self.rootfinder(x0, par), dtype=float).ravel()
-        stats = self.rootfinder.stats()
+        stats = solver_stats(self.rootfinder)
         if not stats.get("success", False) or not np.all(np.isfinite(xi)):
             raise SolverError(
                 f"rootfinder of sequence {self.sequence} did not solve H(xi, U) = Y "

@@ -166,3 +166,22 @@ def test_import_of_solvers_does_not_load_casadi():
     code = "import sys, pwaopt.solvers; print('casadi' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_solver_stats_is_a_failure_record_when_casadi_cannot_give_them():
+    import casadi as ca
+
+    from pwaopt.solvers import solver_stats
+
+    x = ca.SX.sym("x")
+    S = ca.nlpsol("s", "sqpmethod", {"x": x, "f": (x - 1) ** 2},
+                  {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False})
+    S(x0=0.0)
+    assert solver_stats(S)["success"] is True
+
+    class Broken:
+        def stats(self):
+            raise RuntimeError("Error in Function::stats for 'mpc_sqp' [Sqpmethod]:\nbasic_string: construction from null")
+
+    record = solver_stats(Broken())
+    assert record["success"] is False and "construction from null" in record["return_status"]
