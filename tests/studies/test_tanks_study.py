@@ -81,54 +81,36 @@ def test_hard_search_early_stops_on_the_fitting_records_tail(monkeypatch):
     assert seen["stable_margin"] is None
 
 
-def test_refine_hard_replaces_the_defaults_only_where_it_is_better_on_the_early_stopping_quarter(monkeypatch):
-    # 2026-12-20: refine_hard's start is projected onto the stable set, which alone can make it worse
+@pytest.mark.parametrize("holdout", [0.25, None])
+def test_refine_hard_replaces_the_defaults_only_where_it_is_better(monkeypatch, holdout):
+    """With the early-stopping quarter the test is its held-out cost against the unprojected start's (2026-12-20:
+    refine_hard's start is projected onto the stable set, which alone can make it worse); without it (2026-12-21)
+    the training free-run cost against the unprojected start's."""
     refined = PWARX.from_parts(np.array([[0.5, 0.3, 0.0]]), None, 1, 1, "standard")
     costs = {}
 
     def fake_refine_hard(start, u, y, **kwargs):
+        assert kwargs["holdout"] == holdout
+        held = holdout is not None
+
         class Result:
             model = refined
-            validation_cost = costs["refined"]
-            given_validation_cost = costs["given"]
+            validation_cost = costs["refined"] if held else float("nan")
+            given_validation_cost = costs["given"] if held else float("nan")
+            final_cost = float("nan") if held else costs["refined"]
+            given_cost = float("nan") if held else costs["given"]
 
         return Result()
 
     monkeypatch.setattr(tanks, "refine_hard", fake_refine_hard)
     u = np.sin(np.arange(300) / 7.0)
     y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
-    cand = tanks._Candidate(1, 1, 2, float("nan"), True)
+    kw = {} if holdout is not None else {"holdout": None}
+    cand = tanks._Candidate(1, 1, 2, float("nan"), True, **kw)
     costs.update(refined=0.5, given=1.0)
     start, hard = tanks._identify_hard(u, y, cand, 0, 1)
     assert hard is refined and start is not refined
     costs.update(refined=1.0, given=1.0)  # not below: the defaults' model stays
-    start, hard = tanks._identify_hard(u, y, cand, 0, 1)
-    assert hard is start
-
-
-def test_without_early_stopping_refine_hard_replaces_the_defaults_only_where_it_trains_better(monkeypatch):
-    # 2026-12-21: without a held-out quarter the test is the training free-run cost against the unprojected start's
-    refined = PWARX.from_parts(np.array([[0.5, 0.3, 0.0]]), None, 1, 1, "standard")
-    costs = {}
-
-    def fake_refine_hard(start, u, y, **kwargs):
-        assert kwargs["holdout"] is None
-
-        class Result:
-            model = refined
-            validation_cost = given_validation_cost = float("nan")
-            final_cost = costs["refined"]
-            given_cost = costs["given"]
-
-        return Result()
-
-    monkeypatch.setattr(tanks, "refine_hard", fake_refine_hard)
-    u = np.sin(np.arange(300) / 7.0)
-    y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
-    cand = tanks._Candidate(1, 1, 2, float("nan"), True, holdout=None)
-    costs.update(refined=0.5, given=1.0)
-    assert tanks._identify_hard(u, y, cand, 0, 1)[1] is refined
-    costs.update(refined=1.0, given=1.0)
     start, hard = tanks._identify_hard(u, y, cand, 0, 1)
     assert hard is start
 
