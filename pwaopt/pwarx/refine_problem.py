@@ -34,7 +34,7 @@ from pwaopt.pwarx.early_stopping import Monitor, finite, heldout_cost_function
 from pwaopt.pwarx.kernels import simulation_cost
 from pwaopt.pwarx.smooth import SmoothPWARX
 from pwaopt.pwarx.stability import StableParameters
-from pwaopt.solvers.plugins import nlp_solver
+from pwaopt.solvers.plugins import nlp_solver, solver_stats
 
 __all__ = [
     "DEFAULT_SEGMENT_LENGTH",
@@ -422,7 +422,7 @@ class RefineProblem:
             monitor.reset(self.initial_validation_cost)
         sol = self._solver(x0=self._start_point(p0), lbx=self._lbx, ubx=self._ubx,
                            lbg=self._graph.lbg, ubg=self._graph.ubg)
-        stats = dict(self._solver.stats())
+        stats = solver_stats(self._solver)
         if monitor is None:
             x: np.ndarray | None = np.asarray(sol["x"]).ravel()
             chosen, v_hist, stopped = int(stats.get("iter_count", 0)), np.zeros(0), False
