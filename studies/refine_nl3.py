@@ -33,12 +33,12 @@ for the reported numbers.
 
 Beside the thesis's two steps, the library's defaults (``PWARX(4, na, nb,
 regressor="standard")``: polyhedral regions refined jointly) and the
-choice between the two partition families that
+choice among the three partition families that
 :func:`~pwaopt.pwarx.selection.select_order` makes on the training record
-alone (``pwarx_grid=PARTITION_GRID``, ``criterion="product"``: both fitted
+alone (``pwarx_grid=PARTITION_GRID``, ``criterion="product"``: each fitted
 on the first 70 %, scored on the last 30 %); the chosen family's row is
 the model of that family fitted on the whole training record (one of the
-two rows above it).
+three family rows).
 
 History, oldest first:
 
@@ -59,8 +59,10 @@ History, oldest first:
 * pwaopt 0.3, 2026-12-21 (issue 12): the defaults' row and the partition
   selection, added after a diagnosis of NL2 and NL3 (seeds 0-4) that had
   seen both families' test-input Fits; the product criterion's protocol
-  history is in :mod:`pwaopt.pwarx.selection`.  The selection's seconds
-  are those of ``select_order`` (both families fitted on 70 % and the
+  history is in :mod:`pwaopt.pwarx.selection`; the third family (three
+  convex pieces per mode) and its row were added the same day, after its
+  test-input Fits on seeds 0-4 had been seen.  The selection's seconds
+  are those of ``select_order`` (every family fitted on 70 % and the
   chosen one refitted there), not of the row's model.
 """
 
@@ -110,7 +112,8 @@ def _reading(one_step: float, free_run: float, thesis: float, table: str) -> str
 
 
 def _family(settings: dict[str, Any]) -> str:
-    return "two-step" if settings.get("classifier") == "mlp" else "defaults"
+    """The name of a PARTITION_GRID entry: "defaults", "two-step" (the MLP) or "pieces" (convex pieces per mode)."""
+    return {"mlp": "two-step", "pairwise": "pieces"}.get(settings.get("classifier", ""), "defaults")
 
 
 def _select_partition(ctx: StudyContext, u: np.ndarray, y: np.ndarray, order: int,
@@ -146,6 +149,10 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
         t0 = time.perf_counter()
         defaults = PWARX(n_models=4, na=order, nb=order, regressor="standard", random_state=ctx.seed).fit(u, y)
         t_defaults = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        pieces = PWARX(n_models=4, na=order, nb=order, regressor="standard", random_state=ctx.seed,
+                       **PARTITION_GRID[2]).fit(u, y)
+        t_pieces = time.perf_counter() - t0
         runs = {gate: refine(model, u[:n_ref], y[:n_ref], temperature=_TEMPERATURE, max_iter=max_iter,
                              refine_gate=gate, validation=val) for gate in (True, False)}
         hards = {part: refine_hard(model, u[:n_ref], y[:n_ref], validation=val, rounds=2 if ctx.quick else 5,
@@ -163,16 +170,18 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
               (f"refine_hard (hard, partition {'fixed' if part else 're-fitted'}; not chosen)",
                hards[not part].model, hards[not part].seconds)]
     choice, chosen = _select_partition(ctx, u, y, order, opts)
+    families = {"defaults": defaults, "two-step": model, "pieces": pieces}
     models += [("PWARX defaults (polyhedral, joint refinement)", defaults, t_defaults),
-               (f"partition chosen by select_order: {chosen}", {"defaults": defaults, "two-step": model}[chosen],
-                choice.seconds)]
+               ("PWARX, 3 convex pieces per mode (polyhedral, joint refinement)", pieces, t_pieces),
+               (f"partition chosen by select_order: {chosen}", families[chosen], choice.seconds)]
     rows = []
     for label, m, sec in models:
         rows.append({"system": name, "model": label, "N": 4, "one-step Fit (%)": m.score(ut, yt),
                      "free-run Fit (%)": _free_fit(m, ut, yt), "fresh record free-run Fit (%)": _free_fit(m, *fresh),
                      "seconds": sec})
     before, after = rows[0], rows[3]
-    two_step, defaults_row, chosen_row = rows[0], rows[-2], rows[-1]
+    two_step, defaults_row, pieces_row, chosen_row = rows[0], rows[-3], rows[-2], rows[-1]
+    best_family = max(r["free-run Fit (%)"] for r in (two_step, defaults_row, pieces_row))
     notes = [
         (f"{name}: training {n_train} samples, u uniform in [-{amp:g}, {amp:g}] (seed {ctx.seed}), noiseless; LHM + "
         f"MLP on x(t), na = nb = {order}; refinements fitted on training samples 0..{n_ref - 1}, early-stopped on "
@@ -212,11 +221,10 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
               "(3.26) at least as well as the defaults",
               [chosen_row["free-run Fit (%)"] - defaults_row["free-run Fit (%)"]], bound=0.0, sense=">=",
               tolerance=0.0, source="study", how="difference of the free-run Fits on the test input (chosen - defaults)"),
-        check(f"{name}: partition selection picks the better family", f"{name}: of the two partition families, "
-              "select_order's choice on the training record is the one that simulates the test input (3.26) better",
-              [chosen_row["free-run Fit (%)"] - max(two_step["free-run Fit (%)"], defaults_row["free-run Fit (%)"])],
-              bound=0.0, sense=">=", tolerance=0.0, source="study",
-              how="free-run Fit of the chosen family - the better of the two families' (test input)"),
+        check(f"{name}: partition selection picks the better family", f"{name}: of the three partition families, "
+              "select_order's choice on the training record is the one that simulates the test input (3.26) best",
+              [chosen_row["free-run Fit (%)"] - best_family], bound=0.0, sense=">=", tolerance=0.0, source="study",
+              how="free-run Fit of the chosen family - the best of the three families' (test input)"),
     ]
     return rows, notes, verdicts, {"ut": ut, "yt": yt, "models": models, "n0": order}
 

@@ -150,8 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "errors multiplied: a free run damped towards the mean does not win) (default: one-step)")
     ide.add_argument("--partitions", action="store_true",
                      help="with --select, also choose the partition family: the defaults' polyhedral regions "
-                     "with the joint refinement, or the thesis's MLP regions in two steps "
-                     "(pwaopt.pwarx.selection.PARTITION_GRID; --classifier/--refinement set the first)")
+                     "with the joint refinement, the thesis's MLP regions in two steps, or three convex pieces "
+                     "per mode (pwaopt.pwarx.selection.PARTITION_GRID; --classifier/--refinement set the first)")
     ide.add_argument("--validation", type=Path, default=None, metavar="VAL.csv",
                      help="validation record (columns --validation-u/--validation-y, by default --u/--y)")
     ide.add_argument("--output-limits", nargs=2, default=None, metavar=("LO", "HI"),

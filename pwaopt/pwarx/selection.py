@@ -31,14 +31,17 @@ candidates rather than saying how well any of them simulates.
 
 ``pwarx_grid`` sweeps whole PWARX settings as well (partition families, a
 refinement or none, methods), each entry overriding the shared parameters;
-:data:`PARTITION_GRID` holds the library's two partition families, the
-defaults' convex polyhedral regions refined jointly and the thesis's MLP
-regions in two steps.  Why both: on systems whose regions are polyhedra
-the defaults recover them (``pwaopt study pwa-regions``), while on the
-smooth nonlinear systems 2 and 3 of the thesis (N = 4, four- and
+:data:`PARTITION_GRID` holds the library's three partition families: the
+defaults' convex polyhedral regions refined jointly, the thesis's MLP
+regions in two steps, and three convex pieces per mode refined jointly
+(non-convex modes, still polyhedral).  Why: on systems whose regions are
+polyhedra the defaults recover them (``pwaopt study pwa-regions``), while
+on the smooth nonlinear systems 2 and 3 of the thesis (N = 4, four- and
 six-dimensional regressors) the MLP's non-convex regions simulate the
-thesis's test input better (``pwaopt study refine-nl3``; docs/investigations.md,
-"2026-12-21 partition selection").
+thesis's test input better, and on NL3 the pieces about as well as the
+MLP, with regions that polyhedral control can use (``pwaopt study
+refine-nl3``; docs/investigations.md, "2026-12-21 partition selection" and
+"a polyhedral family that simulates NL3").
 
 Protocol history: the product criterion was chosen on 2026-12-21 after
 seeing, for NL2 and NL3 (seeds 0-4), the held-out free-run and one-step
@@ -46,7 +49,10 @@ Fits of both partition families and their free-run Fits on the thesis test
 input: the held-out free-run Fit alone preferred the defaults on NL3,
 whose uniform-input records neither family can follow in free run (held-out
 free-run Fit 1.5-19 %), while the MLP simulated the test input better; the
-product is the rule the project had already fixed for refine_hard.
+product is the rule the project had already fixed for refine_hard.  The
+third family was added the same day after its test-input Fits on NL2 and
+NL3 (seeds 0-4) had been seen, and checked on the polyhedral systems of
+``pwa-regions`` (docs/investigations.md).
 """
 
 from __future__ import annotations
@@ -80,8 +86,11 @@ CRITERIA: tuple[str, ...] = (*SCORE_KINDS, "product")
 #: The table column each criterion chooses by.
 _COLUMNS = {"one-step": "fit_one_step", "simulation": "fit_simulation", "product": "fit_product"}
 #: The library's partition families, as a ``pwarx_grid`` (module docstring): the defaults'
-#: polyhedral regions with the joint refinement, and the thesis's MLP regions in two steps.
-PARTITION_GRID: tuple[dict[str, Any], ...] = ({}, {"classifier": "mlp", "refinement": "none"})
+#: polyhedral regions with the joint refinement, the thesis's MLP regions in two steps, and three
+#: convex pieces per mode with the joint refinement.
+PARTITION_GRID: tuple[dict[str, Any], ...] = (
+    {}, {"classifier": "mlp", "refinement": "none"}, {"classifier": "pairwise", "classifier_options": {"pieces": 3}},
+)
 
 logger = logging.getLogger(__name__)
 

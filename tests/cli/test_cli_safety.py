@@ -510,8 +510,9 @@ def test_select_partitions_by_the_product_criterion(capsys, d, tmp_path):
     assert "(product Fit chooses" in out and "| settings |" in out and "fit_product" in out
     # the table names both partition families
     assert "| classifier=mlp, refinement=none |" in out and "| as given (--classifier, --refinement) |" in out
+    assert "| classifier=pairwise, classifier_options={'pieces': 3} |" in out
     chosen = re.search(r"chosen: N=2, na=1, nb=1, classifier=([\w-]+), refinement=(\w+)", out)
-    assert chosen and chosen.groups() in {("pairwise-select", "joint"), ("mlp", "none")}
+    assert chosen and chosen.groups() in {("pairwise-select", "joint"), ("mlp", "none"), ("pairwise", "joint")}
 
 
 # --------------------------------------------------------------------------- 8. progress, help, set-up

@@ -191,6 +191,7 @@ def test_product_criterion_and_pwarx_grid(data):
     assert res.model.classifier_options == chosen.get("classifier_options")
     assert res.model.score(u_val, y_val) == pytest.approx(res.best["fit_one_step"])
     assert PARTITION_GRID[0] == {} and PARTITION_GRID[1]["classifier"] == "mlp"
+    assert PARTITION_GRID[2] == {"classifier": "pairwise", "classifier_options": {"pieces": 3}}
 
 
 def test_pwarx_grid_bad_entries(data):

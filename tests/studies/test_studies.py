@@ -51,7 +51,8 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
         "nl2: partition selection not worse than the defaults": "holds",  # the MLP's two steps chosen
         "nl3: partition selection not worse than the defaults": "holds",  # quick: the defaults chosen (difference 0)
         "nl2: partition selection picks the better family": "holds",
-        "nl3: partition selection picks the better family": "holds",  # quick: the defaults, 28.3 against -3.9 %
+        # quick: the defaults chosen (28.3 %), the three pieces per mode simulate better (48.4 %)
+        "nl3: partition selection picks the better family": "fails",
     },
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
     "bench-switched-ls": {},  # the growth exponents need T >= 1e4 at two sizes: full version only
