@@ -113,13 +113,14 @@ class PWARX(PWARXModelBase, BaseEstimator):
 
     Convex regions are not the best partition everywhere: on the thesis's
     smooth nonlinear systems 2 and 3 (N = 4) the MLP's regions simulate the
-    test input (3.26) better (``pwaopt study refine-nl3``).  To choose
-    between the two families on the estimation record alone, use
+    test input (3.26) better, and on NL3 three convex pieces per mode
+    about as well, with polyhedral regions (``pwaopt study refine-nl3``).
+    To choose among the families on the estimation record alone, use
     ``select_order(u, y, n_models=N, na=na, nb=nb,
     pwarx_grid=PARTITION_GRID, criterion="product")``
     (:mod:`pwaopt.pwarx.selection`; ``pwaopt identify --select
     --partitions``), whose ``model`` is fitted on the record's first 70 %
-    (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs both
+    (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs every
     fits, which is why the defaults do not do it (the MLP alone takes
     several times the defaults' time on NL1).
 
