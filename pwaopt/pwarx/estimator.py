@@ -120,8 +120,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
     pwarx_grid=PARTITION_GRID, criterion="product")``
     (:mod:`pwaopt.pwarx.selection`; ``pwaopt identify --select
     --partitions``), whose ``model`` is fitted on the record's first 70 %
-    (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs every
-    fits, which is why the defaults do not do it (the MLP alone takes
+    (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs a fit per
+    family, which is why the defaults do not do it (the MLP alone takes
     several times the defaults' time on NL1).
 
     Parameters
