@@ -453,7 +453,9 @@ def refine_hard(
         if np.any(sigma < 0):
             logger.info("refine_hard: the free run diverges; modes after it are taken as mode 0")
         moved = False
-        for _ in range(mode_retries + 1):
+        for attempt in range(mode_retries + 1):
+            if attempt:  # a retry: the modes the rejected full step's own free run visits
+                _, sigma = free_run_modes(_with_theta(current, new), U, Y[:n0])
             new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
             step = new - current.theta_.ravel()
             for h in range(HALVINGS + 1):
@@ -466,7 +468,6 @@ def refine_hard(
                     break
             if moved:
                 break
-            _, sigma = free_run_modes(_with_theta(current, new), U, Y[:n0])  # the modes the full step visits
         if repartition:
             clf = _simulated_partition(current, U, Y)
             cand = None if clf is None else _with_theta(current, current.theta_.ravel(), clf)
