@@ -454,8 +454,6 @@ def refine_hard(
             logger.info("refine_hard: the free run diverges; modes after it are taken as mode 0")
         moved = False
         for attempt in range(mode_retries + 1):
-            if attempt:  # a retry: the modes the rejected full step's own free run visits
-                _, sigma = free_run_modes(_with_theta(current, new), U, Y[:n0])
             new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
             step = new - current.theta_.ravel()
             for h in range(HALVINGS + 1):
@@ -466,8 +464,9 @@ def refine_hard(
                     history.append(J[0])
                     val_history.append(J[1])
                     break
-            if moved:
+            if moved or attempt == mode_retries:
                 break
+            _, sigma = free_run_modes(_with_theta(current, new), U, Y[:n0])  # the modes the full step visits
         if repartition:
             clf = _simulated_partition(current, U, Y)
             cand = None if clf is None else _with_theta(current, current.theta_.ravel(), clf)
