@@ -189,7 +189,7 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
     """Fit and score one configuration (a top-level function, so joblib can send it)."""
     row = {k: case[k] for k in ("n_models", "na", "nb")}
     if case["sweep_classifier"]:
-        row["classifier_options"] = dict(case["classifier_options"] or {})
+        row["classifier_options"] = dict(case["params"]["classifier_options"] or {})
     if case["settings"] is not None:
         row["settings"] = dict(case["settings"])
     start = time.perf_counter()
@@ -201,7 +201,7 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
                 warnings.simplefilter("ignore", ConvergenceWarning)
             model = PWARX(
                 n_models=case["n_models"], na=case["na"], nb=case["nb"],
-                classifier_options=case["classifier_options"], random_state=case["seed"],
+                random_state=case["seed"],
                 **case["params"],
             ).fit(case["u"], case["y"])
         row["fit_estimation"] = model.score(case["u"], case["y"], kind="one-step")
@@ -350,7 +350,7 @@ def select_order(
               "method_options": None if method_options is None else dict(method_options),
               "output_limits": output_limits, "refinement": refinement,
               "refinement_options": None if refinement_options is None else dict(refinement_options)}
-    variants = []  # (pwarx_grid entry, PWARX parameters with classifier_options, classifier options swept?)
+    variants = []  # (pwarx_grid entry, its PWARX parameters, classifier options swept?)
     for entry in _grid_entries(pwarx_grid):
         # an entry that names its own classifier or options does not take the shared ones, nor the grid's
         own = entry is not None and ("classifier" in entry or "classifier_options" in entry)
@@ -362,9 +362,8 @@ def select_order(
             variants.append((entry, case_params, classifier_grid is not None and not own))
     cases = [
         {
-            "n_models": N, "na": a, "nb": b, "classifier_options": case_params["classifier_options"],
-            "sweep_classifier": swept, "settings": entry,
-            "params": {k: v for k, v in case_params.items() if k != "classifier_options"}, "seed": seed,
+            "n_models": N, "na": a, "nb": b, "sweep_classifier": swept, "settings": entry, "params": case_params,
+            "seed": seed,
             "u": U, "y": Y[:, 0], "u_val": Uv, "y_val": Yv[:, 0], "n_u": U.shape[1], "quiet": quiet,
         }
         for N, a, b, (entry, case_params, swept) in itertools.product(Ns, nas, nbs, variants)
@@ -391,8 +390,7 @@ def select_order(
         if quiet:
             warnings.simplefilter("ignore", ConvergenceWarning)
         model = PWARX(
-            n_models=c["n_models"], na=c["na"], nb=c["nb"], classifier_options=c["classifier_options"],
-            random_state=seed, **c["params"],
+            n_models=c["n_models"], na=c["na"], nb=c["nb"], random_state=seed, **c["params"],
         ).fit(U, Y[:, 0])
     failed = sum(r["error"] is not None for r in rows)
     if failed:
