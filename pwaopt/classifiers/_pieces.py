@@ -14,6 +14,7 @@ so a fit that repeats another's pairs on the same samples solves them once.
 from __future__ import annotations
 
 import hashlib
+import threading
 from collections import OrderedDict
 from typing import Any
 
@@ -216,6 +217,8 @@ def piece_pairs(modes: np.ndarray) -> np.ndarray:
 _RECENT: OrderedDict[bytes, tuple[np.ndarray, float]] = OrderedDict()
 #: How many :data:`_RECENT` keeps (least recently used dropped).
 _RECENT_SIZE: int = 256
+#: Guards :data:`_RECENT` when fits run in threads (the HiGHS objects of :mod:`._highs` are per thread already).
+_RECENT_LOCK = threading.Lock()
 
 
 def _lp_key(Zs: np.ndarray, sign: np.ndarray, cost: np.ndarray, alpha: float) -> bytes:
@@ -240,19 +243,21 @@ def separating_hyperplane(Zs: np.ndarray, sign: np.ndarray, cost: np.ndarray, al
     (nonlinear system 1, N = 8, one PWARX fit: 56 of 728 pairwise LPs).
     """
     key = _lp_key(Zs, sign, cost, alpha)
-    if key in _RECENT:
-        _RECENT.move_to_end(key)
-        a, beta = _RECENT[key]
-        return a.copy(), beta
+    with _RECENT_LOCK:
+        hit = _RECENT.get(key)
+        if hit is not None:
+            _RECENT.move_to_end(key)
+            return hit[0].copy(), hit[1]
     a, beta = place_boundary(Zs, sign, cost, *binary_rlp(Zs, sign, cost, alpha))
     norm = float(np.linalg.norm(a))
     if norm <= _ZERO_NORMAL * (1.0 + abs(beta)):
         out = (np.zeros_like(a), 1.0 if beta >= 0 else -1.0)
     else:
         out = (a / norm, beta / norm)
-    _RECENT[key] = (out[0].copy(), out[1])
-    if len(_RECENT) > _RECENT_SIZE:
-        _RECENT.popitem(last=False)
+    with _RECENT_LOCK:
+        _RECENT[key] = (out[0].copy(), out[1])
+        if len(_RECENT) > _RECENT_SIZE:
+            _RECENT.popitem(last=False)
     return out
 
 
