@@ -43,6 +43,17 @@ MLP, with regions that polyhedral control can use (``pwaopt study
 refine-nl3``; docs/investigations.md, "2026-12-21 partition selection" and
 "a polyhedral family that simulates NL3").
 
+``holdout="both-ends"`` (2026-12-22) scores every case twice, fitted on
+the first 1 - ``val_fraction`` of the record and scored on the rest, and
+fitted on the last 1 - ``val_fraction`` and scored on the first part, and
+ranks by the means of the two splits' scores (a diverging free run in either
+split makes the mean ``-inf``).  It costs two fits per case, and halves the
+variance of a held-out score when the two splits' errors are independent:
+on NL3 one held-out record separates the partition families by less than
+moving its start by 200 samples changes them (docs/investigations.md,
+"a polyhedral family that simulates NL3").  Only the two ends, since a
+PWARX model is fitted on one contiguous record.
+
 Protocol history: the product criterion was chosen on 2026-12-21 after
 seeing, for NL2 and NL3 (seeds 0-4), the held-out free-run and one-step
 Fits of both partition families and their free-run Fits on the thesis test
@@ -79,12 +90,16 @@ from pwaopt.progress import progress
 from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, SCORE_KINDS
 from pwaopt.pwarx.layout import regressor_layout
 
-__all__ = ["CRITERIA", "PARTITION_GRID", "OrderSelection", "product_fit", "select_order"]
+__all__ = ["CRITERIA", "HOLDOUTS", "PARTITION_GRID", "OrderSelection", "product_fit", "select_order"]
 
 #: Selection criteria of :func:`select_order` (module docstring).
 CRITERIA: tuple[str, ...] = (*SCORE_KINDS, "product")
 #: The table column each criterion chooses by.
 _COLUMNS = {"one-step": "fit_one_step", "simulation": "fit_simulation", "product": "fit_product"}
+#: The score columns of a row, each the mean over the splits.
+_SCORE_KEYS = ("fit_estimation", "fit_one_step", "fit_simulation", "fit_product")
+#: Held-out parts of the estimation record when no validation record is given (module docstring).
+HOLDOUTS: tuple[str, ...] = ("last", "both-ends")
 #: The library's partition families, as a ``pwarx_grid`` (module docstring): the defaults'
 #: polyhedral regions with the joint refinement, the thesis's MLP regions in two steps, and three
 #: convex pieces per mode with the joint refinement.
@@ -107,13 +122,17 @@ class OrderSelection:
         ``n_params`` (N times the length of phi),
         ``fit_estimation`` (one-step Fit on the estimation data),
         ``fit_one_step``, ``fit_simulation`` and ``fit_product`` (validation
-        Fit, %, and the product criterion of the module docstring),
-        ``seconds`` and ``error`` (the message when the fit failed, else ``None``).
+        Fit, %, and the product criterion of the module docstring; with
+        ``holdout="both-ends"`` each the mean over the two splits, whose own
+        scores are under ``splits``), ``seconds`` and ``error`` (the message
+        when the fit failed, else ``None``).
     best : dict
         The chosen row.
     model : PWARX
         The chosen model, fitted on the estimation data (refitted with the
-        same seed, so it is the model that was scored).
+        same seed, so it is the model that was scored); with
+        ``holdout="both-ends"`` fitted on the whole record (each split
+        scored a model fitted on part of it).
     kind : str
         The criterion: ``"one-step"``, ``"simulation"`` or ``"product"``
         (the ``criterion`` argument of :func:`select_order`).
@@ -185,8 +204,26 @@ def _grid_entries(pwarx_grid: Sequence[Mapping[str, Any]] | None) -> list[dict[s
     return [dict(e) for e in entries]
 
 
+def _scores(model: PWARX, u: np.ndarray, y: np.ndarray, u_val: np.ndarray, y_val: np.ndarray) -> dict[str, float]:
+    """One split's scores of a fitted model: estimation and held-out Fits and the product criterion."""
+    one_step = model.score(u_val, y_val, kind="one-step")
+    simulation = model.score(u_val, y_val, kind="simulation")
+    return {"fit_estimation": model.score(u, y, kind="one-step"), "fit_one_step": one_step,
+            "fit_simulation": simulation, "fit_product": product_fit(one_step, simulation)}
+
+
+def _fit_case(case: dict[str, Any], u: np.ndarray, y: np.ndarray) -> PWARX:
+    """The case's PWARX model fitted on ``(u, y)`` with the shared seed."""
+    with warnings.catch_warnings():
+        if case["quiet"]:
+            warnings.simplefilter("ignore", ConvergenceWarning)
+        return PWARX(
+            n_models=case["n_models"], na=case["na"], nb=case["nb"], random_state=case["seed"], **case["params"],
+        ).fit(u, y)
+
+
 def _run_case(case: dict[str, Any]) -> dict[str, Any]:
-    """Fit and score one configuration (a top-level function, so joblib can send it)."""
+    """Fit and score one configuration on every split (a top-level function, so joblib can send it)."""
     row = {k: case[k] for k in ("n_models", "na", "nb")}
     if case["sweep_classifier"]:
         row["classifier_options"] = dict(case["params"]["classifier_options"] or {})
@@ -196,25 +233,50 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
     try:
         layout = regressor_layout(case["na"], case["nb"], case["n_u"], case["params"]["regressor"])
         row["n_params"] = case["n_models"] * layout.n_phi
-        with warnings.catch_warnings():
-            if case["quiet"]:
-                warnings.simplefilter("ignore", ConvergenceWarning)
-            model = PWARX(
-                n_models=case["n_models"], na=case["na"], nb=case["nb"],
-                random_state=case["seed"],
-                **case["params"],
-            ).fit(case["u"], case["y"])
-        row["fit_estimation"] = model.score(case["u"], case["y"], kind="one-step")
-        row["fit_one_step"] = model.score(case["u_val"], case["y_val"], kind="one-step")
-        row["fit_simulation"] = model.score(case["u_val"], case["y_val"], kind="simulation")
-        row["fit_product"] = product_fit(row["fit_one_step"], row["fit_simulation"])
+        per_split = [_scores(_fit_case(case, u, y[:, 0]), u, y[:, 0], uv, yv[:, 0])
+                     for u, y, uv, yv in case["splits"]]
+        row.update({k: float(np.mean([s[k] for s in per_split])) for k in _SCORE_KEYS})
+        if len(per_split) > 1:
+            row["splits"] = per_split
         row["error"] = None
     except (ValueError, np.linalg.LinAlgError) as exc:  # DataError, RankDeficientError, ...
         row.setdefault("n_params", None)
-        row.update(fit_estimation=np.nan, fit_one_step=np.nan, fit_simulation=np.nan, fit_product=np.nan,
-                   error=f"{type(exc).__name__}: {exc}")
+        row.update(dict.fromkeys(_SCORE_KEYS, np.nan), error=f"{type(exc).__name__}: {exc}")
     row["seconds"] = time.perf_counter() - start
     return row
+
+
+def _splits(U: np.ndarray, Y: np.ndarray, u_val: Any, y_val: Any, val_fraction: float, holdout: str,
+            notes: list[str]) -> tuple[list[tuple[np.ndarray, ...]], tuple[np.ndarray, np.ndarray]]:
+    """The (fit u, fit y, held-out u, held-out y) splits and the record the chosen model is fitted on."""
+    if (u_val is None) != (y_val is None):
+        raise ValueError("give both u_val and y_val, or neither")
+    if u_val is not None:
+        if holdout != "last":
+            raise ValueError(f"holdout={holdout!r} splits the estimation record: it cannot be used with u_val, y_val")
+        Uv = as_signal(u_val, "u_val")
+        Yv = as_signal(y_val, "y_val")
+        if Uv.shape[0] != Yv.shape[0] or Uv.shape[1] != U.shape[1] or Yv.shape[1] != 1:
+            raise DataError(
+                f"u_val and y_val must match u and y in columns and each other in rows, got "
+                f"{Uv.shape} and {Yv.shape}"
+            )
+        return [(U, Y, Uv, Yv)], (U, Y)
+    val_fraction = check_real(val_fraction, "val_fraction", minimum=0.0, strict=True)
+    if val_fraction >= 1.0:
+        raise ValueError(f"val_fraction must be < 1, got {val_fraction}")
+    T = U.shape[0]
+    n_val = int(round(val_fraction * T))
+    if n_val < 2 or T - n_val < 2:
+        raise DataError(f"a record of {T} samples is too short to hold out {val_fraction:.0%}")
+    last = (U[:-n_val], Y[:-n_val], U[-n_val:], Y[-n_val:])
+    if holdout == "last":
+        notes.append(f"validation: the last {n_val} of {T} samples")
+        return [last], (last[0], last[1])
+    first = (U[n_val:], Y[n_val:], U[:n_val], Y[:n_val])
+    notes.append(f"validation: the last and the first {n_val} of {T} samples, each held out from a fit on the "
+                 f"rest, scores averaged; the chosen model fitted on all {T}")
+    return [last, first], (U, Y)
 
 
 def select_order(
@@ -231,6 +293,7 @@ def select_order(
     criterion: str = "one-step",
     tolerance: float = 0.0,
     val_fraction: float = 0.3,
+    holdout: str = "last",
     method: str = "lhm",
     classifier: str = DEFAULT_CLASSIFIER,
     regressor: str = "standard",
@@ -279,6 +342,12 @@ def select_order(
         (then the best criterion) is chosen.  0 keeps the best.
     val_fraction : float, default 0.3
         Share of the record held out when no validation record is given.
+    holdout : {"last", "both-ends"}, default "last"
+        Without a validation record: hold out the last ``val_fraction`` of
+        the record, or (``"both-ends"``) the last and, in a second fit of
+        every case on the rest, the first ``val_fraction``, each row's
+        scores being the means over the two splits (module docstring).
+        Not with ``u_val``, ``y_val``.
     method, classifier, regressor, method_options, classifier_options, output_limits, refinement, refinement_options
         Passed to every :class:`PWARX` (defaults: those of :class:`PWARX`).
     quiet : bool, default True
@@ -318,26 +387,8 @@ def select_order(
     if Y.shape[1] != 1:
         raise DataError(f"y must have one output column, got shape {Y.shape}")
     notes: list[str] = []
-    if (u_val is None) != (y_val is None):
-        raise ValueError("give both u_val and y_val, or neither")
-    if u_val is None:
-        val_fraction = check_real(val_fraction, "val_fraction", minimum=0.0, strict=True)
-        if val_fraction >= 1.0:
-            raise ValueError(f"val_fraction must be < 1, got {val_fraction}")
-        n_val = int(round(val_fraction * U.shape[0]))
-        if n_val < 2 or U.shape[0] - n_val < 2:
-            raise DataError(f"a record of {U.shape[0]} samples is too short to hold out {val_fraction:.0%}")
-        U, Uv = U[:-n_val], U[-n_val:]
-        Y, Yv = Y[:-n_val], Y[-n_val:]
-        notes.append(f"validation: the last {n_val} of {U.shape[0] + n_val} samples")
-    else:
-        Uv = as_signal(u_val, "u_val")
-        Yv = as_signal(y_val, "y_val")
-        if Uv.shape[0] != Yv.shape[0] or Uv.shape[1] != U.shape[1] or Yv.shape[1] != 1:
-            raise DataError(
-                f"u_val and y_val must match u and y in columns and each other in rows, got "
-                f"{Uv.shape} and {Yv.shape}"
-            )
+    holdout = check_choice(holdout, "holdout", HOLDOUTS)
+    splits, (U_final, Y_final) = _splits(U, Y, u_val, y_val, val_fraction, holdout, notes)
     Ns = _as_int_list(n_models, "n_models", 1)
     nas = _as_int_list(na, "na", 0)
     nbs = _as_int_list(nb, "nb", 0)
@@ -363,8 +414,7 @@ def select_order(
     cases = [
         {
             "n_models": N, "na": a, "nb": b, "sweep_classifier": swept, "settings": entry, "params": case_params,
-            "seed": seed,
-            "u": U, "y": Y[:, 0], "u_val": Uv, "y_val": Yv[:, 0], "n_u": U.shape[1], "quiet": quiet,
+            "seed": seed, "splits": splits, "n_u": U.shape[1], "quiet": quiet,
         }
         for N, a, b, (entry, case_params, swept) in itertools.product(Ns, nas, nbs, variants)
         if a + b >= 1
@@ -385,13 +435,7 @@ def select_order(
     best_score = max(rows[i][crit] for i in ok)
     near = [i for i in ok if rows[i][crit] >= best_score - tolerance]
     chosen = min(near, key=lambda i: (rows[i]["n_params"], -rows[i][crit]))
-    c = cases[chosen]
-    with warnings.catch_warnings():
-        if quiet:
-            warnings.simplefilter("ignore", ConvergenceWarning)
-        model = PWARX(
-            n_models=c["n_models"], na=c["na"], nb=c["nb"], random_state=seed, **c["params"],
-        ).fit(U, Y[:, 0])
+    model = _fit_case(cases[chosen], U_final, Y_final[:, 0])
     failed = sum(r["error"] is not None for r in rows)
     if failed:
         notes.append(f"{failed} of {len(rows)} cases could not be fitted (see the 'error' column)")
