@@ -223,3 +223,42 @@ def test_an_entry_with_its_own_classifier_takes_neither_shared_nor_grid_options(
     # the shared entry is swept over classifier_grid, the logistic entry once, with no options
     assert [(r["settings"], r.get("classifier_options")) for r in res.table] == [
         ({}, {"pieces": 1}), ({}, {"pieces": 2}), (grid[1], None)]
+
+
+def test_both_ends_holdout_averages_two_splits(data, monkeypatch):
+    _, u, y, u_val, y_val = data
+    kw = {"n_models": (1, 2), "na": 1, "nb": 2, "classifier": "logistic", "criterion": "product",
+          "val_fraction": 0.25, "random_state": 0}
+    last = select_order(u, y, **kw)
+    both = select_order(u, y, holdout="both-ends", **kw)
+    assert any("last and the first 300 of 1200" in n for n in both.notes)
+    keys = ("fit_estimation", "fit_one_step", "fit_simulation", "fit_product")
+    for a, b in zip(last.table, both.table):
+        assert "splits" not in a and len(b["splits"]) == 2
+        # the first split is the "last" holdout's, fit and scores alike (the seed is shared)
+        assert {k: b["splits"][0][k] for k in keys} == {k: a[k] for k in keys}
+        for k in keys:
+            assert b[k] == pytest.approx(np.mean([s[k] for s in b["splits"]]))
+    # the second split fits on samples 300.. and scores on 0..299
+    m = PWARX(2, 1, 2, classifier="logistic", random_state=both.model.random_state).fit(u[300:], y[300:])
+    two = next(r for r in both.table if r["n_models"] == 2)
+    assert two["splits"][1]["fit_one_step"] == pytest.approx(m.score(u[:300], y[:300]))
+    # the chosen model is fitted on the whole record
+    assert both.model.labels_.size == y.size - both.model.n_start
+    # a free run that diverges in one split only makes the case's mean -inf
+    real = PWARX.score
+
+    def diverging_on_the_first_samples(self, uu, yy, kind="one-step"):
+        if kind == "simulation" and self.n_models == 2 and len(yy) == 300 and np.array_equal(yy, y[:300]):
+            return -np.inf
+        return real(self, uu, yy, kind)
+
+    monkeypatch.setattr(PWARX, "score", diverging_on_the_first_samples)
+    res = select_order(u, y, holdout="both-ends", **kw)
+    two = next(r for r in res.table if r["n_models"] == 2)
+    assert np.isfinite(two["splits"][0]["fit_product"]) and two["fit_product"] == -np.inf
+    assert res.best["n_models"] == 1
+    with pytest.raises(ValueError, match="holdout"):
+        select_order(u, y, holdout="middle", **kw)
+    with pytest.raises(ValueError, match="u_val"):
+        select_order(u, y, u_val, y_val, holdout="both-ends", **kw)
