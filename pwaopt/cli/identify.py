@@ -67,11 +67,16 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
     n_cases = len(Ns) * len(nas) * len(nbs) * (len(grid) if grid else 1)
     with busy(f"order selection: {n_cases} candidates"):
         sel = select_order(part.u, part.y, n_models=Ns, na=nas, nb=nbs, criterion=args.criterion, pwarx_grid=grid,
-                           val_fraction=n_choose / part.n, random_state=args.seed, n_jobs=args.jobs, **params)
+                           val_fraction=n_choose / part.n, holdout=args.holdout, random_state=args.seed,
+                           n_jobs=args.jobs, **params)
     cols = ("n_models", "na", "nb", *(("settings",) if grid else ()), "n_params", "fit_estimation", "fit_one_step",
             "fit_simulation", "fit_product", "error")
-    print(f"order selection: candidates fitted on samples 0..{n_fit - 1} of {est.path.name}, scored on samples "
-          f"{n_fit}..{n_fit + n_choose - 1} ({sel.kind} Fit chooses; these scores are the selection scores, "
+    n_part = n_fit + n_choose
+    scored = (f"candidates fitted on samples 0..{n_fit - 1} of {est.path.name}, scored on samples "
+              f"{n_fit}..{n_part - 1}")
+    if args.holdout == "both-ends":
+        scored += f", and fitted on {n_choose}..{n_part - 1}, scored on 0..{n_choose - 1} (scores averaged)"
+    print(f"order selection: {scored} ({sel.kind} Fit chooses; these scores are the selection scores, "
           "biased upward for the chosen row):")
     def cell(row: dict[str, Any], col: str) -> Any:
         if col != "settings":
@@ -86,9 +91,10 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
           + (f", classifier={chosen.classifier}, refinement={chosen.refinement}" if grid else ""))
     if val is None:
         test = est.part(T - n_test, T, "test part")
-        s = evaluate(chosen, test, "the chosen model (fitted on the fitting part)")
+        fitted_on = n_part if args.holdout == "both-ends" else n_fit
+        s = evaluate(chosen, test, "the chosen model (fitted on the parts before the test part)")
         print(f"Fit on the test part, samples {T - n_test}..{T - 1} (not used to fit or to choose; the model of "
-              f"the chosen orders fitted on samples 0..{n_fit - 1}): {s.text()}")
+              f"the chosen orders fitted on samples 0..{fitted_on - 1}): {s.text()}")
     with busy(f"refitting N={chosen.n_models}, na={chosen.na}, nb={chosen.nb} on all {T} samples"):
         model = clone(chosen).fit(est.u, est.y)
     print(f"the saved model is the chosen orders refitted on all {T} samples of {est.path.name}"
@@ -105,6 +111,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     if args.partitions and not args.select:
         raise ValueError("--partitions chooses the partition family and needs --select")
+    if args.holdout != "last" and not args.select:
+        raise ValueError("--holdout sets how --select scores the candidates and needs --select")
     Ns = int_list(args.models or ("1,2,4" if args.select else "4"), "-N/--models", 1)
     nas = int_list(args.na or ("1,2,3" if args.select else "2"), "--na", 0)
     nbs = int_list(args.nb or ("1,2,3" if args.select else "2"), "--nb", 0)

@@ -515,6 +515,15 @@ def test_select_partitions_by_the_product_criterion(capsys, d, tmp_path):
     assert chosen and chosen.groups() in {("pairwise-select", "joint"), ("mlp", "none"), ("pairwise", "joint")}
 
 
+def test_select_both_ends_holdout(capsys, d, tmp_path):
+    code, out, err = run(capsys, "-q", "identify", d / "data.csv", "--select", "-N", "1,2", "--na", "1", "--nb", "1",
+                         "--criterion", "product", "--holdout", "both-ends", "-o", tmp_path / "e.json", "--no-figure")
+    assert code == 0, err
+    # 300 samples, 60/20/20: fit on 0..179, choose on 180..239, test on 240..299
+    assert "scored on samples 180..239, and fitted on 60..239, scored on 0..59 (scores averaged)" in out
+    assert "Fit on the test part, samples 240..299" in out and "fitted on samples 0..239): " in out
+
+
 # --------------------------------------------------------------------------- 8. progress, help, set-up
 def test_progress_only_on_a_terminal(capsys, d, tmp_path):
     from pwaopt import progress
@@ -596,3 +605,13 @@ def test_criterion_choices_are_select_orders():
     ide = next(a for a in build_parser()._subparsers._group_actions[0].choices["identify"]._actions
                if "--criterion" in a.option_strings)
     assert tuple(ide.choices) == CRITERIA
+
+
+def test_holdout_choices_are_select_orders():
+    """Likewise for --holdout."""
+    from pwaopt.cli.parser import build_parser
+    from pwaopt.pwarx.selection import HOLDOUTS
+
+    ide = next(a for a in build_parser()._subparsers._group_actions[0].choices["identify"]._actions
+               if "--holdout" in a.option_strings)
+    assert tuple(ide.choices) == HOLDOUTS

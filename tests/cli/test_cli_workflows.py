@@ -251,6 +251,7 @@ def test_identify_bad_csv(capsys, tmp_path, name):
         (("identify", "{d}/nl2.csv", "--u", "u,v"), "no column 'v'"),
         (("identify", "{d}/nl2.csv", "-N", "1,2"), "need --select"),
         (("identify", "{d}/nl2.csv", "--partitions"), "--partitions chooses the partition family and needs --select"),
+        (("identify", "{d}/nl2.csv", "--holdout", "both-ends"), "--holdout sets how --select scores the candidates"),
         (("identify", "{d}/nl2.csv", "--na", "two"), "--na must be integers"),
         (("simulate", "{d}/nope.json", "{d}/test.csv"), "nope.json: no such file"),
         (("simulate", "{d}/nl2.csv", "{d}/test.csv"), "nl2.csv is not valid JSON"),  # not JSON
