@@ -222,6 +222,14 @@ def _fit_case(case: dict[str, Any], u: np.ndarray, y: np.ndarray) -> PWARX:
         ).fit(u, y)
 
 
+def _same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """Whether two cases' PWARX parameters are equal (False where a value cannot say, e.g. an array)."""
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return False
+
+
 def _run_case(case: dict[str, Any]) -> dict[str, Any]:
     """Fit and score one configuration on every split (a top-level function, so joblib can send it)."""
     row = {k: case[k] for k in ("n_models", "na", "nb")}
@@ -410,6 +418,10 @@ def select_order(
             probe = PWARX(**case_params)
             probe._check_params()  # fail early, before any fit, on bad parameters or classifier options
             probe._make_classifier(0)
+            if any(_same(case_params, kept) for _, kept, _ in variants):
+                what = f"classifier_grid entry {g!r}" if entry is None else f"pwarx_grid entry {entry!r}"
+                notes.append(f"{what} gives the same PWARX settings as an earlier one: fitted once")
+                continue
             variants.append((entry, case_params, classifier_grid is not None and not own))
     cases = [
         {

@@ -262,3 +262,15 @@ def test_both_ends_holdout_averages_two_splits(data, monkeypatch):
         select_order(u, y, holdout="middle", **kw)
     with pytest.raises(ValueError, match="u_val"):
         select_order(u, y, u_val, y_val, holdout="both-ends", **kw)
+
+
+def test_settings_that_repeat_an_earlier_case_are_fitted_once(data):
+    _, u, y, u_val, y_val = data
+    # the shared settings are the grid's second entry: one case, said in the notes
+    res = select_order(u, y, u_val, y_val, n_models=2, na=1, nb=2, classifier="logistic", refinement="none",
+                       pwarx_grid=[{}, {"classifier": "logistic", "refinement": "none"}], random_state=0)
+    assert len(res.table) == 1 and any("fitted once" in n for n in res.notes)
+    res = select_order(u, y, u_val, y_val, n_models=2, na=1, nb=2, classifier="logistic",
+                       classifier_grid=[{"C": 1.0}, {"C": 1.0}, {"C": 10.0}], random_state=0)
+    assert [r["classifier_options"]["C"] for r in res.table] == [1.0, 10.0]
+    assert any("classifier_grid entry {'C': 1.0}" in n for n in res.notes)
