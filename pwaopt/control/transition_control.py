@@ -451,14 +451,12 @@ def simulate_transition_control(
     keys = np.empty((T, ctrl.order), dtype=int)
     e = rng.standard_normal((T, r)) * noise if noise > 0 else np.zeros((T, r))
     ys[:], ym[:], us[:], keys[:] = np.nan, np.nan, np.nan, -1
-    bound = np.inf
+    bound = divergence_bound(ref2, Cs[0] @ x + e[0])  # from the reference and the first measured output
     diverged_at = None
     for t in range(T):
         s = int(sig[t])
         ys[t] = Cs[0] @ x
         ym[t] = ys[t] + e[t]
-        if t == 0:
-            bound = divergence_bound(ref2, ym[0])
         if first_divergence(ym[t], bound) is not None:  # the rule of closed_loop, on the measured output
             diverged_at = t
             warnings.warn(
