@@ -64,6 +64,14 @@ History, oldest first:
   test-input Fits on seeds 0-4 had been seen.  The selection's seconds
   are those of ``select_order`` (every family fitted on 70 % and the
   chosen one refitted there), not of the row's model.
+* 2026-12-22 (issue 12): ``select_order(holdout="both-ends")`` was tried
+  as the study's selection, with a rule written before its run: adopt it
+  if, on seeds 5-9 (unused before), it picks the best family at least as
+  often as the last 30 % and its choices simulate the test input at least
+  as well on average.  It failed on NL3: 1 of 5 seeds against 2 of 5, with
+  means 1.26 % against 14.93 %.  NL2 was unchanged: the MLP on all 5.  The
+  study keeps the last 30 % (docs/investigations.md, "2026-12-22 partition
+  selection on unseen seeds").
 """
 
 from __future__ import annotations
@@ -151,7 +159,7 @@ def _system(name: str, ctx: StudyContext) -> tuple[list[dict[str, Any]], list[st
         t_defaults = time.perf_counter() - t0
         t0 = time.perf_counter()
         pieces = PWARX(n_models=4, na=order, nb=order, regressor="standard", random_state=ctx.seed,
-                       **PARTITION_GRID[2]).fit(u, y)
+                       **next(g for g in PARTITION_GRID if _family(g) == "pieces")).fit(u, y)
         t_pieces = time.perf_counter() - t0
         runs = {gate: refine(model, u[:n_ref], y[:n_ref], temperature=_TEMPERATURE, max_iter=max_iter,
                              refine_gate=gate, validation=val) for gate in (True, False)}

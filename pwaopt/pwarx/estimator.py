@@ -113,8 +113,9 @@ class PWARX(PWARXModelBase, BaseEstimator):
 
     Convex regions are not the best partition everywhere: on the thesis's
     smooth nonlinear systems 2 and 3 (N = 4) the MLP's regions simulate the
-    test input (3.26) better, and on NL3 three convex pieces per mode
-    about as well, with polyhedral regions (``pwaopt study refine-nl3``).
+    test input (3.26) better (``pwaopt study refine-nl3``; on NL3 three
+    convex pieces per mode are better than the defaults on average and
+    still polyhedral, docs/investigations.md).
     To choose among the families on the estimation record alone, use
     ``select_order(u, y, n_models=N, na=na, nb=nb,
     pwarx_grid=PARTITION_GRID, criterion="product")``

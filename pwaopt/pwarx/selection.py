@@ -38,21 +38,27 @@ regions in two steps, and three convex pieces per mode refined jointly
 polyhedra the defaults recover them (``pwaopt study pwa-regions``), while
 on the smooth nonlinear systems 2 and 3 of the thesis (N = 4, four- and
 six-dimensional regressors) the MLP's non-convex regions simulate the
-thesis's test input better, and on NL3 the pieces about as well as the
-MLP, with regions that polyhedral control can use (``pwaopt study
-refine-nl3``; docs/investigations.md, "2026-12-21 partition selection" and
-"a polyhedral family that simulates NL3").
+thesis's test input better (on NL3 the MLP's test free-run Fit averages
+30.9 % over seeds 0-9, the pieces 12.0 % and the defaults -1.5 %; ``pwaopt
+study refine-nl3``; docs/investigations.md, "2026-12-21 partition
+selection", "a polyhedral family that simulates NL3" and "2026-12-22
+partition selection on unseen seeds").  On NL3 no held-out score of the
+training input's distribution predicts which family simulates the test
+input best, so the choice there is close to a coin toss.
 
 ``holdout="both-ends"`` (2026-12-22) scores every case twice, fitted on
 the first 1 - ``val_fraction`` of the record and scored on the rest, and
 fitted on the last 1 - ``val_fraction`` and scored on the first part, and
 ranks by the means of the two splits' scores (a diverging free run in either
 split makes the mean ``-inf``).  It costs two fits per case, and halves the
-variance of a held-out score when the two splits' errors are independent:
-on NL3 one held-out record separates the partition families by less than
-moving its start by 200 samples changes them (docs/investigations.md,
-"a polyhedral family that simulates NL3").  Only the two ends, since a
-PWARX model is fitted on one contiguous record.
+variance of a held-out score when the two splits' errors are independent.
+Only the two ends, since a PWARX model is fitted on one contiguous record.
+It was written for NL3, where one held-out record separated the partition
+families by less than moving its start by 200 samples changed them, and it
+did not help there.  On seeds 5-9 it picked the family that simulates the
+test input best on 1 of 5 seeds, against 2 of 5 for the last 30 %.  On NL2
+both chose the best family on all 5 (docs/investigations.md, "2026-12-22
+partition selection on unseen seeds").
 
 Protocol history: the product criterion was chosen on 2026-12-21 after
 seeing, for NL2 and NL3 (seeds 0-4), the held-out free-run and one-step
@@ -102,7 +108,7 @@ _SCORE_KEYS = ("fit_estimation", "fit_one_step", "fit_simulation", "fit_product"
 HOLDOUTS: tuple[str, ...] = ("last", "both-ends")
 #: The library's partition families, as a ``pwarx_grid`` (module docstring): the defaults'
 #: polyhedral regions with the joint refinement, the thesis's MLP regions in two steps, and three
-#: convex pieces per mode with the joint refinement.
+#: convex pieces per mode with the joint refinement (non-convex modes, still polyhedral).
 PARTITION_GRID: tuple[dict[str, Any], ...] = (
     {}, {"classifier": "mlp", "refinement": "none"}, {"classifier": "pairwise", "classifier_options": {"pieces": 3}},
 )
