@@ -101,6 +101,21 @@ three times with the rejected full step's own mode sequence
 (``refine_hard(mode_retries=3)``); the candidates and the choice rule are
 unchanged.
 
+Smooth search (pwaopt 0.3, issue 12, 2026-12-22 session; rule written
+before its full run, after fold runs on the estimation record only, listed
+in the history below; the validation numbers of every earlier version were
+known, among them smooth 0.3396 V and hard 0.3466 V): the candidates above
+(16, every one started from the two-step model) plus, with the 10 V limit
+and N = 2, (na, nb, temperature) in the same grids started from the hard
+pipeline's model instead (``hard_start``: :func:`_identify_hard` with no stability
+margin and no early stopping, the settings of the hard choice of the two
+previous full runs, and its refine_hard model where that replaces the
+defaults' model; then the same :func:`pwaopt.pwarx.refine.refine`, reg,
+segments and iteration cap).  The same 2-fold cross-validation chooses
+among all 20; the chosen pipeline is re-identified on the whole estimation
+record (its hard start too) and validated once, and the fresh check runs it
+as chosen.
+
 Fresh check (issue 16, rule frozen before its first run): every chosen
 pipeline, with the settings the cross-validation chose (not chosen again),
 is identified on estimation samples 0..511 and scored by its free-run RMS on
@@ -187,6 +202,31 @@ validation record):
   rounds (10) and more step halvings (8) were tried on the same windows and
   helped none (the fresh window's N=3, na=nb=3, margin 0.02 model got worse
   with 10 rounds, 0.361 -> 0.902 V).
+* pwaopt 0.3, 2026-12-22 (issue 12): the hard-start smooth candidates
+  (above), after the full run at 660a50d (smooth N=2, na=nb=3, tau 1, CV
+  0.5289 V, validation 0.3396 V; hard 0.3466 V, fresh check 0.3253 V; 96 of
+  96 cross-validation free runs finite) and after fold runs of this session
+  (folds A and B and the fresh window, estimation record only, seed 0; CV =
+  mean of A and B, held-out RMS in V).  The refine weight ``reg`` (a pull
+  toward the start, ``||p - p_start||^2``): 0.1 lowered the best two-step
+  candidate's CV (N=2, na=nb=3, tau 1: 0.529 -> 0.463, A 0.744 -> 0.461, B
+  0.314 -> 0.464) but raised most others' (N=2, na=nb=2, tau 1 0.532 ->
+  0.595, tau 0.3 0.537 -> 0.753; N=3, na=nb=2, tau 1 0.826 -> 0.988) and
+  the fresh window's (N=2, na=nb=3, tau 1: 0.398 -> 0.422); 0.03 gave 0.498
+  and 0.545, 1 worse everywhere (0.538-0.784); na=nb=4, N=2 gave CV 0.603
+  (reg 0.01) and 0.482 (0.1); other LHM seeds (1, 2) moved the CV by at
+  most 0.01; not adopted.  The hard limit of the refined smooth model, then
+  refine_hard with its partition fixed (no margin, no early stopping): CV
+  0.560 (N=2, na=nb=3, tau 1, reg 0.1), 0.400 (na=nb=4, reg 0.1), against
+  the hard search's 0.353; not adopted.  The smooth refinement started from
+  the hard pipeline's model (no margin, no early stopping) at reg 0.01:
+  N=2, na=nb=2 (hard start CV 0.353) tau 1 0.362, tau 0.3 0.392; N=2,
+  na=nb=3 (0.502) 0.457 and 0.441; N=3, na=nb=2 (0.603) 0.514 and 0.865;
+  N=3, na=nb=3 (0.789) inf (fold A's free run diverged) and 1.723.  Adopted
+  as candidates for N=2 only (the N=3 hard starts were never better than
+  the N=2 ones and one diverged, which the finiteness check counts); the
+  fresh window was not run for the hard starts before this rule, so the
+  fresh check is its first score there.
 """
 
 from __future__ import annotations
@@ -194,7 +234,7 @@ from __future__ import annotations
 import logging
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -237,6 +277,10 @@ _HARD_MODE_RETRIES = 3
 #: The two hard models of a hard candidate (the variants the cross-validation chooses between) and their labels.
 _HARD_LABELS = {"defaults": "hard PWARX, defaults (pairwise-select + joint)",
                 "refine_hard": "hard PWARX, refine_hard"}
+#: Smooth search (2026-12-22): the hard pipeline that starts a hard-start candidate's refinement (refine_hard
+#: without a stability margin and without early stopping, the settings of the previous full runs' hard choice).
+_HARD_START_MARGIN: float | None = None
+_HARD_START_HOLDOUT: float | None = None
 #: Fresh check (issue 16): fit on estimation samples 0..511, score the free run on 512..767.
 _FRESH = (0, 512, 512, 768)
 #: Targets of issue 12 (validation RMS, V, models with the 10 V limit).
@@ -254,8 +298,9 @@ _PUBLISHED = (
 _RULE = ("Rule for every choice (estimation data only, fixed before any validation run): 2-fold blocked "
          "cross-validation, fold A fits on estimation samples 0..767 and scores the free run on 768..1023 "
          "(started from the outputs just before 768), fold B fits on 256..1023 and scores on 0..255 "
-         "(started from its first outputs); each candidate is identified in two steps and refined on the "
-         "fitting part (exact Hessian, no early stopping, up to the iteration cap); the candidate with the "
+         "(started from its first outputs); each candidate is identified in two steps (or, for the "
+         "hard starts of 2026-12-22, by the hard pipeline) and refined on the fitting part (exact Hessian, no "
+         "early stopping, up to the iteration cap); the candidate with the "
          "lowest mean held-out RMS is identified and refined again on the whole estimation record and "
          "validated once. The linear ARX orders are chosen by the same folds. "
          f"Refinement: reg {_REG:g}, ~{_SEGMENT_LENGTH}-sample shooting segments.")
@@ -271,10 +316,18 @@ class _Candidate:
     repartition: bool = False
     stable_margin: float | None = None
     holdout: float | None = _HARD_HOLDOUT
+    #: Smooth search (2026-12-22): refine from the hard pipeline's model (:func:`_identify_hard` with this
+    #: candidate's hard settings) instead of the two-step model.
+    hard_start: bool = False
 
     @property
     def label(self) -> str:
         return "with 10 V limit" if self.limited else "no limit"
+
+    @property
+    def start_label(self) -> str:
+        """The start of the smooth refinement, as the table names it."""
+        return "hard start (defaults + refine_hard)" if self.hard_start else "two-step"
 
 
 def _margin_label(cand: _Candidate) -> str:
@@ -308,14 +361,22 @@ def _rms_sim(model: Any, u: np.ndarray, y: np.ndarray, start: int = 0) -> float:
     return float(np.sqrt(np.mean((sim[start:] - y[start:]) ** 2)))
 
 
-def _identify(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, max_iter: int) -> tuple[PWARX, Any]:
-    """Two-step PWARX of the record and its refinement to convergence on the same record."""
+def _identify(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, max_iter: int,
+              rounds: int) -> tuple[PWARX, Any]:
+    """The start of the smooth refinement and its refinement to convergence on the same record.
+
+    The start is the two-step PWARX (LHM + logistic) or, for a ``hard_start`` candidate, the hard pipeline's
+    model (:func:`_identify_hard`'s second model, ``rounds`` rounds of refine_hard; module docstring).
+    """
     n0 = max(cand.na, cand.nb)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        plain = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, method="lhm", classifier="logistic",
-                      regressor="modified", refinement="none", random_state=seed,
-                      output_limits=_limits(cand.limited)).fit(u, y)
+        if cand.hard_start:
+            plain = _identify_hard(u, y, cand, seed, rounds)[1]
+        else:
+            plain = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, method="lhm", classifier="logistic",
+                          regressor="modified", refinement="none", random_state=seed,
+                          output_limits=_limits(cand.limited)).fit(u, y)
         res = refine(plain, u, y, temperature=cand.temperature, reg=_REG, hessian="exact", max_iter=max_iter,
                      segments=max(1, round((len(y) - n0) / _SEGMENT_LENGTH)))
     return plain, res
@@ -328,15 +389,15 @@ def _heldout(model: Any, u: np.ndarray, y: np.ndarray, fold: tuple[int, int, int
     return _rms_sim(model, u[a0 : fold[3]], y[a0 : fold[3]], n0)
 
 
-def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int]) -> dict[str, Any]:
-    """Both folds of one candidate (module docstring): held-out RMS of the plain and refined models."""
-    u, y, cand, seed, max_iter = case
+def _cv_case(case: tuple[np.ndarray, np.ndarray, _Candidate, int, int, int]) -> dict[str, Any]:
+    """Both folds of one candidate (module docstring): held-out RMS of the start and refined models."""
+    u, y, cand, seed, max_iter, rounds = case
     out: dict[str, Any] = {"plain": [], "refined": [], "seconds": 0.0, "iterations": [], "converged": [],
                            "error": None}
     for fold in _FOLDS:
         lo, hi = fold[0], fold[1]
         try:
-            plain, res = _identify(u[lo:hi], y[lo:hi], cand, seed, max_iter)
+            plain, res = _identify(u[lo:hi], y[lo:hi], cand, seed, max_iter, rounds)
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
             # one failing candidate must not stop the study: it scores inf and says why
             out["error"] = f"{type(exc).__name__}: {exc}"
@@ -413,11 +474,11 @@ def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smo
     """The fresh check of the module docstring: chosen pipelines fitted on 0..511, scored on 512..767."""
     u, y = uE[_FRESH[0] : _FRESH[1]], yE[_FRESH[0] : _FRESH[1]]
     label = "with 10 V limit" if smooth.limited else "no limit"
-    plain, res = _identify(u, y, smooth, seed, max_iter)
+    plain, res = _identify(u, y, smooth, seed, max_iter, rounds)
     start, refined_hard = _identify_hard(u, y, hard, seed, rounds)
     models = [
         (f"linear ARX (LS), {label}", _fit_linear(u, y, *lin)),
-        (f"PWARX, two-step, {label}", plain),
+        (f"PWARX, {smooth.start_label}, {label}", plain),
         (f"refined PWARX, smooth gate (SmoothPWARX), {label}", res.model),
         (f"refined PWARX, hard limit (PWARX), {label}", res.pwarx),
         *((f"{_HARD_LABELS[v]}{' (chosen variant)' if v == variant else ''}, {label}", m)
@@ -436,10 +497,14 @@ def _missing(reason: str) -> StudyResult:
 
 
 def _candidates(quick: bool) -> list[_Candidate]:
+    """The smooth search: two-step starts with and without the limit, N=2 hard starts with it (2026-12-22)."""
+    hard_start = _Candidate(2, 2, 2, 1.0, True, stable_margin=_HARD_START_MARGIN, holdout=_HARD_START_HOLDOUT,
+                            hard_start=True)
     if quick:
-        return [_Candidate(2, 2, 2, 1.0, True)]
+        return [_Candidate(2, 2, 2, 1.0, True), hard_start]
     return [_Candidate(na, nb, N, tau, limited) for limited in (True, False) for na, nb in _ORDERS
-            for N in _N_MODELS for tau in _TEMPERATURES]
+            for N in _N_MODELS for tau in _TEMPERATURES] + [
+        replace(hard_start, na=na, nb=nb, temperature=tau) for na, nb in _ORDERS for tau in _TEMPERATURES]
 
 
 def _hard_candidates(quick: bool) -> list[_Candidate]:
@@ -491,28 +556,28 @@ def run(ctx: StudyContext) -> StudyResult:
             sel_rows.append({"model": f"linear ARX, {'with 10 V limit' if limited else 'no limit'}", "na": na,
                              "nb": nb, "N": 1, "CV RMS (V)": float(np.mean(scores)),
                              "fold A (V)": scores[0], "fold B (V)": scores[1]})
+    rounds = _HARD_ROUNDS[ctx.quick]
     cands = _candidates(ctx.quick)
-    cv = ctx.map(_cv_case, [(uE, yE, c, ctx.seed, max_iter) for c in cands], desc="candidates")
+    cv = ctx.map(_cv_case, [(uE, yE, c, ctx.seed, max_iter, rounds) for c in cands], desc="candidates")
     best: dict[bool, tuple[float, _Candidate]] = {}
-    shown_plain: set[tuple[int, int, int, bool]] = set()
+    shown_plain: set[tuple[int, int, int, bool, bool]] = set()
     capped = 0
     for c, r in zip(cands, cv, strict=True):
         score = float(np.mean(r["refined"]))
-        key = (c.na, c.nb, c.n_models, c.limited)
-        if key not in shown_plain:  # the two-step model does not depend on the temperature
+        key = (c.na, c.nb, c.n_models, c.limited, c.hard_start)
+        if key not in shown_plain:  # the start does not depend on the temperature
             shown_plain.add(key)
-            sel_rows.append({"model": f"PWARX two-step, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+            sel_rows.append({"model": f"PWARX {c.start_label}, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
                              "CV RMS (V)": float(np.mean(r["plain"])),
                              "fold A (V)": r["plain"][0], "fold B (V)": r["plain"][1]})
         capped += sum(not ok for ok in r["converged"])
         sel_rows.append({"model": f"refined PWARX, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,
-                         "tau": c.temperature, "CV RMS (V)": score, "fold A (V)": r["refined"][0],
+                         "start": c.start_label, "tau": c.temperature, "CV RMS (V)": score, "fold A (V)": r["refined"][0],
                          "fold B (V)": r["refined"][1], "iterations": "/".join(map(str, r["iterations"])),
                          "converged": "/".join("yes" if ok else "no" for ok in r["converged"]),
                          "seconds": r["seconds"], **({"error": r["error"]} if r["error"] else {})})
         if c.limited not in best or score < best[c.limited][0]:
             best[c.limited] = (score, c)
-    rounds = _HARD_ROUNDS[ctx.quick]
     hard_cands = _hard_candidates(ctx.quick)
     hard_cv = ctx.map(_cv_hard_case, [(uE, yE, c, ctx.seed, rounds) for c in hard_cands], desc="hard candidates")
     best_hard, hard_rows = _choose_hard(hard_cands, hard_cv)
@@ -536,10 +601,10 @@ def run(ctx: StudyContext) -> StudyResult:
         rows.append({"model": f"linear ARX (LS), {label}", "na": na_l, "nb": nb_l, "N": 1,
                      "est RMS (V)": _rms_sim(lin, uE, yE), "val RMS (V)": _rms_sim(lin, uV, yV)})
         score, c = best[limited]
-        plain, res = _identify(uE, yE, c, ctx.seed, max_iter)
+        plain, res = _identify(uE, yE, c, ctx.seed, max_iter, rounds)
         hard = res.pwarx
         rows += [
-            {"model": f"PWARX, two-step, {label}", "na": c.na, "nb": c.nb, "N": c.n_models,
+            {"model": f"PWARX, {c.start_label}, {label}", "na": c.na, "nb": c.nb, "N": c.n_models,
              "est RMS (V)": _rms_sim(plain, uE, yE), "val RMS (V)": _rms_sim(plain, uV, yV)},
             {"model": f"refined PWARX, smooth gate (SmoothPWARX), {label}", "na": c.na, "nb": c.nb,
              "N": c.n_models, "tau": c.temperature, "est RMS (V)": _rms_sim(res.model, uE, yE),
@@ -549,7 +614,7 @@ def run(ctx: StudyContext) -> StudyResult:
         ]
         notes.append(
             f"Chosen ({label}): linear ARX na={na_l}, nb={nb_l}; PWARX N={c.n_models}, na={c.na}, nb={c.nb}, "
-            f"temperature {c.temperature:g} (CV RMS {score:.4g} V). Final refinement on all {len(yE)} "
+            f"start {c.start_label}, temperature {c.temperature:g} (CV RMS {score:.4g} V). Final refinement on all {len(yE)} "
             f"estimation samples: {res.iterations} IPOPT iterations, {res.seconds:.1f} s, status {res.status}, "
             f"cost {res.initial_cost:.4g} -> {res.final_cost:.4g}, free-run RMS {res.initial_rmse:.4g} -> "
             f"{res.final_rmse:.4g} V.")
@@ -577,8 +642,8 @@ def run(ctx: StudyContext) -> StudyResult:
         notes.append(
             f"Validation ({label}): refined PWARX {v_ref:.4g} V, "
             + (f"lower than the published {', '.join(better)}" if better else "above every published result")
-            + f"; linear ARX {by_name[f'linear ARX (LS), {label}']:.4g} V, two-step PWARX "
-            f"{by_name[f'PWARX, two-step, {label}']:.4g} V.")
+            + f"; linear ARX {by_name[f'linear ARX (LS), {label}']:.4g} V, its start ({c.start_label}) "
+            f"{by_name[f'PWARX, {c.start_label}, {label}']:.4g} V.")
     for r in rows:
         r["source"] = "pwaopt"
     for r in sel_rows:
@@ -621,7 +686,7 @@ def _figure(data: Any, models: tuple[Any, ...]) -> Figure:
     ax = fig.subplots()
     t = np.arange(len(yV)) * data.ts
     ax.plot(t, yV, "k", lw=1.2, label="measured (validation)")
-    for model, label in zip(models, ("linear ARX", "PWARX two-step", "refined (smooth)", "refined (hard limit)",
+    for model, label in zip(models, ("linear ARX", "refinement start", "refined (smooth)", "refined (hard limit)",
                                      "hard PWARX (chosen)"), strict=True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -15,7 +15,7 @@ def test_a_failing_candidate_scores_inf_and_says_why(monkeypatch):
 
     monkeypatch.setattr(tanks, "_identify", broken)
     u = np.zeros(1024)
-    out = tanks._cv_case((u, u, tanks._Candidate(2, 2, 2, 1.0, True), 0, 5))
+    out = tanks._cv_case((u, u, tanks._Candidate(2, 2, 2, 1.0, True), 0, 5, 1))
     assert out["refined"] == [np.inf, np.inf] and out["converged"] == [False, False]
     assert "no regressors left" in out["error"]
 
@@ -127,3 +127,40 @@ def test_the_cross_validation_chooses_between_both_hard_variants_and_a_tie_keeps
     assert tanks._choose_hard([a], tie)[0][True][2] == "defaults"
     better = [{"joint": [0.5, 0.5], "hard": [0.5, 0.4], "seconds": 1.0, "error": None}]
     assert tanks._choose_hard([a], better)[0][True][2] == "refine_hard"
+
+
+def test_smooth_search_adds_hard_starts_with_the_limit():
+    # 2026-12-22: every (na, tau) with the 10 V limit and N=2 is also refined from the hard pipeline's model, which
+    # has no stability margin and no early stopping; the two-step candidates are unchanged
+    cands = tanks._candidates(quick=False)
+    hard = [c for c in cands if c.hard_start]
+    assert len(cands) == 20 and len(hard) == 4 and all(c.limited and c.n_models == 2 for c in hard)
+    assert all(c.stable_margin is None and c.holdout is None and not c.repartition for c in hard)
+    assert {(c.na, c.n_models, c.temperature) for c in hard} == {
+        (c.na, 2, c.temperature) for c in cands if not c.hard_start and c.limited}
+
+
+@pytest.mark.parametrize("hard_start", [False, True])
+def test_a_hard_start_refines_the_hard_pipelines_model(monkeypatch, hard_start):
+    hard_model = PWARX.from_parts(np.array([[0.5, 0.3, 0.0]]), None, 1, 1, "standard")
+    seen = {}
+
+    def fake_identify_hard(u, y, cand, seed, rounds):
+        seen["hard"] = (cand, rounds)
+        return None, hard_model
+
+    def fake_refine(start, u, y, **kwargs):
+        seen["start"] = start
+        return "refined"
+
+    monkeypatch.setattr(tanks, "_identify_hard", fake_identify_hard)
+    monkeypatch.setattr(tanks, "refine", fake_refine)
+    u = np.sin(np.arange(300) / 7.0)
+    y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
+    cand = tanks._Candidate(1, 1, 2, 1.0, True, holdout=None, hard_start=hard_start)
+    plain, res = tanks._identify(u, y, cand, 0, 5, 2)
+    assert res == "refined" and seen["start"] is plain
+    if hard_start:
+        assert plain is hard_model and seen["hard"] == (cand, 2)
+    else:  # the two-step model: LHM + logistic, never the hard pipeline
+        assert "hard" not in seen and plain.classifier_.kind == "logistic"
