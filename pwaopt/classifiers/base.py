@@ -37,6 +37,28 @@ Conventions on the scores
   ``"linear-svm"``) and ``(-f/2, f/2)`` for the softmax kinds (``"mlp"``,
   ``"logistic"``), i.e. the centred multinomial logits.
 * With a single trained mode (all labels equal) the classifier is constant.
+
+Threads
+-------
+The kinds trained by scikit-learn's iterative solvers (``"mlp"``,
+``"logistic"``, ``"linear-svm"``) train with the BLAS thread pool limited to
+one thread (``_one_blas_thread``).  Their products are small, a few thousand
+rows by 20 units, and the threads' synchronisation costs far more than they
+give whenever another process holds a core.  On the shared 2-core machine, an
+MLP of 20 tanh units trained by L-BFGS for 100 iterations took these times
+(2026-12-22, one other process running):
+
+========  ==========  ===============
+rows      one thread  default threads
+========  ==========  ===============
+4000      0.27 s      0.26 s
+40000     3.4 s       122 s
+200000    16 s        302 s
+========  ==========  ===============
+
+NL1's MLP partition (T = 4000, N = 8, 2000 iterations) took 6.2 s against
+98 s.  The floats then no longer depend on the machine's thread count.
+``LogisticRegression`` ran 5 times faster at 4000 and at 40000 rows.
 """
 
 from __future__ import annotations
@@ -45,11 +67,13 @@ import inspect
 import numbers
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from contextlib import nullcontext
 from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
 from sklearn.base import BaseEstimator
+from threadpoolctl import threadpool_limits
 
 from pwaopt._validation import as_array, check_int, check_same_length
 from pwaopt.classifiers._decode import decode_fitted
@@ -122,6 +146,10 @@ class Classifier(BaseEstimator, ABC):
     is_polyhedral: ClassVar[bool] = False
     #: Score scaling of the single decision function in the two-mode case.
     _binary_factor: ClassVar[float] = 1.0
+    #: Whether :meth:`_fit_estimator` runs with the BLAS thread pool limited to one thread
+    #: (module docstring, "Threads"): true for the kinds fitted by scikit-learn's iterative
+    #: solvers on dense products (``"mlp"``, ``"logistic"``, ``"linear-svm"``).
+    _one_blas_thread: ClassVar[bool] = False
 
     # ------------------------------------------------------------------ fit
     def fit(
@@ -213,7 +241,8 @@ class Classifier(BaseEstimator, ABC):
             weights = np.zeros((n_phi, 1))
             bias = np.zeros(1)
         else:
-            estimator, raw_w, raw_b = self._fit_estimator(Z, y, present, weight)
+            with threadpool_limits(limits=1) if self._one_blas_thread else nullcontext():
+                estimator, raw_w, raw_b = self._fit_estimator(Z, y, present, weight)
             weights, bias = self._present_scores(raw_w, raw_b, present.size)
 
         full_w = np.zeros((weights.shape[0], n_classes))

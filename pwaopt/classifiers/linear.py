@@ -35,6 +35,7 @@ class LinearClassifier(Classifier):
 
     is_linear = True
     is_polyhedral = True
+    _one_blas_thread = True
     #: scikit-learn estimator class, built with ``C``, ``max_iter``, ``tol``, ``random_state``.
     _estimator: ClassVar[type]
 

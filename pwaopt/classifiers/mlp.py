@@ -14,6 +14,8 @@ Defaults (kept here, in one place):
   for a given ``random_state`` (initial weights) and converges faster and
   more tightly than ``adam``.
 * ``max_iter=2000``, ``alpha=1e-4`` (L2 penalty, scikit-learn's default).
+* Training runs on one BLAS thread: many times faster on a loaded machine
+  (:mod:`pwaopt.classifiers.base`, "Threads").
 
 The scores are the pre-softmax logits (centred, see :mod:`pwaopt.classifiers.base`).
 
@@ -146,6 +148,7 @@ class MLPClassifier(Classifier):
     kind = "mlp"
     is_linear = False
     _binary_factor = 0.5
+    _one_blas_thread = True
 
     def __init__(
         self,

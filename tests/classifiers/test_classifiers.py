@@ -467,3 +467,27 @@ def test_regions_refused_for_nonpolyhedral(kind: str, fitted: dict) -> None:
         classifiers.get(kind).regions()
     with pytest.raises(NotFittedError):
         classifiers.get("logistic").regions()
+
+
+@pytest.mark.parametrize(("kind", "one_thread"), [("mlp", True), ("logistic", True), ("linear-svm", True),
+                                                 ("svm", False)])
+def test_sklearn_kinds_train_on_one_blas_thread(kind, one_thread, monkeypatch):
+    """The kinds of scikit-learn's iterative solvers train with one BLAS thread (base module, "Threads")."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    seen = []
+    clf = classifiers.get(kind, random_state=0)
+    real = clf._fit_estimator
+
+    def spy(*args, **kwargs):
+        seen.append([p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(clf, "_fit_estimator", spy)
+    X, labels = make_data()
+    with threadpool_limits(limits=2, user_api="blas"):  # what the caller had is not what the fit gets
+        clf.fit(X, labels, n_classes=N_CLASSES)
+        after = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+    assert len(seen) == 1 and seen[0], "no BLAS library found"
+    assert all(n == 1 for n in seen[0]) == one_thread
+    assert after == [2] * len(after)  # the caller's limit is restored
