@@ -486,8 +486,10 @@ def test_sklearn_kinds_train_on_one_blas_thread(kind, one_thread, monkeypatch):
     monkeypatch.setattr(clf, "_fit_estimator", spy)
     X, labels = make_data()
     with threadpool_limits(limits=2, user_api="blas"):  # what the caller had is not what the fit gets
+        before = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
         clf.fit(X, labels, n_classes=N_CLASSES)
         after = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
     assert len(seen) == 1 and seen[0], "no BLAS library found"
+    assert max(before) == 2, "the test needs a BLAS library that can run 2 threads"
     assert all(n == 1 for n in seen[0]) == one_thread
-    assert after == [2] * len(after)  # the caller's limit is restored
+    assert after == before  # the caller's limits are restored
