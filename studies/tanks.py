@@ -227,6 +227,13 @@ validation record):
   the N=2 ones and one diverged, which the finiteness check counts); the
   fresh window was not run for the hard starts before this rule, so the
   fresh check is its first score there.
+  Its one full run (b2844fa, ``--jobs 1``, 1389 s at load 2-3): chosen N=2,
+  na=nb=2, tau 1, hard start (CV 0.3624 V; final refinement at the
+  500-iteration cap, training free-run RMS 0.6935 -> 0.2611 V), smooth
+  validation 0.3228 V (the start, the hard model, 0.3466 V; the refined
+  model's argmax limit 4.71 V), fresh check 0.291 V (earlier 0.398 V);
+  the hard search and its numbers unchanged; 104 of 104 cross-validation
+  free runs finite.
 """
 
 from __future__ import annotations
