@@ -122,8 +122,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
     (:mod:`pwaopt.pwarx.selection`; ``pwaopt identify --select
     --partitions``), whose ``model`` is fitted on the record's first 70 %
     (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs a fit per
-    family, which is why the defaults do not do it (the MLP alone takes
-    several times the defaults' time on NL1).
+    family, which is why the defaults do not do it (on NL1 the MLP family
+    alone takes about twice the defaults' time, ``pwaopt study bench-regions``).
 
     Parameters
     ----------
