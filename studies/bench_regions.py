@@ -15,7 +15,8 @@ Three parts, each run in turn (no parallel cases, so the times compare):
    the start is chosen as the defaults choose it),
    and the joint refinement with the plain ``"pairwise"`` partition; one-step
    Fit (3.27) and free-run Fit on the test input (3.26), 300 samples, and
-   wall time.
+   wall time (the median of :data:`NL1_ROUNDS` rounds, every case once per
+   round, in turn).
 3. **Simulation-error refinement of 4000 samples** (:func:`pwaopt.pwarx.refine`,
    its default settings) of a two-step model of nonlinear system 2 (N = 4,
    na = nb = 2, u uniform in [-2.2, 2.2]) with each classifier as the gate;
@@ -54,6 +55,11 @@ JOINT_SECONDS = 20.0
 NL1_FIT = 91.0
 NL1_SPEEDUP = 5.0
 REFINE_SECONDS = 120.0
+#: Rounds of part 2's timings (full, quick): every case is fitted once per round, in turn, and its
+#: seconds are the median over the rounds, so that a load spike on the shared machine during one
+#: fit does not decide the ratio (2026-12-22: the defaults took 9.0 s in one full run, 3.9-4.2 s in
+#: three repeats; docs/investigations.md, "BLAS threads").
+NL1_ROUNDS = {False: 3, True: 1}
 #: Sizes: (part 1 samples, part 2 samples, part 2 N, part 3 samples), full and quick.
 _SIZES = {False: (3000, 4000, 8, 4000), True: (600, 800, 4, 400)}
 #: Classifiers of part 3.
@@ -95,13 +101,17 @@ def _part_nl1(n: int, n_models: int, seed: int, quick: bool) -> list[dict[str, A
              ("defaults (pairwise-select + joint)", {}),
              ("defaults, global moves, no split-merge", {"refinement_options": {"moves": "global", "escapes": 0}}),
              ("pairwise + joint", {"classifier": "pairwise"}))
-    rows = []
-    for label, kw in cases:
-        m, sec = _timed(lambda kw=kw: po.PWARX(n_models=n_models, na=1, nb=1, regressor="standard",
-                                               random_state=seed, **kw).fit(u, y))
-        rows.append({"part": "2: nonlinear system 1", "case": label, "samples": n, "N": n_models, "seconds": sec,
-                     "one-step Fit (%)": m.score(ut, yt), "free-run Fit (%)": m.score(ut, yt, kind="simulation")})
-    return rows
+    seconds: dict[str, list[float]] = {label: [] for label, _ in cases}
+    models = {}
+    for _ in range(NL1_ROUNDS[quick]):  # every case once per round, in turn (the fits are deterministic)
+        for label, kw in cases:
+            models[label], sec = _timed(lambda kw=kw: po.PWARX(n_models=n_models, na=1, nb=1, regressor="standard",
+                                                               random_state=seed, **kw).fit(u, y))
+            seconds[label].append(sec)
+    return [{"part": "2: nonlinear system 1", "case": label, "samples": n, "N": n_models,
+             "seconds": float(np.median(seconds[label])), "rounds": len(seconds[label]),
+             "one-step Fit (%)": m.score(ut, yt), "free-run Fit (%)": m.score(ut, yt, kind="simulation")}
+            for label, m in models.items()]
 
 
 def _part_refine(n: int, seed: int, kinds: tuple[str, ...], quick: bool) -> list[dict[str, Any]]:
@@ -167,7 +177,7 @@ def run(ctx: StudyContext) -> StudyResult:
               how="one-step Fit (3.27) on the test input (3.26)"),
         check("NL1 a fifth of the MLP time", f"nonlinear system 1: the defaults in at most 1/{NL1_SPEEDUP:g} of the "
               "MLP pipeline's time", [mlp["seconds"] / new["seconds"]], bound=NL1_SPEEDUP, sense=">=",
-              tolerance=0.0, source="study", timing=True, how="MLP pipeline seconds / defaults seconds"),
+              tolerance=0.0, source="study", timing=True, how="MLP pipeline seconds / defaults seconds (medians over alternating rounds)"),
         check("refine under 2 min or refused", f"refine of {n3} samples under {REFINE_SECONDS:g} s, or refused, "
               "with every gate", [float(np.mean(ok))], bound=1.0, sense=">=", tolerance=0.0, source="study",
               timing=True, how="share of the gates whose refinement took at most 2 min or was refused",
@@ -181,7 +191,8 @@ def run(ctx: StudyContext) -> StudyResult:
         (f"Part 2: nonlinear system 1, T = {n2}, N = {N2}: MLP pipeline one-step / free-run Fit "
         f"{mlp['one-step Fit (%)']:.2f} / {mlp['free-run Fit (%)']:.2f} % in {mlp['seconds']:.1f} s; defaults "
         f"{new['one-step Fit (%)']:.2f} / {new['free-run Fit (%)']:.2f} % in {new['seconds']:.1f} s "
-        f"(x{mlp['seconds'] / new['seconds']:.1f} faster)."),
+        f"(x{mlp['seconds'] / new['seconds']:.1f} faster"
+        + (f"; medians of {new['rounds']} alternating rounds)." if new["rounds"] > 1 else ").")),
         "Part 3: " + "; ".join(f"{r['case']} " + ("refused" if r["status"] == "refused" else
                                                   f"{r['seconds']:.1f} s, {r['iterations']} iterations, {r['status']}")
                                for r in refine_rows) + ".",

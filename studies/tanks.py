@@ -334,7 +334,7 @@ class _Candidate:
     @property
     def start_label(self) -> str:
         """The start of the smooth refinement, as the table names it."""
-        return "hard start (defaults + refine_hard)" if self.hard_start else "two-step"
+        return "hard start (defaults, refine_hard where better)" if self.hard_start else "two-step"
 
 
 def _margin_label(cand: _Candidate) -> str:

@@ -40,13 +40,14 @@ Conventions on the scores
 
 Threads
 -------
-The kinds trained by scikit-learn's iterative solvers (``"mlp"``,
-``"logistic"``, ``"linear-svm"``) train with the BLAS thread pool limited to
-one thread (``_one_blas_thread``).  Their products are small, a few thousand
-rows by 20 units, and the threads' synchronisation costs far more than they
-give whenever another process holds a core.  On the shared 2-core machine, an
-MLP of 20 tanh units trained by L-BFGS for 100 iterations took these times
-(2026-12-22, one other process running):
+``"mlp"`` and ``"logistic"``, which scikit-learn trains by L-BFGS on dense
+products, train with the BLAS thread pool limited to one thread
+(``_one_blas_thread``).  Their products are small, thousands of rows by a few
+columns or 20 units.  When another process holds a core, the threads'
+synchronisation can cost far more than they give.  How much depends on the
+load, the size and the number of iterations.  On the shared 2-core machine,
+with one other process running, an MLP of 20 tanh units trained by L-BFGS for
+100 iterations took these times (2026-12-22):
 
 ========  ==========  ===============
 rows      one thread  default threads
@@ -57,8 +58,10 @@ rows      one thread  default threads
 ========  ==========  ===============
 
 NL1's MLP partition (T = 4000, N = 8, 2000 iterations) took 6.2 s against
-98 s.  The floats then no longer depend on the machine's thread count.
-``LogisticRegression`` ran 5 times faster at 4000 and at 40000 rows.
+98 s.  ``LogisticRegression`` ran 5 times faster, at 4000 rows and at 40000.
+The floats then do not depend on the machine's thread count either.  The other
+kinds are left alone: liblinear and libsvm (``"linear-svm"``, ``"svm"``) use no
+BLAS, and the LP kinds were not measured to gain.
 """
 
 from __future__ import annotations
@@ -147,8 +150,8 @@ class Classifier(BaseEstimator, ABC):
     #: Score scaling of the single decision function in the two-mode case.
     _binary_factor: ClassVar[float] = 1.0
     #: Whether :meth:`_fit_estimator` runs with the BLAS thread pool limited to one thread
-    #: (module docstring, "Threads"): true for the kinds fitted by scikit-learn's iterative
-    #: solvers on dense products (``"mlp"``, ``"logistic"``, ``"linear-svm"``).
+    #: (module docstring, "Threads"): true for ``"mlp"`` and ``"logistic"``, trained by
+    #: scikit-learn's L-BFGS on dense products.
     _one_blas_thread: ClassVar[bool] = False
 
     # ------------------------------------------------------------------ fit

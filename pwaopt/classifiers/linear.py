@@ -35,7 +35,6 @@ class LinearClassifier(Classifier):
 
     is_linear = True
     is_polyhedral = True
-    _one_blas_thread = True
     #: scikit-learn estimator class, built with ``C``, ``max_iter``, ``tol``, ``random_state``.
     _estimator: ClassVar[type]
 
@@ -151,6 +150,7 @@ class LogisticClassifier(LinearClassifier):
     kind = "logistic"
     _estimator = LogisticRegression
     _binary_factor = 0.5
+    _one_blas_thread = True
 
     def __init__(
         self,

@@ -65,7 +65,8 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
     part = est.part(0, n_fit + n_choose, "fitting and choosing")
     grid = PARTITION_GRID if args.partitions else None
     n_cases = len(Ns) * len(nas) * len(nbs) * (len(grid) if grid else 1)
-    with busy(f"order selection: {n_cases} candidates"):
+    splits = " on two splits each" if args.holdout == "both-ends" else ""
+    with busy(f"order selection: {n_cases} candidates{splits}"):
         sel = select_order(part.u, part.y, n_models=Ns, na=nas, nb=nbs, criterion=args.criterion, pwarx_grid=grid,
                            val_fraction=n_choose / part.n, holdout=args.holdout, random_state=args.seed,
                            n_jobs=args.jobs, **params)
@@ -92,7 +93,7 @@ def _select(args: argparse.Namespace, est: Record, val: Record | None, Ns: list[
     if val is None:
         test = est.part(T - n_test, T, "test part")
         fitted_on = n_part if args.holdout == "both-ends" else n_fit
-        s = evaluate(chosen, test, "the chosen model (fitted on the parts before the test part)")
+        s = evaluate(chosen, test, f"the chosen model (fitted on samples 0..{fitted_on - 1})")
         print(f"Fit on the test part, samples {T - n_test}..{T - 1} (not used to fit or to choose; the model of "
               f"the chosen orders fitted on samples 0..{fitted_on - 1}): {s.text()}")
     with busy(f"refitting N={chosen.n_models}, na={chosen.na}, nb={chosen.nb} on all {T} samples"):

@@ -151,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     ide.add_argument("--holdout", default="last", choices=("last", "both-ends"),
                      help="--select: score the candidates on the choosing part only ('last'), or also fit them "
                      "on the rest of the fitting and choosing parts and score them on their first samples, "
-                     "averaging the two ('both-ends': twice the fits, a score of lower variance) (default: last)")
+                     "averaging the two ('both-ends': twice the fits) (default: last)")
     ide.add_argument("--partitions", action="store_true",
                      help="with --select, also choose the partition family: the defaults' polyhedral regions "
                      "with the joint refinement, the thesis's MLP regions in two steps, or three convex pieces "

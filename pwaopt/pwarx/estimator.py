@@ -113,17 +113,20 @@ class PWARX(PWARXModelBase, BaseEstimator):
 
     Convex regions are not the best partition everywhere: on the thesis's
     smooth nonlinear systems 2 and 3 (N = 4) the MLP's regions simulate the
-    test input (3.26) better (``pwaopt study refine-nl3``; on NL3 three
-    convex pieces per mode are better than the defaults on average and
-    still polyhedral, docs/investigations.md).
+    test input (3.26) better (``pwaopt study refine-nl3``;
+    docs/investigations.md: on NL3 three convex pieces per mode, still
+    polyhedral, beat the defaults on the seeds they were chosen on, not on
+    unseen ones).
     To choose among the families on the estimation record alone, use
     ``select_order(u, y, n_models=N, na=na, nb=nb,
     pwarx_grid=PARTITION_GRID, criterion="product")``
     (:mod:`pwaopt.pwarx.selection`; ``pwaopt identify --select
     --partitions``), whose ``model`` is fitted on the record's first 70 %
-    (``clone(sel.model).fit(u, y)`` refits it on all of it); it costs a fit per
+    (on the whole record with ``holdout="both-ends"``;
+    ``clone(sel.model).fit(u, y)`` refits it on all of it); it costs a fit per
     family, which is why the defaults do not do it (on NL1 the MLP family
-    alone takes about twice the defaults' time, ``pwaopt study bench-regions``).
+    alone takes about twice the defaults' time, ``pwaopt study
+    bench-regions``).
 
     Parameters
     ----------

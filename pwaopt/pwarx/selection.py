@@ -38,20 +38,23 @@ regions in two steps, and three convex pieces per mode refined jointly
 polyhedra the defaults recover them (``pwaopt study pwa-regions``), while
 on the smooth nonlinear systems 2 and 3 of the thesis (N = 4, four- and
 six-dimensional regressors) the MLP's non-convex regions simulate the
-thesis's test input better (on NL3 the MLP's test free-run Fit averages
-30.9 % over seeds 0-9, the pieces 12.0 % and the defaults -1.5 %; ``pwaopt
-study refine-nl3``; docs/investigations.md, "2026-12-21 partition
-selection", "a polyhedral family that simulates NL3" and "2026-12-22
-partition selection on unseen seeds").  On NL3 no held-out score of the
-training input's distribution predicts which family simulates the test
-input best, so the choice there is close to a coin toss.
+thesis's test input better.  On NL3 the MLP's test free-run Fit averages
+30.6 % over seeds 0-4 (seen when the pieces family was added), against
+29.1 % for the pieces and -8.4 % for the defaults.  Over the unseen seeds 5-9
+it averages 31.2 %, against -5.0 % and 5.4 % (``pwaopt study
+refine-nl3``; docs/investigations.md, "2026-12-21 partition selection",
+"a polyhedral family that simulates NL3" and "2026-12-22 partition
+selection on unseen seeds").  On NL3 neither the last-30 % nor the
+both-ends product score predicted which family simulates the test input
+best: they picked it on 2 and on 1 of the 5 unseen seeds.
 
 ``holdout="both-ends"`` (2026-12-22) scores every case twice, fitted on
 the first 1 - ``val_fraction`` of the record and scored on the rest, and
 fitted on the last 1 - ``val_fraction`` and scored on the first part, and
 ranks by the means of the two splits' scores (a diverging free run in either
-split makes the mean ``-inf``).  It costs two fits per case, and halves the
-variance of a held-out score when the two splits' errors are independent.
+split makes the mean ``-inf``).  It costs two fits per case.  It would halve
+the variance of a held-out score if the two splits' errors were independent,
+but with ``val_fraction=0.3`` the two fits share 40 % of the record.
 Only the two ends, since a PWARX model is fitted on one contiguous record.
 It was written for NL3, where one held-out record separated the partition
 families by less than moving its start by 200 samples changed them, and it
@@ -244,18 +247,22 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
     if case["settings"] is not None:
         row["settings"] = dict(case["settings"])
     start = time.perf_counter()
+    where = ""  # which split failed, when there are two
     try:
         layout = regressor_layout(case["na"], case["nb"], case["n_u"], case["params"]["regressor"])
         row["n_params"] = case["n_models"] * layout.n_phi
-        per_split = [_scores(_fit_case(case, u, y[:, 0]), u, y[:, 0], uv, yv[:, 0])
-                     for u, y, uv, yv in case["splits"]]
+        per_split = []
+        for i, (u, y, uv, yv) in enumerate(case["splits"]):
+            if len(case["splits"]) > 1:
+                where = f"split {i + 1} of {len(case['splits'])} (scored on its {'last' if i == 0 else 'first'} samples): "
+            per_split.append(_scores(_fit_case(case, u, y[:, 0]), u, y[:, 0], uv, yv[:, 0]))
         row.update({k: float(np.mean([s[k] for s in per_split])) for k in _SCORE_KEYS})
         if len(per_split) > 1:
             row["splits"] = per_split
         row["error"] = None
     except (ValueError, np.linalg.LinAlgError) as exc:  # DataError, RankDeficientError, ...
         row.setdefault("n_params", None)
-        row.update(dict.fromkeys(_SCORE_KEYS, np.nan), error=f"{type(exc).__name__}: {exc}")
+        row.update(dict.fromkeys(_SCORE_KEYS, np.nan), error=f"{type(exc).__name__}: {where}{exc}")
     row["seconds"] = time.perf_counter() - start
     return row
 
@@ -425,7 +432,8 @@ def select_order(
             probe._check_params()  # fail early, before any fit, on bad parameters or classifier options
             probe._make_classifier(0)
             if any(_same(case_params, kept) for _, kept, _ in variants):
-                what = f"classifier_grid entry {g!r}" if entry is None else f"pwarx_grid entry {entry!r}"
+                what = (f"classifier options {g!r} (a classifier_grid entry over classifier_options)" if entry is None
+                        else f"pwarx_grid entry {entry!r}")
                 notes.append(f"{what} gives the same PWARX settings as an earlier one: fitted once")
                 continue
             variants.append((entry, case_params, classifier_grid is not None and not own))

@@ -469,10 +469,9 @@ def test_regions_refused_for_nonpolyhedral(kind: str, fitted: dict) -> None:
         classifiers.get("logistic").regions()
 
 
-@pytest.mark.parametrize(("kind", "one_thread"), [("mlp", True), ("logistic", True), ("linear-svm", True),
-                                                 ("svm", False)])
-def test_sklearn_kinds_train_on_one_blas_thread(kind, one_thread, monkeypatch):
-    """The kinds of scikit-learn's iterative solvers train with one BLAS thread (base module, "Threads")."""
+@pytest.mark.parametrize("kind", classifiers.names())
+def test_sklearn_kinds_train_on_one_blas_thread(kind, monkeypatch):
+    """The MLP and logistic kinds train with one BLAS thread, the others as the caller has it (base, "Threads")."""
     from threadpoolctl import threadpool_info, threadpool_limits
 
     seen = []
@@ -489,7 +488,8 @@ def test_sklearn_kinds_train_on_one_blas_thread(kind, one_thread, monkeypatch):
         before = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
         clf.fit(X, labels, n_classes=N_CLASSES)
         after = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
-    assert len(seen) == 1 and seen[0], "no BLAS library found"
-    assert max(before) == 2, "the test needs a BLAS library that can run 2 threads"
-    assert all(n == 1 for n in seen[0]) == one_thread
+    assert len(seen) == 1
+    if not seen[0] or max(before) < 2:
+        pytest.skip("needs a BLAS library that can run 2 threads")
+    assert all(n == 1 for n in seen[0]) == (kind in {"mlp", "logistic"})
     assert after == before  # the caller's limits are restored

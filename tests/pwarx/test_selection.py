@@ -273,4 +273,21 @@ def test_settings_that_repeat_an_earlier_case_are_fitted_once(data):
     res = select_order(u, y, u_val, y_val, n_models=2, na=1, nb=2, classifier="logistic",
                        classifier_grid=[{"C": 1.0}, {"C": 1.0}, {"C": 10.0}], random_state=0)
     assert [r["classifier_options"]["C"] for r in res.table] == [1.0, 10.0]
-    assert any("classifier_grid entry {'C': 1.0}" in n for n in res.notes)
+    assert any("classifier options {'C': 1.0} (a classifier_grid entry" in n for n in res.notes)
+
+
+def test_both_ends_failure_names_its_split(data, monkeypatch):
+    _, u, y, _, _ = data
+    real = PWARX.fit
+
+    def fails_on_the_later_part(self, uu, yy):
+        if len(yy) == 900 and np.array_equal(yy, y[300:]) and self.n_models == 2:
+            raise DataError("no luck")
+        return real(self, uu, yy)
+
+    monkeypatch.setattr(PWARX, "fit", fails_on_the_later_part)
+    res = select_order(u, y, n_models=(1, 2), na=1, nb=2, classifier="logistic", val_fraction=0.25,
+                       holdout="both-ends", random_state=0)
+    two = next(r for r in res.table if r["n_models"] == 2)
+    assert two["error"] == "DataError: split 2 of 2 (scored on its first samples): no luck"
+    assert np.isnan(two["fit_product"]) and res.best["n_models"] == 1
