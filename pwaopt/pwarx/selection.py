@@ -255,7 +255,7 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
         for i, (u, y, uv, yv) in enumerate(case["splits"]):
             if len(case["splits"]) > 1:
                 where = f"split {i + 1} of {len(case['splits'])} (scored on its {'last' if i == 0 else 'first'} samples): "
-            per_split.append(_scores(_fit_case(case, u, y[:, 0]), u, y[:, 0], uv, yv[:, 0]))
+            per_split.append(_scores(_fit_case(case, u, y), u, y, uv, yv))
         row.update({k: float(np.mean([s[k] for s in per_split])) for k in _SCORE_KEYS})
         if len(per_split) > 1:
             row["splits"] = per_split
@@ -269,7 +269,7 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
 
 def _splits(U: np.ndarray, Y: np.ndarray, u_val: Any, y_val: Any, val_fraction: float, holdout: str,
             notes: list[str]) -> tuple[list[tuple[np.ndarray, ...]], tuple[np.ndarray, np.ndarray]]:
-    """The (fit u, fit y, held-out u, held-out y) splits and the record the chosen model is fitted on."""
+    """The (fit u, fit y, held-out u, held-out y) splits and the record the chosen model is fitted on (y 1-D)."""
     if (u_val is None) != (y_val is None):
         raise ValueError("give both u_val and y_val, or neither")
     if u_val is not None:
@@ -282,7 +282,8 @@ def _splits(U: np.ndarray, Y: np.ndarray, u_val: Any, y_val: Any, val_fraction: 
                 f"u_val and y_val must match u and y in columns and each other in rows, got "
                 f"{Uv.shape} and {Yv.shape}"
             )
-        return [(U, Y, Uv, Yv)], (U, Y)
+        return [(U, Y[:, 0], Uv, Yv[:, 0])], (U, Y[:, 0])
+    Y = Y[:, 0]
     val_fraction = check_real(val_fraction, "val_fraction", minimum=0.0, strict=True)
     if val_fraction >= 1.0:
         raise ValueError(f"val_fraction must be < 1, got {val_fraction}")
@@ -461,7 +462,7 @@ def select_order(
     best_score = max(rows[i][crit] for i in ok)
     near = [i for i in ok if rows[i][crit] >= best_score - tolerance]
     chosen = min(near, key=lambda i: (rows[i]["n_params"], -rows[i][crit]))
-    model = _fit_case(cases[chosen], U_final, Y_final[:, 0])
+    model = _fit_case(cases[chosen], U_final, Y_final)
     failed = sum(r["error"] is not None for r in rows)
     if failed:
         notes.append(f"{failed} of {len(rows)} cases could not be fitted (see the 'error' column)")
