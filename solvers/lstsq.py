@@ -39,6 +39,8 @@ __all__ = ["LstsqResult", "solve_gram", "weighted_gram", "weighted_lstsq"]
 GRAM_COND_LIMIT = 1e10
 #: Relative size of R's diagonal below which a column counts as dependent.
 RANK_RTOL = 1e-10
+#: The LAPACK Cholesky factorisation and solve of :func:`solve_gram` (float64).
+_POTRF, _POTRS = scipy.linalg.lapack.dpotrf, scipy.linalg.lapack.dpotrs
 
 
 @dataclass(frozen=True)
@@ -77,17 +79,21 @@ def solve_gram(G: np.ndarray, g: np.ndarray) -> LstsqResult | None:
     if not np.all(diag > 0.0):
         return None
     s = 1.0 / np.sqrt(diag)
-    Gs = G * s[:, None] * s[None, :]
-    try:
-        c, lower = scipy.linalg.cho_factor(Gs, check_finite=False)
-    except np.linalg.LinAlgError:
+    Gs = np.asarray(G * s[:, None] * s[None, :], dtype=np.float64)
+    # LAPACK directly: what cho_factor / cho_solve(check_finite=False) call, bit for bit,
+    # without their wrappers' checks, which cost half of a small solve (LHM solves 8000 per fit).
+    c, info = _POTRF(Gs, lower=False, clean=False)
+    if info != 0:
         return None
     # Condition estimate of the equilibrated Gram matrix from its Cholesky factor.
     r = np.abs(np.diag(c))
     cond_gram = (r.max() / r.min()) ** 2 if r.min() > 0 else np.inf
     if not np.isfinite(cond_gram) or cond_gram > GRAM_COND_LIMIT:
         return None
-    x = s * scipy.linalg.cho_solve((c, lower), g * s, check_finite=False)
+    z, info = _POTRS(c, np.asarray(g * s, dtype=np.float64), lower=False)
+    if info != 0:
+        return None
+    x = s * z
     if not np.all(np.isfinite(x)):
         return None
     return LstsqResult(x=x, cond=float(np.sqrt(cond_gram)), method="normal")

@@ -37,6 +37,25 @@ def test_weights_scale_invariance_and_default():
     np.testing.assert_allclose(weighted_lstsq(A, b).x, np.linalg.lstsq(A, b, rcond=None)[0], rtol=1e-10)
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), d=st.integers(1, 6))
+def test_solve_gram_is_cho_factor_and_cho_solve_bit_for_bit(seed, d):
+    """The direct LAPACK calls of ``solve_gram`` give scipy's ``cho_factor``/``cho_solve`` result exactly."""
+    import scipy.linalg
+
+    from pwaopt.solvers import solve_gram
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(4 * d + 3, d)) * rng.uniform(0.01, 100.0, size=d)
+    G, g = A.T @ A, A.T @ rng.normal(size=A.shape[0])
+    s = 1.0 / np.sqrt(np.diag(G))
+    c = scipy.linalg.cho_factor(G * s[:, None] * s[None, :], check_finite=False)
+    expected = s * scipy.linalg.cho_solve(c, g * s, check_finite=False)
+    assert np.array_equal(solve_gram(G, g).x, expected)
+    assert solve_gram(-G, g) is None  # a non-positive diagonal: the caller falls back to QR
+    assert solve_gram(np.array([[1.0, 2.0], [2.0, 1.0]]), np.ones(2)) is None  # indefinite: POTRF fails
+
+
 def test_ill_conditioned_falls_back_to_qr():
     rng = np.random.default_rng(1)
     A = rng.normal(size=(50, 3))
