@@ -1,0 +1,206 @@
+"""Random polyhedral PWARX systems: the defaults against the limit of their own separator.
+
+``pwa-regions`` judges the defaults on five hand-made systems; this study draws
+many.  System ``draw`` (:func:`voronoi_system`): N in {2, 3, 4} modes, orders
+na, nb in {1, 2}, x(t) = [y(t) .. y(t-na+1), u(t) .. u(t-nb+1)]; submodel m is
+``y(t+1) = theta_m^T [x(t); 1]`` with an autoregressive part of spectral
+radius below 0.85, input gains of magnitude 0.3-1.2 and an offset in
+[-0.3, 0.3]; the regions are the Voronoi cells of N centres in x-space (every
+pair of cells is cut by a hyperplane, so the pairwise partition can draw the
+truth exactly), the centres drawn among the regressors of a 400-sample linear
+run, so that every cell is visited.  The modes do not agree on the
+boundaries: the systems are discontinuous, like ``box3`` and ``oblique4``
+of docs/investigations.md.  Records and test classes are those of
+``pwa-regions`` (2000 samples of u uniform in [-1, 1], noise std 0.01 on y;
+sines and steps, 600 samples after a burn-in, noiseless).
+
+Rows per system and seed (the worst of the two test classes' free-run Fit (3.27)):
+
+* ``defaults``: ``PWARX(N, na, nb, regressor="standard")``;
+* ``separator limit``: the *true* submodels with the ``"pairwise"`` partition
+  (the defaults' estimator of regions) fitted to the *true* modes of the
+  noisy training regressors: what the regions estimator gives with perfect
+  labels and perfect submodels from this record;
+* ``true model, centres moved by 1e-3``: the true plant with every centre
+  moved by 1e-3 in a random direction (two draws, the lower Fit), as
+  ``pwa-regions``' boundary reference; a system whose reference is at least
+  :data:`FAIR` % on both classes counts as *fair* (a 97 % free run is then
+  not ruled out by the plant's own sensitivity to its boundaries).
+
+Verdicts: (1) on the fair systems, the defaults' worst-class free-run Fit, mean
+over systems and seeds, is at least 97 % (issue 12's target); (2) over all
+systems, the defaults are at most :data:`LIMIT_GAP` points below the separator
+limit on average (the regions the defaults estimate are as good as perfect
+labels make them).
+
+Protocol history: the generator and draws 0-11 (seeds 0-1) were run on
+2026-12-22 while diagnosing the held-back systems, before this study existed;
+the defaults' failures there were 2-4 test regressors within 0.001-0.017 of a
+true boundary, with the training regressors' nearest-neighbour spacing at
+0.07-0.10, and a Euclidean max-margin separator on the true labels was not
+better on average.  Verdict (2) and its bound were written after those runs;
+draws 12-19 were first run by this study.  No estimator setting was changed
+because of either.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from pwaopt.models._arx import ArxPlant, linear_rhs
+from pwaopt.studies._framework import StudyContext, StudyResult, check, study
+from pwaopt.studies.pwa_regions import BURN_IN, NOISE, OWN_TARGET, sines, steps
+
+import pwaopt as po
+from pwaopt.classifiers import PairwiseClassifier
+from pwaopt.exceptions import ConvergenceWarning
+from pwaopt.regressors import arx_regressors
+
+#: Rows of the table.
+DEFAULTS = "defaults"
+LIMIT = "separator limit (true submodels, pairwise on true modes)"
+MOVED = "true model, centres moved by 1e-3"
+#: How far the reference moves each centre.
+CENTRE_SHIFT = 1e-3
+#: A system is fair when its reference reaches this free-run Fit (%) on both classes.
+FAIR = 99.0
+#: Verdict (2): the defaults' mean worst-class Fit at most this many points below the separator limit's.
+LIMIT_GAP = 2.0
+#: Draws and seeds, full and quick; record and test lengths.
+_DRAWS = {False: range(20), True: range(2)}
+_SEEDS = {False: 2, True: 1}
+_SIZES = {False: (2000, 600), True: (800, 300)}
+
+
+def voronoi_system(draw: int) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """``(theta, centres, na, nb)`` of system ``draw`` (module docstring)."""
+    rng = np.random.default_rng(10_000 + draw)
+    n_models, na, nb = int(rng.integers(2, 5)), int(rng.integers(1, 3)), int(rng.integers(1, 3))
+    theta = []
+    for _ in range(n_models):
+        a = rng.uniform(-0.9, 0.9, na)
+        while np.max(np.abs(np.roots(np.r_[1.0, -a]))) >= 0.85:
+            a = rng.uniform(-0.9, 0.9, na)
+        b = rng.uniform(0.3, 1.2, nb) * rng.choice([-1.0, 1.0], nb)
+        theta.append(np.r_[a, b, rng.uniform(-0.3, 0.3)])
+    theta = np.array(theta)
+    u = po.signals.uniform(400, -1.0, 1.0, random_state=draw)
+    X = arx_regressors(u, voronoi_plant(theta[:1], np.zeros((1, na + nb)), na, nb).simulate(u), na, nb).X
+    return theta, X[rng.choice(X.shape[0], n_models, replace=False)], na, nb
+
+
+def voronoi_plant(theta: np.ndarray, centres: np.ndarray, na: int, nb: int) -> ArxPlant:
+    """The PWARX plant whose mode is the nearest centre to x(t) (ties: the lower index)."""
+
+    def region(x: Any) -> Any:
+        dist = [sum(-2.0 * float(c[i]) * x[i] for i in range(c.size)) + float(c @ c) for c in centres]
+        best, low = 0, dist[0]
+        for k in range(1, len(dist)):
+            closer = dist[k] < low
+            best, low = ca.if_else(closer, k, best), ca.if_else(closer, dist[k], low)
+        return best
+
+    return ArxPlant(na=na, nb=nb, rhs=linear_rhs(theta, affine=True), switching="state", n_modes=theta.shape[0],
+                    region=region)
+
+
+def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
+    """The three rows of one system and seed (module docstring)."""
+    draw, seed, quick = case
+    theta, centres, na, nb = voronoi_system(draw)
+    n_models = theta.shape[0]
+    plant = voronoi_plant(theta, centres, na, nb)
+    n, n_test = _SIZES[quick]
+    u = po.signals.uniform(n, -1.0, 1.0, random_state=seed)
+    train = plant.simulate(u, noise=NOISE, random_state=seed + 1000, return_state=True)
+    tests = []
+    for name, ut in (("sines", sines(BURN_IN + n_test)), ("steps", steps(BURN_IN + n_test, seed + 2000))):
+        res = plant.simulate(ut, return_state=True)
+        tests.append((name, ut[BURN_IN:], res.y[BURN_IN:], res.x[BURN_IN]))
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = po.PWARX(n_models=n_models, na=na, nb=nb, regressor="standard", random_state=seed).fit(u, train.y)
+    seconds = time.perf_counter() - t0
+    reg = arx_regressors(u, train.y, na, nb)
+    truth = np.asarray(train.mode, dtype=int)[reg.t]
+    gate = PairwiseClassifier(random_state=seed).fit(reg.X, truth, n_models)
+    limit = po.PWARX.from_parts(theta, gate, na, nb, regressor="standard")
+    rng = np.random.default_rng(seed + 5000)
+    moves = [rng.normal(size=centres.shape) for _ in range(2)]
+    moved = [voronoi_plant(theta, centres + CENTRE_SHIFT * m / np.linalg.norm(m, axis=1, keepdims=True), na, nb)
+             for m in moves]
+    base = {"draw": draw, "seed": seed, "N": n_models, "na": na, "nb": nb}
+    fits: dict[str, dict[str, float]] = {DEFAULTS: {}, LIMIT: {}, MOVED: {}}
+    one_step: dict[str, float] = {}
+    for name, ut, yt, x0 in tests:
+        fits[DEFAULTS][name] = model.score(ut, yt, kind="simulation")
+        one_step[name] = model.score(ut, yt)
+        fits[LIMIT][name] = limit.score(ut, yt, kind="simulation")
+        start = max(na, nb)
+        fits[MOVED][name] = min(float(po.metrics.fit_percent(yt[start:], np.asarray(p.simulate(ut, x0=x0))[start:]))
+                                for p in moved)
+    rows = []
+    for label, by_class in fits.items():
+        rows.append({**base, "row": label, "sines (%)": by_class["sines"], "steps (%)": by_class["steps"],
+                     "worst (%)": min(by_class.values()),
+                     "one-step worst (%)": min(one_step.values()) if label == DEFAULTS else np.nan,
+                     "seconds": seconds if label == DEFAULTS else np.nan})
+    return rows
+
+
+def _fair(rows: list[dict[str, Any]]) -> set[tuple[int, int]]:
+    return {(r["draw"], r["seed"]) for r in rows if r["row"] == MOVED and r["worst (%)"] >= FAIR}
+
+
+def verdicts_of(rows: list[dict[str, Any]]) -> list[Any]:
+    """The two verdicts of the module docstring, one value per (system, seed)."""
+    by = {(r["draw"], r["seed"], r["row"]): r["worst (%)"] for r in rows}
+    cases = sorted({(r["draw"], r["seed"]) for r in rows})
+    fair = sorted(_fair(rows))
+    out = []
+    if fair:
+        out.append(check("fair systems 97 %", f"defaults on the fair random systems (noise std {NOISE}): worst test "
+                         f"class's free-run Fit at least {OWN_TARGET} %", [by[(*c, DEFAULTS)] for c in fair],
+                         bound=OWN_TARGET, sense=">=", tolerance=0.0, source="study",
+                         how=f"worst class's free-run Fit (3.27), mean over the {len(fair)} fair (system, seed) cases"))
+    out.append(check("at the separator limit", f"the defaults at most {LIMIT_GAP:g} points below the separator "
+                     "limit (true submodels, pairwise partition on the true modes)",
+                     [by[(*c, DEFAULTS)] - by[(*c, LIMIT)] for c in cases], bound=-LIMIT_GAP, sense=">=",
+                     tolerance=0.0, source="study",
+                     how="defaults' worst-class free-run Fit minus the limit's, mean over (system, seed) cases"))
+    return out
+
+
+@study("pwa-random", title="Random polyhedral (Voronoi) PWARX systems: the defaults against their separator's limit")
+def run(ctx: StudyContext) -> StudyResult:
+    """Every draw and seed (module docstring)."""
+    t0 = time.perf_counter()
+    cases = [(d, ctx.seed + s, ctx.quick) for d in _DRAWS[ctx.quick] for s in range(_SEEDS[ctx.quick])]
+    rows = [r for part in ctx.map(_case, cases, desc="systems") for r in part]
+    fair = _fair(rows)
+
+    def mean_worst(label: str, keep: set[tuple[int, int]] | None = None) -> float:
+        vals = [r["worst (%)"] for r in rows if r["row"] == label and (keep is None or (r["draw"], r["seed"]) in keep)]
+        return float(np.mean(vals)) if vals else float("nan")
+
+    hit = [r for r in rows if r["row"] == DEFAULTS and (r["draw"], r["seed"]) in fair and r["worst (%)"] >= OWN_TARGET]
+    limit_hit = [r for r in rows if r["row"] == LIMIT and (r["draw"], r["seed"]) in fair
+                 and r["worst (%)"] >= OWN_TARGET]
+    notes = [
+        f"{len(cases)} cases: draws {_DRAWS[ctx.quick].start}-{_DRAWS[ctx.quick].stop - 1} x {_SEEDS[ctx.quick]} "
+        f"seed(s) from {ctx.seed}; noise std {NOISE} on the training output; noiseless test records.",
+        f"Mean worst-class free-run Fit over all cases: defaults {mean_worst(DEFAULTS):.2f} %, separator limit "
+        f"{mean_worst(LIMIT):.2f} %, true model with centres moved by {CENTRE_SHIFT:g}: {mean_worst(MOVED):.2f} %.",
+        f"Fair cases (reference >= {FAIR:g} % on both classes): {len(fair)} of {len(cases)}; there the defaults "
+        f"average {mean_worst(DEFAULTS, fair):.2f} % and reach {OWN_TARGET:g} % in {len(hit)}, the separator "
+        f"limit averages {mean_worst(LIMIT, fair):.2f} % and reaches it in {len(limit_hit)}.",
+    ]
+    if ctx.quick:
+        notes.append("Quick version: two systems, one seed, 800-sample records; not the study's result.")
+    notes.append(f"Study time {time.perf_counter() - t0:.0f} s (shared 2-core machine).")
+    return StudyResult(table=rows, notes=notes, verdicts=verdicts_of(rows), keys=["draw", "seed", "row"])
