@@ -31,7 +31,8 @@ Verdicts: (1) on the fair systems, the defaults' worst-class free-run Fit, mean
 over systems and seeds, is at least 97 % (issue 12's target); (2) over all
 systems, the defaults are at most :data:`LIMIT_GAP` points below the separator
 limit on average (the regions the defaults estimate are as good as perfect
-labels make them).
+labels make them).  Both claims are about means over many (system, seed)
+cases, so their spread is the standard error of the mean.
 
 Protocol history: the generator and draws 0-11 (seeds 0-1) were run on
 2026-12-22 while diagnosing the held-back systems, before this study existed;
@@ -40,7 +41,10 @@ true boundary, with the training regressors' nearest-neighbour spacing at
 0.07-0.10, and a Euclidean max-margin separator on the true labels was not
 better on average.  Verdict (2) and its bound were written after those runs;
 draws 12-19 were first run by this study.  No estimator setting was changed
-because of either.
+because of either.  The first full run (at 938e333) judged both verdicts with the
+standard deviation of the cases as the spread, and both were ties (91.00 +- 15.1
+and 1.96 +- 6.66); the spread was then changed to the standard error, the values
+unchanged.  The quick form's 2 draws were made 4 at the same time.
 """
 
 from __future__ import annotations
@@ -71,7 +75,7 @@ FAIR = 99.0
 #: Verdict (2): the defaults' mean worst-class Fit at most this many points below the separator limit's.
 LIMIT_GAP = 2.0
 #: Draws and seeds, full and quick; record and test lengths.
-_DRAWS = {False: range(20), True: range(2)}
+_DRAWS = {False: range(20), True: range(4)}
 _SEEDS = {False: 2, True: 1}
 _SIZES = {False: (2000, 600), True: (800, 300)}
 
@@ -166,12 +170,12 @@ def verdicts_of(rows: list[dict[str, Any]]) -> list[Any]:
     if fair:
         out.append(check("fair systems 97 %", f"defaults on the fair random systems (noise std {NOISE}): worst test "
                          f"class's free-run Fit at least {OWN_TARGET} %", [by[(*c, DEFAULTS)] for c in fair],
-                         bound=OWN_TARGET, sense=">=", tolerance=0.0, source="study",
+                         bound=OWN_TARGET, sense=">=", tolerance=0.0, spread="sem", source="study",
                          how=f"worst class's free-run Fit (3.27), mean over the {len(fair)} fair (system, seed) cases"))
     out.append(check("at the separator limit", f"the defaults at most {LIMIT_GAP:g} points below the separator "
                      "limit (true submodels, pairwise partition on the true modes)",
                      [by[(*c, DEFAULTS)] - by[(*c, LIMIT)] for c in cases], bound=-LIMIT_GAP, sense=">=",
-                     tolerance=0.0, source="study",
+                     tolerance=0.0, spread="sem", source="study",
                      how="defaults' worst-class free-run Fit minus the limit's, mean over (system, seed) cases"))
     return out
 
@@ -201,6 +205,6 @@ def run(ctx: StudyContext) -> StudyResult:
         f"limit averages {mean_worst(LIMIT, fair):.2f} % and reaches it in {len(limit_hit)}.",
     ]
     if ctx.quick:
-        notes.append("Quick version: two systems, one seed, 800-sample records; not the study's result.")
+        notes.append("Quick version: four systems, one seed, 800-sample records; not the study's result.")
     notes.append(f"Study time {time.perf_counter() - t0:.0f} s (shared 2-core machine).")
     return StudyResult(table=rows, notes=notes, verdicts=verdicts_of(rows), keys=["draw", "seed", "row"])
