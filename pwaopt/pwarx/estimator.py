@@ -395,7 +395,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         classifier: Classifier | tuple[Any, Any] | None,
         na: int,
         nb: int,
-        regressor: str = "modified",
+        regressor: str = "standard",
         *,
         n_u: int = 1,
         method: str | Method = "lhm",
@@ -416,8 +416,10 @@ class PWARX(PWARXModelBase, BaseEstimator):
             ``"logistic"`` classifier; ``None`` only when N = 1.
         na, nb : int
             Orders of x(t).
-        regressor : {"modified", "standard"}, default "modified"
-            Classifier input.
+        regressor : {"standard", "modified"}, default "standard"
+            Classifier input: x(t) (Classifier I) or x~(t) without u(t)
+            (Classifier II); the default is :class:`PWARX`'s (until
+            2026-12-22 it was "modified", which that default left in 0.2).
         n_u : int, default 1
             Number of inputs.
         method : str or Method, default "lhm"

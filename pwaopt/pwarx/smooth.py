@@ -201,8 +201,9 @@ class SmoothPWARX(PWARXModelBase):
         its scores are the gate's logits.
     na, nb : int
         Orders of x(t).
-    regressor : {"modified", "standard"}, default "modified"
-        Classifier input x~(t) (Classifier II) or x(t) (Classifier I).
+    regressor : {"standard", "modified"}, default "standard"
+        Classifier input x(t) (Classifier I) or x~(t) (Classifier II), as
+        :class:`~pwaopt.pwarx.PWARX`'s default ("modified" until 2026-12-22).
     temperature : float, default 1.0
         Softmax temperature ``tau > 0``; ``tau -> 0`` gives the hard model.
     n_u : int, default 1
@@ -232,7 +233,7 @@ class SmoothPWARX(PWARXModelBase):
         classifier: Classifier,
         na: int,
         nb: int,
-        regressor: str = "modified",
+        regressor: str = "standard",
         *,
         temperature: float = 1.0,
         n_u: int = 1,

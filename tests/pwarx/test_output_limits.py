@@ -115,7 +115,7 @@ def test_bad_limits_are_refused():
         with pytest.raises((TypeError, ValueError)):
             check_limits(bad, "limits")
         with pytest.raises((TypeError, ValueError)):
-            SmoothPWARX(THETA, _limited().classifier_, 1, 1, output_limits=bad)
+            SmoothPWARX(THETA, _limited().classifier_, 1, 1, "modified", output_limits=bad)
     assert check_limits([np.float32(-1), np.int64(2)], "limits") == (-1.0, 2.0)
     assert check_limits((-np.inf, np.inf), "limits") == (-np.inf, np.inf)
     doc = _limited().to_dict()

@@ -20,7 +20,7 @@ from pwaopt.exceptions import (
     ModelFileError,
     NotFittedError,
 )
-from pwaopt.pwarx import PWARX, regressor_layout
+from pwaopt.pwarx import PWARX, SmoothPWARX, regressor_layout
 from pwaopt.pwarx.model_file import checksum
 from pwaopt.signals import input_3_23
 
@@ -248,8 +248,10 @@ def test_from_parts_checks():
     theta = np.zeros((2, 4))
     with pytest.raises(DataError, match="theta"):
         PWARX.from_parts(np.zeros((2, 5)), (np.zeros((2, 1)), np.zeros(2)), na=1, nb=2)
+    with pytest.raises(DataError):  # x(t) = [y(t), u(t), u(t-1)] has 3 entries, x~(t) 2
+        PWARX.from_parts(theta, (np.zeros((2, 2)), np.zeros(2)), na=1, nb=2)
     with pytest.raises(DataError):
-        PWARX.from_parts(theta, (np.zeros((2, 3)), np.zeros(2)), na=1, nb=2)
+        PWARX.from_parts(theta, (np.zeros((2, 3)), np.zeros(2)), na=1, nb=2, regressor="modified")
     with pytest.raises(TypeError):
         PWARX.from_parts(theta, None, na=1, nb=2)
     with pytest.raises(TypeError):
@@ -257,7 +259,22 @@ def test_from_parts_checks():
     with pytest.raises(NotFittedError):
         PWARX.from_parts(theta, classifiers.get("mlp"), na=1, nb=2)
     one = PWARX.from_parts(np.array([[0.5, 1.0, 0.0, 0.1]]), None, na=1, nb=2)
-    assert one.mode(np.array([0.3, 0.2])) == 0
+    assert one.mode(np.array([0.3, 0.2, 0.1])) == 0
+
+
+def test_from_parts_and_smooth_default_to_the_estimators_regressor():
+    """A model built from parts reads its classifier on the input PWARX's fit uses by default, x(t)."""
+    assert PWARX.from_parts(np.zeros((1, 3)), None, 1, 1).regressor == PWARX().regressor == "standard"
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(200, 2))
+    clf = classifiers.get("logistic").fit(X, (X[:, 1] > 0).astype(int), 2)  # a partition on u(t)
+    theta = np.array([[0.5, 1.0, 0.0], [0.5, -1.0, 0.0]])
+    hard = PWARX.from_parts(theta, clf, 1, 1)
+    smooth = SmoothPWARX(theta, clf, 1, 1)
+    assert smooth.regressor == "standard"
+    x = np.array([[0.1, 0.8], [0.1, -0.8]])  # the same y(t), u(t) on either side of the partition
+    assert list(hard.mode(x)) == [1, 0]
+    assert list(np.argmax(smooth.weights(x), axis=1)) == [1, 0]
 
 
 def test_divergence_is_reported():
