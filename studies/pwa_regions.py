@@ -30,7 +30,10 @@ samples from rest, so that its free run does not start at y = 0, which lies
 on ``u-dependent``'s boundary y(t) = 0.
 
 Estimators: the thesis's two steps (LHM, then a classifier on x(t),
-``refinement="none"``) with every classifier kind, the defaults
+``refinement="none"``) with every classifier kind, the same two steps with the
+cost-sensitive region fit (``refinement="cost-sensitive"``: labels cleaned by
+their neighbours, weighted by their misclassification cost; added 2026-12-22)
+for ``"mlp"`` and ``"pairwise"``, the defaults
 (``PWARX(N, na, nb)``: the ``"pairwise-select"`` partition -- pairwise LPs, or
 polyhedral pieces where a held-out quarter of the samples shows a non-convex
 mode, each hyperplane placed in the middle of the gap its samples leave,
@@ -105,6 +108,7 @@ from pwaopt.regressors import arx_regressors
 ESTIMATORS: dict[str, dict[str, Any]] = {
     **{f"two-step, {k}": {"classifier": k, "refinement": "none"}
        for k in ("mlp", "svm", "linear-svm", "logistic", "rlp", "pairwise", "polyhedral")},
+    **{f"two-step cost-sensitive, {k}": {"classifier": k, "refinement": "cost-sensitive"} for k in ("mlp", "pairwise")},
     "defaults (pairwise-select + joint)": {},
     "pairwise + joint": {"classifier": "pairwise"},
     "polyhedral + joint": {"classifier": "polyhedral"},

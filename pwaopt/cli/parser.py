@@ -137,9 +137,11 @@ def build_parser() -> argparse.ArgumentParser:
     ide.add_argument("--regressor", default="standard", choices=("standard", "modified"),
                      help="classifier input: 'standard' x(t) (Classifier I, for Methods I-IV) or 'modified' "
                      "x~(t) without u(t) (Classifier II, for control Method V) (default: standard)")
-    ide.add_argument("--refinement", default="joint", choices=("joint", "none"),
+    ide.add_argument("--refinement", default="joint", choices=("none", "cost-sensitive", "joint"),
                      help="after the two steps: 'joint' refines partition and submodels together "
-                     "(pwaopt.pwarx.joint), 'none' keeps the thesis's two steps alone (default: joint)")
+                     "(pwaopt.pwarx.joint), 'none' keeps the thesis's two steps alone, 'cost-sensitive' the two "
+                     "steps with labels cleaned by their neighbours and weighted by their misclassification "
+                     "cost (default: joint)")
     ide.add_argument("--select", action="store_true",
                      help="choose N, na, nb over the lists given (pwaopt.pwarx.selection.select_order) on DATA "
                      "alone: candidates fitted on its first part, chosen on the next; the chosen orders are "

@@ -22,7 +22,7 @@ module                       job
 
 from pwaopt.exceptions import DivergenceWarning, SimulationDivergedWarning
 from pwaopt.pwarx.base import PWARXModelBase
-from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, REFINEMENTS, SCORE_KINDS
+from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, REFINEMENTS, SCORE_KINDS, cost_sensitive_labels
 from pwaopt.pwarx.joint import JointResult, joint_fit, joint_identify
 from pwaopt.pwarx.kernels import saturate
 from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
@@ -57,6 +57,7 @@ __all__ = [
     "predictability_horizon",
     "refine",
     "regressor_layout",
+    "cost_sensitive_labels",
     "saturate",
     "select_order",
     "simulation_cost",

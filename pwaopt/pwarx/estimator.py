@@ -88,13 +88,42 @@ from pwaopt.pwarx.model_file import FILE_FORMAT, model_class, pwarx_from_dict
 from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
-__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SAFE_MARGIN", "SCORE_KINDS"]
+__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SAFE_MARGIN", "SCORE_KINDS", "cost_sensitive_labels"]
 
 logger = logging.getLogger(__name__)
 
 #: Stability margin of the free-run guard (module docstring): spectral radius at most 0.98, the margin the
 #: ``tanks`` study's hard search used since pwaopt 0.2 (a choice, not tuned here).
 SAFE_MARGIN = 0.02
+
+
+def cost_sensitive_labels(Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray, Xc: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Labels and sample weights of the cost-sensitive region fit (issue 12, after Ferrari-Trecate et al.).
+
+    With ``E = Y - Phi theta^T`` the errors of every submodel: the labels are
+    :func:`~pwaopt.classifiers.clean_labels` of the classifier inputs ``Xc``
+    (a sample that several submodels explain almost equally well takes the
+    vote of its neighbours), the weights
+    :func:`~pwaopt.classifiers.misclassification_weights` of ``E`` (what a
+    wrong region costs in prediction error, saturated).  With one submodel, or
+    when no sample's cost is positive (identical submodels), the labels are
+    the best submodels and the weights None (equal).
+
+    The cleaning was kept by a rule written before its evaluation (on the
+    training distribution of ``pwa-regions``' own systems, seeds 0-2, the
+    ``"mlp"`` and ``"pairwise"`` kinds; docs/investigations.md, "2026-12-22
+    cost-sensitive two steps"): mean free-run Fit 82.89 % with it, 82.13 %
+    with the weights alone, 80.65 % unweighted.
+    """
+    E = Y[:, None] - Phi @ theta.T
+    best = np.argmin(np.abs(E), axis=1)
+    if theta.shape[0] < 2:
+        return best, None
+    weight = _classifiers.misclassification_weights(E)
+    if not np.any(weight > 0):
+        return best, None
+    return _classifiers.clean_labels(Xc, _classifiers.misclassification_costs(E, per_mode=True)), weight
 
 
 @model_class(FILE_FORMAT)
@@ -166,9 +195,14 @@ class PWARX(PWARXModelBase, BaseEstimator):
         Known saturation of the output: predictions and free runs are
         clipped to ``[lo, hi]`` (either side ``None`` for no limit), and
         ``fit`` leaves the targets at or beyond a limit out (module docstring).
-    refinement : {"joint", "none"}, default "joint"
+    refinement : {"joint", "none", "cost-sensitive"}, default "joint"
         ``"none"``: the thesis's two steps (the partition fitted to the
-        labels, unweighted).  ``"joint"``: the partition fitted to
+        labels, unweighted).  ``"cost-sensitive"``: the same two steps with
+        the region fit of :func:`cost_sensitive_labels` (labels cleaned by
+        their neighbours, each sample weighted by what misclassifying it
+        costs); it keeps the first step's submodels and costs one classifier
+        fit, so it suits the kinds the joint refinement would refit too often
+        (``"mlp"``, ``"svm"``).  ``"joint"``: the partition fitted to
         cost-weighted labels, then partition and submodels refined together
         to lower the hard model's one-step cost, from the two-step model and
         from a clustering start (:func:`~pwaopt.pwarx.joint.joint_identify`).
@@ -195,7 +229,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
     labels_ : ndarray of int or None
         Mode of every training regressor (of those whose target is within
         ``output_limits``): ``argmin_j |e_j(t)|`` (section 3.4) with
-        ``refinement="none"``, the refined partition's region otherwise.
+        ``refinement="none"``, those labels cleaned (:func:`cost_sensitive_labels`)
+        with ``"cost-sensitive"``, the refined partition's region otherwise.
     joint_ : JointResult or None
         The kept run of the joint refinement (``None`` without it, after
         :meth:`from_parts` or :meth:`load`).
@@ -339,10 +374,12 @@ class PWARX(PWARXModelBase, BaseEstimator):
                 stable_margin=margin, random_state=seed_clf, **dict(self.refinement_options or {}),
             )[0]
 
-        if self.refinement == "none":
+        if self.refinement in ("none", "cost-sensitive"):
             theta = np.array(fit.theta, dtype=float)
-            labels = fit.labels(Phi, Y)
-            clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models)
+            labels, weight = fit.labels(Phi, Y), None
+            if self.refinement == "cost-sensitive":
+                labels, weight = cost_sensitive_labels(Phi, Y, theta, Xc)
+            clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models, sample_weight=weight)
         else:
             joint = run_joint(self.stable_margin)
             theta, labels, clf = joint.theta, joint.labels, joint.classifier

@@ -27,8 +27,9 @@ from pwaopt.pwarx.layout import regressor_layout
 __all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "REFINEMENT_OPTIONS",
            "check_pwarx_params"]
 
-#: ``refinement`` choices: the thesis's two steps alone, or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
-REFINEMENTS: tuple[str, ...] = ("none", "joint")
+#: ``refinement`` choices: the thesis's two steps alone, with the cost-sensitive region fit
+#: (:func:`~pwaopt.pwarx.estimator.cost_sensitive_labels`), or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
+REFINEMENTS: tuple[str, ...] = ("none", "cost-sensitive", "joint")
 #: The default partition estimator (pwaopt 0.3; pwaopt 0.2's was ``"pairwise"``, the thesis's and pwaopt 0.1's
 #: ``"mlp"``): pairwise LPs, or
 #: several polyhedra per mode where a held-out quarter of the samples shows a non-convex mode
@@ -86,10 +87,10 @@ def check_pwarx_params(model: Any) -> None:
     if unknown:
         raise ValueError(f"refinement_options has unknown keys {unknown}; known: {list(REFINEMENT_KEYS)}")
     check_params(opts or {}, REFINEMENT_OPTIONS, "refinement_options")
-    if opts and model.refinement == "none":
+    if opts and model.refinement != "joint":
         raise ValueError("refinement_options need refinement='joint'")
     if model.stable_margin is not None:
-        if model.refinement == "none":
+        if model.refinement != "joint":
             raise ValueError(
                 "stable_margin needs refinement='joint' (the two steps alone do not constrain theta); "
                 "or refine the model with pwaopt.pwarx.refine(..., stable_margin=...)"

@@ -108,6 +108,18 @@ def test_refinement_none_is_the_two_steps_alone(capsys, record, tmp_path):
     np.testing.assert_allclose(saved.theta_, direct.theta_)
 
 
+def test_refinement_cost_sensitive_is_the_estimators(capsys, record, tmp_path):
+    path, u, y = record
+    code, out, err = run(capsys, "-q", "identify", path, "-N", "2", "--classifier", "logistic", "--refinement",
+                         "cost-sensitive", "-o", tmp_path / "c.json", "--no-figure")
+    assert code == 0, err
+    assert "refinement=cost-sensitive" in out
+    saved = PWARX.load(tmp_path / "c.json")
+    direct = PWARX(n_models=2, classifier="logistic", refinement="cost-sensitive", random_state=0).fit(u, y)
+    assert saved.refinement == "cost-sensitive"
+    np.testing.assert_array_equal(saved.simulate(u, y[:2]), direct.simulate(u, y[:2]))
+
+
 def test_classifier_pairwise_and_the_default(capsys, record, tmp_path):
     path, _, _ = record
     code, out, err = run(capsys, "-q", "identify", path, "-N", "2", "--classifier", "pairwise", "--refinement",

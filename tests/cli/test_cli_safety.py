@@ -615,3 +615,13 @@ def test_holdout_choices_are_select_orders():
     ide = next(a for a in build_parser()._subparsers._group_actions[0].choices["identify"]._actions
                if "--holdout" in a.option_strings)
     assert tuple(ide.choices) == HOLDOUTS
+
+
+def test_refinement_choices_are_pwarxs():
+    """Likewise for --refinement (the parser does not import the estimator, so the tuple is written out)."""
+    from pwaopt.cli.parser import build_parser
+    from pwaopt.pwarx import REFINEMENTS
+
+    ide = next(a for a in build_parser()._subparsers._group_actions[0].choices["identify"]._actions
+               if "--refinement" in a.option_strings)
+    assert tuple(ide.choices) == REFINEMENTS
