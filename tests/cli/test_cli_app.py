@@ -96,27 +96,18 @@ def test_building_the_parser_does_not_import_the_classifiers():
     assert proc.returncode == 0 and proc.stdout.split() == ["False", "False"], proc.stderr
 
 
-def test_refinement_none_is_the_two_steps_alone(capsys, record, tmp_path):
+@pytest.mark.parametrize("refinement", ["none", "cost-sensitive"])
+def test_the_two_step_refinements_are_the_estimators(capsys, record, tmp_path, refinement):
+    """--refinement none (the thesis's two steps alone) and cost-sensitive give PWARX's own model."""
     path, u, y = record
     code, out, err = run(capsys, "-q", "identify", path, "-N", "2", "--classifier", "logistic", "--refinement",
-                         "none", "-o", tmp_path / "m.json", "--no-figure")
+                         refinement, "-o", tmp_path / "m.json", "--no-figure")
     assert code == 0, err
-    assert "classifier=logistic, regressor=standard, refinement=none" in out
+    assert f"classifier=logistic, regressor=standard, refinement={refinement}" in out
     saved = PWARX.load(tmp_path / "m.json")
-    direct = PWARX(n_models=2, classifier="logistic", refinement="none", random_state=0).fit(u, y)
-    assert saved.refinement == "none"
+    direct = PWARX(n_models=2, classifier="logistic", refinement=refinement, random_state=0).fit(u, y)
+    assert saved.refinement == refinement
     np.testing.assert_allclose(saved.theta_, direct.theta_)
-
-
-def test_refinement_cost_sensitive_is_the_estimators(capsys, record, tmp_path):
-    path, u, y = record
-    code, out, err = run(capsys, "-q", "identify", path, "-N", "2", "--classifier", "logistic", "--refinement",
-                         "cost-sensitive", "-o", tmp_path / "c.json", "--no-figure")
-    assert code == 0, err
-    assert "refinement=cost-sensitive" in out
-    saved = PWARX.load(tmp_path / "c.json")
-    direct = PWARX(n_models=2, classifier="logistic", refinement="cost-sensitive", random_state=0).fit(u, y)
-    assert saved.refinement == "cost-sensitive"
     np.testing.assert_array_equal(saved.simulate(u, y[:2]), direct.simulate(u, y[:2]))
 
 
