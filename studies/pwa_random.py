@@ -36,10 +36,10 @@ cases, so their spread is the standard error of the mean.
 
 Protocol history: the generator and draws 0-11 (seeds 0-1) were run on
 2026-12-22 while diagnosing the held-back systems, before this study existed;
-the defaults' failures there were 2-4 test regressors within 0.001-0.017 of a
+the defaults' failures there were 2-4 test regressors within 0.001-0.018 of a
 true boundary, with the training regressors' nearest-neighbour spacing at
-0.07-0.10, and a Euclidean max-margin separator on the true labels was not
-better on average.  Verdict (2) and its bound were written after those runs;
+0.07-0.10, and a Euclidean max-margin separator on the true labels was better
+in 5 of the 24 cases and worse in 4 (its mean gain, 3.3 points, is one case's).  Verdict (2) and its bound were written after those runs;
 draws 12-19 were first run by this study.  No estimator setting was changed
 because of either.  The first full run (at 938e333) judged both verdicts with the
 standard deviation of the cases as the spread, and both were ties (91.00 +- 15.1
