@@ -1,4 +1,4 @@
-"""Random polyhedral PWARX systems: the defaults against the limit of their own separator.
+"""Random polyhedral PWARX systems: the defaults beside a perfect-label reference of their region estimator.
 
 ``pwa-regions`` judges the defaults on five hand-made systems; this study draws
 many.  System ``draw`` (:func:`voronoi_system`): N in {2, 3, 4} modes, orders
@@ -8,43 +8,51 @@ radius below 0.85, input gains of magnitude 0.3-1.2 and an offset in
 [-0.3, 0.3]; the regions are the Voronoi cells of N centres in x-space (every
 pair of cells is cut by a hyperplane, so the pairwise partition can draw the
 truth exactly), the centres drawn among the regressors of a 400-sample linear
-run, so that every cell is visited.  The modes do not agree on the
-boundaries: the systems are discontinuous, like ``box3`` and ``oblique4``
-of docs/investigations.md.  Records and test classes are those of
-``pwa-regions`` (2000 samples of u uniform in [-1, 1], noise std 0.01 on y;
-sines and steps, 600 samples after a burn-in, noiseless).
+run of submodel 0, which does not guarantee that every cell is visited: the
+``fewest in a mode`` column gives the training samples of the least visited
+mode (draw 18 has 11-15).  The modes do not agree on the boundaries: the
+systems are discontinuous, like ``box3`` and ``oblique4`` of
+docs/investigations.md.  Records and test classes are those of ``pwa-regions``
+(2000 samples of u uniform in [-1, 1], noise std 0.01 on y; sines and steps,
+600 samples after a burn-in, noiseless).
 
 Rows per system and seed (the worst of the two test classes' free-run Fit (3.27)):
 
 * ``defaults``: ``PWARX(N, na, nb, regressor="standard")``;
-* ``separator limit``: the *true* submodels with the ``"pairwise"`` partition
-  (the defaults' estimator of regions) fitted to the *true* modes of the
-  noisy training regressors: what the regions estimator gives with perfect
-  labels and perfect submodels from this record;
+* ``perfect-label reference``: the *true* submodels with the ``"pairwise"``
+  partition (the kind ``"pairwise-select"``, the defaults' estimator, keeps
+  where every mode is convex) fitted, unweighted, to the *true* modes of the
+  noisy training regressors: what this region estimator makes of the record
+  with perfect labels and submodels.  It is a reference, not a bound: the
+  defaults' cost-weighted labels and joint refinement beat it on many cases;
 * ``true model, centres moved by 1e-3``: the true plant with every centre
   moved by 1e-3 in a random direction (two draws, the lower Fit), as
-  ``pwa-regions``' boundary reference; a system whose reference is at least
-  :data:`FAIR` % on both classes counts as *fair* (a 97 % free run is then
-  not ruled out by the plant's own sensitivity to its boundaries).
+  ``pwa-regions``' boundary reference; a (system, seed) case whose reference
+  is at least :data:`FAIR` % on both classes counts as *fair* (a 97 % free
+  run is then not ruled out by the plant's own sensitivity to its boundaries).
 
-Verdicts: (1) on the fair systems, the defaults' worst-class free-run Fit, mean
-over systems and seeds, is at least 97 % (issue 12's target); (2) over all
-systems, the defaults are at most :data:`LIMIT_GAP` points below the separator
-limit on average (the regions the defaults estimate are as good as perfect
-labels make them).  Both claims are about means over many (system, seed)
-cases, so their spread is the standard error of the mean.
+Verdicts: (1) on the fair cases, the defaults' worst-class free-run Fit is at
+least 97 % (issue 12's target); (2) the defaults are at most
+:data:`REFERENCE_GAP` points below the perfect-label reference (the regions the
+defaults estimate are as good as perfect labels make this estimator's).  Both
+are means over systems (each system's value the mean over its seeds, or over
+its fair seeds), judged with the standard error over systems.
 
 Protocol history: the generator and draws 0-11 (seeds 0-1) were run on
 2026-12-22 while diagnosing the held-back systems, before this study existed;
 the defaults' failures there were 2-4 test regressors within 0.001-0.018 of a
 true boundary, with the training regressors' nearest-neighbour spacing at
-0.07-0.10, and a Euclidean max-margin separator on the true labels was better
-in 5 of the 24 cases and worse in 4 (its mean gain, 3.3 points, is one case's).  Verdict (2) and its bound were written after those runs;
-draws 12-19 were first run by this study.  No estimator setting was changed
-because of either.  The first full run (at 938e333) judged both verdicts with the
-standard deviation of the cases as the spread, and both were ties (91.00 +- 15.1
-and 1.96 +- 6.66); the spread was then changed to the standard error, the values
-unchanged.  The quick form's 2 draws were made 4 at the same time.
+0.07-0.10.  Verdict (2) and its bound were written after those runs; draws
+12-19 were first run by this study.  No estimator setting was changed because
+of either.  The first full run (at 938e333) judged both verdicts over the 40
+(system, seed) cases with their standard deviation as the spread, and both were
+ties (91.00 +- 15.1 and 1.96 +- 6.66); the spread was then changed to the
+standard error (483ce93: fails 91.00 +- 3.38, holds 1.96 +- 1.05), and, after a
+review, taken over systems rather than cases (the two seeds of a system are not
+independent), the reference renamed from "separator limit" (it is no limit), and
+the quick form given the full records (its 4 draws' 800-sample records left the second verdict 0.7
+points from a tie, and 8 such draws 0.01 points; with the full records it is a subset of the full run).
+The cases' values were the same each time.
 """
 
 from __future__ import annotations
@@ -66,18 +74,18 @@ from pwaopt.regressors import arx_regressors
 
 #: Rows of the table.
 DEFAULTS = "defaults"
-LIMIT = "separator limit (true submodels, pairwise on true modes)"
+PERFECT = "perfect-label reference (true submodels, pairwise on true modes)"
 MOVED = "true model, centres moved by 1e-3"
 #: How far the reference moves each centre.
 CENTRE_SHIFT = 1e-3
 #: A system is fair when its reference reaches this free-run Fit (%) on both classes.
 FAIR = 99.0
-#: Verdict (2): the defaults' mean worst-class Fit at most this many points below the separator limit's.
-LIMIT_GAP = 2.0
-#: Draws and seeds, full and quick; record and test lengths.
+#: Verdict (2): the defaults' mean worst-class Fit at most this many points below the perfect-label reference's.
+REFERENCE_GAP = 2.0
+#: Draws and seeds, full and quick; record and test lengths (the quick form is the full run's first cases).
 _DRAWS = {False: range(20), True: range(4)}
 _SEEDS = {False: 2, True: 1}
-_SIZES = {False: (2000, 600), True: (800, 300)}
+_SIZES = {False: (2000, 600), True: (2000, 600)}
 
 
 def voronoi_system(draw: int) -> tuple[np.ndarray, np.ndarray, int, int]:
@@ -133,27 +141,29 @@ def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
     reg = arx_regressors(u, train.y, na, nb)
     truth = np.asarray(train.mode, dtype=int)[reg.t]
     gate = PairwiseClassifier(random_state=seed).fit(reg.X, truth, n_models)
-    limit = po.PWARX.from_parts(theta, gate, na, nb, regressor="standard")
+    perfect = po.PWARX.from_parts(theta, gate, na, nb, regressor="standard")
     rng = np.random.default_rng(seed + 5000)
     moves = [rng.normal(size=centres.shape) for _ in range(2)]
     moved = [voronoi_plant(theta, centres + CENTRE_SHIFT * m / np.linalg.norm(m, axis=1, keepdims=True), na, nb)
              for m in moves]
     base = {"draw": draw, "seed": seed, "N": n_models, "na": na, "nb": nb}
-    fits: dict[str, dict[str, float]] = {DEFAULTS: {}, LIMIT: {}, MOVED: {}}
+    fits: dict[str, dict[str, float]] = {DEFAULTS: {}, PERFECT: {}, MOVED: {}}
     one_step: dict[str, float] = {}
     for name, ut, yt, x0 in tests:
         fits[DEFAULTS][name] = model.score(ut, yt, kind="simulation")
         one_step[name] = model.score(ut, yt)
-        fits[LIMIT][name] = limit.score(ut, yt, kind="simulation")
+        fits[PERFECT][name] = perfect.score(ut, yt, kind="simulation")
         start = max(na, nb)
         fits[MOVED][name] = min(float(po.metrics.fit_percent(yt[start:], np.asarray(p.simulate(ut, x0=x0))[start:]))
                                 for p in moved)
+    fewest = int(np.bincount(truth, minlength=n_models).min())
     rows = []
     for label, by_class in fits.items():
+        own = label == DEFAULTS
         rows.append({**base, "row": label, "sines (%)": by_class["sines"], "steps (%)": by_class["steps"],
                      "worst (%)": min(by_class.values()),
-                     "one-step worst (%)": min(one_step.values()) if label == DEFAULTS else np.nan,
-                     "seconds": seconds if label == DEFAULTS else np.nan})
+                     "one-step worst (%)": min(one_step.values()) if own else np.nan,
+                     "fewest in a mode": fewest if own else np.nan, "seconds": seconds if own else np.nan})
     return rows
 
 
@@ -161,26 +171,35 @@ def _fair(rows: list[dict[str, Any]]) -> set[tuple[int, int]]:
     return {(r["draw"], r["seed"]) for r in rows if r["row"] == MOVED and r["worst (%)"] >= FAIR}
 
 
+def _per_system(values: dict[tuple[int, int], float]) -> list[float]:
+    """Means over each system's seeds of ``{(draw, seed): value}``, in draw order."""
+    draws = sorted({d for d, _ in values})
+    return [float(np.mean([v for (d, _), v in values.items() if d == draw])) for draw in draws]
+
+
 def verdicts_of(rows: list[dict[str, Any]]) -> list[Any]:
-    """The two verdicts of the module docstring, one value per (system, seed)."""
+    """The two verdicts of the module docstring, one value per system (the mean over its seeds)."""
     by = {(r["draw"], r["seed"], r["row"]): r["worst (%)"] for r in rows}
     cases = sorted({(r["draw"], r["seed"]) for r in rows})
+    n_seeds = len({s for _, s in cases})
     fair = sorted(_fair(rows))
     out = []
     if fair:
+        values = _per_system({c: by[(*c, DEFAULTS)] for c in fair})
         out.append(check("fair systems 97 %", f"defaults on the fair random systems (noise std {NOISE}): worst test "
-                         f"class's free-run Fit at least {OWN_TARGET} %", [by[(*c, DEFAULTS)] for c in fair],
-                         bound=OWN_TARGET, sense=">=", tolerance=0.0, spread="sem", source="study",
-                         how=f"worst class's free-run Fit (3.27), mean over the {len(fair)} fair (system, seed) cases"))
-    out.append(check("at the separator limit", f"the defaults at most {LIMIT_GAP:g} points below the separator "
-                     "limit (true submodels, pairwise partition on the true modes)",
-                     [by[(*c, DEFAULTS)] - by[(*c, LIMIT)] for c in cases], bound=-LIMIT_GAP, sense=">=",
-                     tolerance=0.0, spread="sem", source="study",
-                     how="defaults' worst-class free-run Fit minus the limit's, mean over (system, seed) cases"))
+                         f"class's free-run Fit at least {OWN_TARGET} %", values,
+                         bound=OWN_TARGET, sense=">=", tolerance=0.0, spread="sem", source="study", seeds=n_seeds,
+                         how=f"worst class's free-run Fit (3.27) over the {len(fair)} fair (system, seed) cases, "
+                         f"mean over their {len(values)} systems"))
+    values = _per_system({c: by[(*c, DEFAULTS)] - by[(*c, PERFECT)] for c in cases})
+    out.append(check("at the perfect-label reference", f"the defaults at most {REFERENCE_GAP:g} points below the "
+                     "perfect-label reference (true submodels, pairwise partition on the true modes)", values,
+                     bound=-REFERENCE_GAP, sense=">=", tolerance=0.0, spread="sem", source="study", seeds=n_seeds,
+                     how=f"defaults' worst-class free-run Fit minus the reference's, mean over {len(values)} systems"))
     return out
 
 
-@study("pwa-random", title="Random polyhedral (Voronoi) PWARX systems: the defaults against their separator's limit")
+@study("pwa-random", title="Random polyhedral (Voronoi) PWARX systems: the defaults beside a perfect-label reference")
 def run(ctx: StudyContext) -> StudyResult:
     """Every draw and seed (module docstring)."""
     t0 = time.perf_counter()
@@ -192,19 +211,22 @@ def run(ctx: StudyContext) -> StudyResult:
         vals = [r["worst (%)"] for r in rows if r["row"] == label and (keep is None or (r["draw"], r["seed"]) in keep)]
         return float(np.mean(vals)) if vals else float("nan")
 
-    hit = [r for r in rows if r["row"] == DEFAULTS and (r["draw"], r["seed"]) in fair and r["worst (%)"] >= OWN_TARGET]
-    limit_hit = [r for r in rows if r["row"] == LIMIT and (r["draw"], r["seed"]) in fair
-                 and r["worst (%)"] >= OWN_TARGET]
+    def reached(label: str) -> int:
+        return sum(r["row"] == label and (r["draw"], r["seed"]) in fair and r["worst (%)"] >= OWN_TARGET for r in rows)
+
+    draws = _DRAWS[ctx.quick]
     notes = [
-        f"{len(cases)} cases: draws {_DRAWS[ctx.quick].start}-{_DRAWS[ctx.quick].stop - 1} x {_SEEDS[ctx.quick]} "
-        f"seed(s) from {ctx.seed}; noise std {NOISE} on the training output; noiseless test records.",
-        f"Mean worst-class free-run Fit over all cases: defaults {mean_worst(DEFAULTS):.2f} %, separator limit "
-        f"{mean_worst(LIMIT):.2f} %, true model with centres moved by {CENTRE_SHIFT:g}: {mean_worst(MOVED):.2f} %.",
+        f"{len(cases)} cases: draws {draws.start}-{draws.stop - 1} x {_SEEDS[ctx.quick]} seed(s) from {ctx.seed}; "
+        f"noise std {NOISE} on the training output; noiseless test records.",
+        f"Mean worst-class free-run Fit over all cases: defaults {mean_worst(DEFAULTS):.2f} %, perfect-label "
+        f"reference {mean_worst(PERFECT):.2f} %, true model with centres moved by {CENTRE_SHIFT:g}: "
+        f"{mean_worst(MOVED):.2f} %.",
         f"Fair cases (reference >= {FAIR:g} % on both classes): {len(fair)} of {len(cases)}; there the defaults "
-        f"average {mean_worst(DEFAULTS, fair):.2f} % and reach {OWN_TARGET:g} % in {len(hit)}, the separator "
-        f"limit averages {mean_worst(LIMIT, fair):.2f} % and reaches it in {len(limit_hit)}.",
+        f"average {mean_worst(DEFAULTS, fair):.2f} % and reach {OWN_TARGET:g} % in {reached(DEFAULTS)}, the "
+        f"perfect-label reference averages {mean_worst(PERFECT, fair):.2f} % and reaches it in {reached(PERFECT)}.",
     ]
     if ctx.quick:
-        notes.append("Quick version: four systems, one seed, 800-sample records; not the study's result.")
+        notes.append(f"Quick version: {len(draws)} systems, one seed, {_SIZES[True][0]}-sample records; not the "
+                     "study's result.")
     notes.append(f"Study time {time.perf_counter() - t0:.0f} s (shared 2-core machine).")
     return StudyResult(table=rows, notes=notes, verdicts=verdicts_of(rows), keys=["draw", "seed", "row"])

@@ -38,21 +38,26 @@ def _rows(values):
     """Rows of the study's table from {(draw, seed): (defaults, limit, moved)} worst-class Fits."""
     out = []
     for (draw, seed), vals in values.items():
-        for label, v in zip((prand.DEFAULTS, prand.LIMIT, prand.MOVED), vals):
+        for label, v in zip((prand.DEFAULTS, prand.PERFECT, prand.MOVED), vals):
             out.append({"draw": draw, "seed": seed, "row": label, "worst (%)": v})
     return out
 
 
-def test_verdicts_judge_only_the_fair_cases_and_the_gap_to_the_limit():
+def test_verdicts_judge_only_the_fair_cases_and_the_gap_to_the_reference_per_system():
     rows = _rows({(0, 0): (99.0, 100.0, 100.0), (1, 0): (50.0, 60.0, 98.0), (2, 0): (98.5, 97.5, 99.5)})
     fair, gap = prand.verdicts_of(rows)
     assert fair.value == pytest.approx(98.75) and fair.holds is True  # case (1, 0) is not fair (98 < 99)
     assert gap.value == pytest.approx(-10.0 / 3.0)
     rows = _rows({(0, 0): (90.0, 99.0, 100.0), (1, 0): (80.0, 90.0, 99.0)})
     fair, gap = prand.verdicts_of(rows)
-    assert fair.holds is False and gap.holds is False  # 85 < 97; the defaults 9.5 points below the limit
+    assert fair.holds is False and gap.holds is False  # 85 < 97; the defaults 9.5 points below the reference
+    # two seeds of one system count once: the system's mean, not two cases
+    rows = _rows({(0, 0): (90.0, 92.0, 100.0), (0, 1): (94.0, 92.0, 100.0), (1, 0): (99.0, 99.0, 99.5)})
+    fair, gap = prand.verdicts_of(rows)
+    assert fair.value == pytest.approx((92.0 + 99.0) / 2) and fair.seeds == 2
+    assert gap.value == pytest.approx(0.0) and gap.spread == pytest.approx(0.0)
 
 
-def test_without_a_fair_case_only_the_limit_is_judged():
+def test_without_a_fair_case_only_the_reference_is_judged():
     (gap,) = prand.verdicts_of(_rows({(0, 0): (70.0, 70.5, 90.0)}))
-    assert gap.name == "at the separator limit" and gap.holds is True
+    assert gap.name == "at the perfect-label reference" and gap.holds is True

@@ -40,8 +40,8 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
     # the issue-12 targets, at the quick forms' sizes (full runs: docs/studies.md)
     "pwa-regions": {"pwa2-free-run": "holds", "pwa2-regions": "holds", "t-junction-free-run": "holds"},
     "bench-regions": {"NL1 defaults Fit": "fails"},
-    # quick: four random systems, one seed, 800 samples; the full run holds the second (docs/studies.md)
-    "pwa-random": {"fair systems 97 %": "fails", "at the separator limit": "fails"},
+    # quick: the full run's first four systems, seed 0 (the full run fails the first: docs/studies.md)
+    "pwa-random": {"fair systems 97 %": "tie", "at the perfect-label reference": "holds"},
     "tanks": {"hard PWARX <= 0.30 V": "fails", "smooth PWARX <= 0.25 V": "fails", "CV free runs finite": "holds"},
     "refine-nl3": {
         "nl2: refine_hard not worse on the fresh record": "holds",
