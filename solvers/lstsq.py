@@ -68,12 +68,24 @@ def weighted_gram(A: np.ndarray, b: np.ndarray, omega: np.ndarray | None) -> tup
     return Aw.T @ A, Aw.T @ b
 
 
+def _check_lapack(info: int, routine: str) -> None:
+    if info < 0:
+        raise ValueError(f"LAPACK reported an illegal value in argument {-info} of {routine}")
+
+
 def solve_gram(G: np.ndarray, g: np.ndarray) -> LstsqResult | None:
     """Solve the normal equations ``G x = g`` by Cholesky after equilibration.
 
     Returns None (instead of a doubtful answer) when ``G`` is singular or its
     equilibrated condition number exceeds :data:`GRAM_COND_LIMIT`; the caller
-    then falls back to QR on the weighted data.
+    then falls back to QR on the weighted data.  Computed in float64 (what
+    every caller passes), by the LAPACK routines ``cho_factor`` and
+    ``cho_solve`` call, with the same result to the bit.
+
+    Raises
+    ------
+    ValueError
+        If LAPACK reports an illegal argument (a bug, never a property of the data).
     """
     diag = np.diag(G).copy()
     if not np.all(diag > 0.0):
@@ -83,7 +95,8 @@ def solve_gram(G: np.ndarray, g: np.ndarray) -> LstsqResult | None:
     # LAPACK directly: what cho_factor / cho_solve(check_finite=False) call, bit for bit,
     # without their wrappers' checks, which cost half of a small solve (LHM solves 8000 per fit).
     c, info = _POTRF(Gs, lower=False, clean=False)
-    if info != 0:
+    _check_lapack(info, "POTRF")
+    if info > 0:  # a leading minor is not positive definite
         return None
     # Condition estimate of the equilibrated Gram matrix from its Cholesky factor.
     r = np.abs(np.diag(c))
@@ -91,8 +104,7 @@ def solve_gram(G: np.ndarray, g: np.ndarray) -> LstsqResult | None:
     if not np.isfinite(cond_gram) or cond_gram > GRAM_COND_LIMIT:
         return None
     z, info = _POTRS(c, np.asarray(g * s, dtype=np.float64), lower=False)
-    if info != 0:
-        return None
+    _check_lapack(info, "POTRS")
     x = s * z
     if not np.all(np.isfinite(x)):
         return None

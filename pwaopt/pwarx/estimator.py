@@ -201,8 +201,10 @@ class PWARX(PWARXModelBase, BaseEstimator):
         the region fit of :func:`cost_sensitive_labels` (labels cleaned by
         their neighbours, each sample weighted by what misclassifying it
         costs); it keeps the first step's submodels and costs one classifier
-        fit, so it suits the kinds the joint refinement would refit too often
-        (``"mlp"``, ``"svm"``).  ``"joint"``: the partition fitted to
+        fit.  Measured gain for the convex ``"pairwise"`` kind (random
+        polyhedral systems: mean free-run Fit 72.7 -> 79.7 %); mixed to worse
+        for ``"mlp"`` (71.5 -> 68.9 %); ``"svm"`` not measured
+        (docs/investigations.md).  ``"joint"``: the partition fitted to
         cost-weighted labels, then partition and submodels refined together
         to lower the hard model's one-step cost, from the two-step model and
         from a clustering start (:func:`~pwaopt.pwarx.joint.joint_identify`).
@@ -376,9 +378,10 @@ class PWARX(PWARXModelBase, BaseEstimator):
 
         if self.refinement in ("none", "cost-sensitive"):
             theta = np.array(fit.theta, dtype=float)
-            labels, weight = fit.labels(Phi, Y), None
             if self.refinement == "cost-sensitive":
                 labels, weight = cost_sensitive_labels(Phi, Y, theta, Xc)
+            else:
+                labels, weight = fit.labels(Phi, Y), None
             clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models, sample_weight=weight)
         else:
             joint = run_joint(self.stable_margin)
@@ -455,8 +458,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
             Orders of x(t).
         regressor : {"standard", "modified"}, default "standard"
             Classifier input: x(t) (Classifier I) or x~(t) without u(t)
-            (Classifier II); the default is :class:`PWARX`'s (until
-            2026-12-22 it was "modified", which that default left in 0.2).
+            (Classifier II); the default is :class:`PWARX`'s own default
+            since pwaopt 0.2 (until 2026-12-22 this one was "modified").
         n_u : int, default 1
             Number of inputs.
         method : str or Method, default "lhm"

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from sklearn.base import clone
 
 from pwaopt import classifiers
 from pwaopt.pwarx import PWARX, cost_sensitive_labels
@@ -35,25 +36,24 @@ def test_the_classifier_is_fitted_to_the_cleaned_labels_with_the_cost_weights(ki
     E = reg.Y[:, None] - Phi @ cs.theta_.T
     expected = classifiers.clean_labels(reg.X, classifiers.misclassification_costs(E, per_mode=True))
     np.testing.assert_array_equal(cs.labels_, expected)
-    clf = cs._make_classifier(0)
     weight = classifiers.misclassification_weights(E)
-    # the classifier of the fit is this one: same labels, same weights, same seed
-    seed_clf = int(np.random.default_rng(0).integers(0, 2**31 - 1, size=2)[1])
-    ref = cs._make_classifier(seed_clf).fit(reg.X, expected, 2, sample_weight=weight)
+    # the classifier of the fit is its own hyperparameters (seed included) fitted to these labels and weights
+    ref = clone(cs.classifier_).fit(reg.X, expected, 2, sample_weight=weight)
     probe = np.random.default_rng(1).uniform(-1.0, 1.0, size=(500, 2))
     np.testing.assert_array_equal(cs.classifier_.predict(probe), ref.predict(probe))
-    assert clf.kind == kind
 
 
 def test_one_submodel_and_identical_submodels_fall_back_to_the_best_labels_unweighted():
-    u, y = _record(200)
-    one = PWARX(n_models=1, na=1, nb=1, refinement="cost-sensitive", classifier="logistic").fit(u, y)
-    assert set(one.labels_) == {0}
     Phi = np.column_stack([np.ones(50), np.linspace(-1.0, 1.0, 50)])
-    Y = Phi @ np.array([0.2, 1.0])
+    Y = Phi @ np.array([0.2, 1.0]) + 0.01 * np.random.default_rng(0).standard_normal(50)
+    labels, weight = cost_sensitive_labels(Phi, Y, np.array([[0.2, 1.0]]), Phi[:, 1:])  # N = 1
+    assert weight is None and np.array_equal(labels, np.zeros(50, dtype=int))
     theta = np.array([[0.2, 1.0], [0.2, 1.0]])  # every cost is zero
     labels, weight = cost_sensitive_labels(Phi, Y, theta, Phi[:, 1:])
     assert weight is None and np.array_equal(labels, np.zeros(50, dtype=int))
+    u, y = _record(200)  # and a fit with N = 1 runs through the same path
+    one = PWARX(n_models=1, na=1, nb=1, refinement="cost-sensitive", classifier="logistic").fit(u, y)
+    assert one.score(u, y) > 0.0
 
 
 def test_joint_only_options_are_refused_and_the_file_keeps_the_setting(tmp_path):

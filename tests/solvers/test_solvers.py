@@ -56,6 +56,15 @@ def test_solve_gram_is_cho_factor_and_cho_solve_bit_for_bit(seed, d):
     assert solve_gram(np.array([[1.0, 2.0], [2.0, 1.0]]), np.ones(2)) is None  # indefinite: POTRF fails
 
 
+def test_a_lapack_argument_error_is_raised_not_taken_for_a_singular_matrix():
+    from pwaopt.solvers.lstsq import _check_lapack
+
+    _check_lapack(0, "POTRF")
+    _check_lapack(2, "POTRF")  # a property of the matrix: the caller decides
+    with pytest.raises(ValueError, match="argument 3 of POTRS"):
+        _check_lapack(-3, "POTRS")
+
+
 def test_ill_conditioned_falls_back_to_qr():
     rng = np.random.default_rng(1)
     A = rng.normal(size=(50, 3))
