@@ -166,6 +166,7 @@ def run(ctx: StudyContext) -> StudyResult:
     joint = next(r for r in rows if r["case"] == "two steps + joint (defaults)")
     mlp = next(r for r in rows if r["case"].startswith("thesis"))
     new = next(r for r in rows if r["part"].startswith("2") and r["case"] == "defaults (pairwise-select + joint)")
+    floor = next(r for r in rows if r["part"].startswith("2") and r["case"] == "two steps, logistic")
     refine_rows = [r for r in rows if r["part"] == "3: refine"]
     ok = [1.0 if (r["status"] == "refused" or r["seconds"] <= REFINE_SECONDS) else 0.0 for r in refine_rows]
     verdicts = [
@@ -192,7 +193,10 @@ def run(ctx: StudyContext) -> StudyResult:
         f"{mlp['one-step Fit (%)']:.2f} / {mlp['free-run Fit (%)']:.2f} % in {mlp['seconds']:.1f} s; defaults "
         f"{new['one-step Fit (%)']:.2f} / {new['free-run Fit (%)']:.2f} % in {new['seconds']:.1f} s "
         f"(x{mlp['seconds'] / new['seconds']:.1f} faster"
-        + (f"; medians of {new['rounds']} alternating rounds)." if new["rounds"] > 1 else ").")),
+        + (f"; medians of {new['rounds']} alternating rounds)." if new["rounds"] > 1 else ").")
+        + f" The ratio {NL1_SPEEDUP:g} needs the defaults within {mlp['seconds'] / NL1_SPEEDUP:.2f} s; the first "
+        f"step that every pipeline shares, with the cheapest partition after it (two steps, logistic), takes "
+        f"{floor['seconds']:.2f} s."),
         "Part 3: " + "; ".join(f"{r['case']} " + ("refused" if r["status"] == "refused" else
                                                   f"{r['seconds']:.1f} s, {r['iterations']} iterations, {r['status']}")
                                for r in refine_rows) + ".",
