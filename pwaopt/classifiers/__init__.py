@@ -27,7 +27,8 @@ Every kind takes ``fit(X, labels, n_classes, sample_weight=None)``: the
 weight of a sample is what misclassifying it costs
 (:func:`misclassification_costs`; :func:`misclassification_weights` gives the
 saturated form to use as weights); :func:`clean_labels` relabels ambiguous
-samples by their neighbours.  Polyhedral kinds (``is_polyhedral``) give the
+samples by their neighbours, and :func:`cost_sensitive_labels` gives both
+labels and weights.  Polyhedral kinds (``is_polyhedral``) give the
 partition as polyhedra through ``regions()``.
 
 Examples
@@ -47,6 +48,7 @@ from pwaopt._registry import Registry
 from pwaopt.classifiers.base import EMPTY_SCORE, FORMAT_VERSION, Classifier
 from pwaopt.classifiers.costs import (
     clean_labels,
+    cost_sensitive_labels,
     misclassification_costs,
     misclassification_weights,
 )
@@ -74,6 +76,7 @@ __all__ = [
     "SVMClassifier",
     "SelectedPairwiseClassifier",
     "clean_labels",
+    "cost_sensitive_labels",
     "from_dict",
     "get",
     "misclassification_costs",

@@ -7,7 +7,9 @@ for the hard PWARX model is the prediction error caused by a wrong region.
 :func:`misclassification_costs` turns the per-model errors into that cost,
 :func:`misclassification_weights` into the robust (saturated) sample weights
 to pass as ``sample_weight`` to any classifier's ``fit``, and
-:func:`clean_labels` relabels ambiguous samples by their neighbours.
+:func:`clean_labels` relabels ambiguous samples by their neighbours, and
+:func:`cost_sensitive_labels` does both for a region fit
+(``PWARX(refinement="cost-sensitive")``).
 
 Examples
 --------
@@ -27,7 +29,7 @@ from sklearn.neighbors import NearestNeighbors
 from pwaopt._validation import as_array, check_int, check_real
 from pwaopt.exceptions import DataError
 
-__all__ = ["clean_labels", "misclassification_costs", "misclassification_weights"]
+__all__ = ["clean_labels", "cost_sensitive_labels", "misclassification_costs", "misclassification_weights"]
 
 #: Default ambiguity threshold of :func:`clean_labels`, relative to the median cost.
 DEFAULT_AMBIGUITY: float = 0.05
@@ -254,3 +256,50 @@ def clean_labels(
         if votes.max() > 0:
             out[t] = int(np.argmax(votes))
     return out
+
+
+def cost_sensitive_labels(X: Any, E: Any) -> tuple[np.ndarray, np.ndarray | None]:
+    """Labels and sample weights of the cost-sensitive region fit (issue 12, after Ferrari-Trecate et al.).
+
+    With ``E`` the errors of every submodel: the labels are :func:`clean_labels`
+    of the classifier inputs ``X`` (a sample that several submodels explain
+    almost equally well takes the vote of its neighbours), the weights
+    :func:`misclassification_weights` of ``E`` (what a wrong region costs in
+    prediction error, saturated).  With one submodel, or when no sample's cost
+    is positive (identical submodels), the labels are the best submodels,
+    ``argmin_j |e_j(t)|``, and the weights None (equal).  This is the region
+    fit of ``PWARX(refinement="cost-sensitive")``.
+
+    Parameters
+    ----------
+    X : array_like of shape (T, n)
+        Classifier inputs.
+    E : array_like of shape (T, N)
+        Errors ``y(t) - phi(t)^T theta_j`` of every submodel.
+
+    Returns
+    -------
+    labels : ndarray of int64, shape (T,)
+    weights : ndarray of shape (T,) or None
+
+    Raises
+    ------
+    DataError
+        As :func:`misclassification_costs` and :func:`clean_labels`.
+
+    Notes
+    -----
+    The cleaning was kept by a rule written before its evaluation (on the
+    training distribution of ``pwa-regions``' own systems, seeds 0-2, the
+    ``"mlp"`` and ``"pairwise"`` kinds; docs/investigations.md, "2026-12-22
+    cost-sensitive two steps"): mean free-run Fit 82.89 % with it, 82.13 %
+    with the weights alone, 80.65 % unweighted.
+    """
+    E = as_array(E, "E", ndim=2)
+    best = np.argmin(np.abs(E), axis=1)
+    if E.shape[1] < 2:
+        return best, None
+    weight = misclassification_weights(E)
+    if not np.any(weight > 0):
+        return best, None
+    return clean_labels(X, misclassification_costs(E, per_mode=True)), weight

@@ -22,7 +22,7 @@ module                       job
 
 from pwaopt.exceptions import DivergenceWarning, SimulationDivergedWarning
 from pwaopt.pwarx.base import PWARXModelBase
-from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, REFINEMENTS, SCORE_KINDS, cost_sensitive_labels
+from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, REFINEMENTS, SCORE_KINDS
 from pwaopt.pwarx.joint import JointResult, joint_fit, joint_identify
 from pwaopt.pwarx.kernels import saturate
 from pwaopt.pwarx.layout import REGRESSORS, RegressorLayout, regressor_layout
@@ -50,7 +50,6 @@ __all__ = [
     "RegressorLayout",
     "SimulationDivergedWarning",
     "SmoothPWARX",
-    "cost_sensitive_labels",
     "joint_fit",
     "joint_identify",
     "load_model",

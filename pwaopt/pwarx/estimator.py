@@ -88,42 +88,13 @@ from pwaopt.pwarx.model_file import FILE_FORMAT, model_class, pwarx_from_dict
 from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
-__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SAFE_MARGIN", "SCORE_KINDS", "cost_sensitive_labels"]
+__all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SAFE_MARGIN", "SCORE_KINDS"]
 
 logger = logging.getLogger(__name__)
 
 #: Stability margin of the free-run guard (module docstring): spectral radius at most 0.98, the margin the
 #: ``tanks`` study's hard search used since pwaopt 0.2 (a choice, not tuned here).
 SAFE_MARGIN = 0.02
-
-
-def cost_sensitive_labels(Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray, Xc: np.ndarray
-                          ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Labels and sample weights of the cost-sensitive region fit (issue 12, after Ferrari-Trecate et al.).
-
-    With ``E = Y - Phi theta^T`` the errors of every submodel: the labels are
-    :func:`~pwaopt.classifiers.clean_labels` of the classifier inputs ``Xc``
-    (a sample that several submodels explain almost equally well takes the
-    vote of its neighbours), the weights
-    :func:`~pwaopt.classifiers.misclassification_weights` of ``E`` (what a
-    wrong region costs in prediction error, saturated).  With one submodel, or
-    when no sample's cost is positive (identical submodels), the labels are
-    the best submodels and the weights None (equal).
-
-    The cleaning was kept by a rule written before its evaluation (on the
-    training distribution of ``pwa-regions``' own systems, seeds 0-2, the
-    ``"mlp"`` and ``"pairwise"`` kinds; docs/investigations.md, "2026-12-22
-    cost-sensitive two steps"): mean free-run Fit 82.89 % with it, 82.13 %
-    with the weights alone, 80.65 % unweighted.
-    """
-    E = Y[:, None] - Phi @ theta.T
-    best = np.argmin(np.abs(E), axis=1)
-    if theta.shape[0] < 2:
-        return best, None
-    weight = _classifiers.misclassification_weights(E)
-    if not np.any(weight > 0):
-        return best, None
-    return _classifiers.clean_labels(Xc, _classifiers.misclassification_costs(E, per_mode=True)), weight
 
 
 @model_class(FILE_FORMAT)
@@ -198,7 +169,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
     refinement : {"joint", "none", "cost-sensitive"}, default "joint"
         ``"none"``: the thesis's two steps (the partition fitted to the
         labels, unweighted).  ``"cost-sensitive"``: the same two steps with
-        the region fit of :func:`cost_sensitive_labels` (labels cleaned by
+        the region fit of :func:`~pwaopt.classifiers.cost_sensitive_labels` (labels cleaned by
         their neighbours, each sample weighted by what misclassifying it
         costs); it keeps the first step's submodels and costs one classifier
         fit.  Measured gain for the convex ``"pairwise"`` kind (random
@@ -231,7 +202,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
     labels_ : ndarray of int or None
         Mode of every training regressor (of those whose target is within
         ``output_limits``): ``argmin_j |e_j(t)|`` (section 3.4) with
-        ``refinement="none"``, those labels cleaned (:func:`cost_sensitive_labels`)
+        ``refinement="none"``, those labels cleaned (:func:`~pwaopt.classifiers.cost_sensitive_labels`)
         with ``"cost-sensitive"``, the refined partition's region otherwise.
     joint_ : JointResult or None
         The kept run of the joint refinement (``None`` without it, after
@@ -379,7 +350,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         if self.refinement in ("none", "cost-sensitive"):
             theta = np.array(fit.theta, dtype=float)
             if self.refinement == "cost-sensitive":
-                labels, weight = cost_sensitive_labels(Phi, Y, theta, Xc)
+                labels, weight = _classifiers.cost_sensitive_labels(Xc, Y[:, None] - Phi @ theta.T)
             else:
                 labels, weight = fit.labels(Phi, Y), None
             clf = self._make_classifier(seed_clf).fit(Xc, labels, n_classes=self.n_models, sample_weight=weight)

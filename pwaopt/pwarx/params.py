@@ -28,7 +28,7 @@ __all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "RE
            "check_pwarx_params"]
 
 #: ``refinement`` choices: the thesis's two steps alone, with the cost-sensitive region fit
-#: (:func:`~pwaopt.pwarx.estimator.cost_sensitive_labels`), or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
+#: (:func:`~pwaopt.classifiers.cost_sensitive_labels`), or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
 REFINEMENTS: tuple[str, ...] = ("none", "cost-sensitive", "joint")
 #: The default partition estimator (pwaopt 0.3; pwaopt 0.2's was ``"pairwise"``, the thesis's and pwaopt 0.1's
 #: ``"mlp"``): pairwise LPs, or

@@ -79,7 +79,7 @@ def test_identify_offers_every_registered_classifier(capsys):
     text = " ".join(capsys.readouterr().out.split())
     for kind in po.classifiers.names():
         assert kind in text
-    assert "--refinement {joint,none}" in text and "--regressor {standard,modified}" in text
+    assert "--refinement {none,cost-sensitive,joint}" in text and "--regressor {standard,modified}" in text
 
 
 def test_an_unknown_classifier_is_refused_with_the_choices(capsys):

@@ -9,7 +9,8 @@ import pytest
 from sklearn.base import clone
 
 from pwaopt import classifiers
-from pwaopt.pwarx import PWARX, cost_sensitive_labels
+from pwaopt.classifiers import cost_sensitive_labels
+from pwaopt.pwarx import PWARX
 from pwaopt.regressors import add_constant, arx_regressors
 
 
@@ -46,10 +47,10 @@ def test_the_classifier_is_fitted_to_the_cleaned_labels_with_the_cost_weights(ki
 def test_one_submodel_and_identical_submodels_fall_back_to_the_best_labels_unweighted():
     Phi = np.column_stack([np.ones(50), np.linspace(-1.0, 1.0, 50)])
     Y = Phi @ np.array([0.2, 1.0]) + 0.01 * np.random.default_rng(0).standard_normal(50)
-    labels, weight = cost_sensitive_labels(Phi, Y, np.array([[0.2, 1.0]]), Phi[:, 1:])  # N = 1
+    labels, weight = cost_sensitive_labels(Phi[:, 1:], (Y - Phi @ np.array([0.2, 1.0]))[:, None])  # N = 1
     assert weight is None and np.array_equal(labels, np.zeros(50, dtype=int))
     theta = np.array([[0.2, 1.0], [0.2, 1.0]])  # every cost is zero
-    labels, weight = cost_sensitive_labels(Phi, Y, theta, Phi[:, 1:])
+    labels, weight = cost_sensitive_labels(Phi[:, 1:], Y[:, None] - Phi @ theta.T)
     assert weight is None and np.array_equal(labels, np.zeros(50, dtype=int))
     u, y = _record(200)  # and a fit with N = 1 runs through the same path
     one = PWARX(n_models=1, na=1, nb=1, refinement="cost-sensitive", classifier="logistic").fit(u, y)
