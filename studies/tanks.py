@@ -116,6 +116,20 @@ among all 20; the chosen pipeline is re-identified on the whole estimation
 record (its hard start too) and validated once, and the fresh check runs it
 as chosen.
 
+Smooth search, cost-sensitive starts (pwaopt 0.3, issue 12, 2026-12-22
+session, later; rule written before its fold runs, which used the
+estimation record only, and before its full run; the validation numbers of
+every earlier version were known, among them smooth 0.3228 V and hard
+0.3466 V): the 20 candidates above plus, with the 10 V limit, every
+two-step candidate (na, nb, N, temperature) again with the two steps'
+cost-sensitive region fit (``cost_sensitive``: ``PWARX(refinement=
+"cost-sensitive")``, the logistic classifier fitted to the first step's
+labels cleaned by their neighbours and weighted by their misclassification
+cost, :func:`pwaopt.pwarx.cost_sensitive_labels`; the submodels and
+everything after the start unchanged).  The same 2-fold cross-validation
+chooses among all 28; the chosen pipeline is re-identified on the whole
+estimation record and validated once, and the fresh check runs it as chosen.
+
 Fresh check (issue 16, rule frozen before its first run): every chosen
 pipeline, with the settings the cross-validation chose (not chosen again),
 is identified on estimation samples 0..511 and scored by its free-run RMS on
@@ -234,6 +248,24 @@ validation record):
   model's argmax limit 4.71 V), fresh check 0.291 V (earlier 0.398 V);
   the hard search and its numbers unchanged; 104 of 104 cross-validation
   free runs finite.
+* pwaopt 0.3, 2026-12-22, later (issue 12): the cost-sensitive starts
+  (above), added by a rule written before their fold runs (add the
+  cost-sensitive twins of the 8 two-step candidates with the limit iff the
+  best CV among those with finite fold runs is strictly below the best CV of
+  the current search with the limit, both measured in one run by the
+  study's own :func:`_cv_case`, seed 0), after the full run above had been
+  seen, validation numbers included.  Fold runs (CV = mean of folds A / B,
+  held-out RMS in V, plain two-step -> cost-sensitive start; driver
+  /tmp/briefs4/tanks3/folds_cs.py): N=2, na=nb=2, tau 0.3 0.537 -> 0.534,
+  tau 1 0.532 -> 0.533; N=3, na=nb=2, tau 0.3 0.803 -> 0.772, tau 1
+  0.826 -> 0.906; N=2, na=nb=3, tau 0.3 0.604 -> 0.594, tau 1
+  0.529 -> 0.645; N=3, na=nb=3, tau 0.3 0.752 -> 0.351 (A 0.873 -> 0.414,
+  B 0.632 -> 0.289), tau 1 0.626 -> 0.739; every twin's fold runs finite.
+  The current search's best, recomputed in the same run, was the hard start
+  N=2, na=nb=2, tau 1 at 0.3624 V (as at b2844fa), so the rule adopted all
+  8 twins, on one candidate's margin of 0.011 V (the other seven twins were
+  not clearly better than their plain starts: 3 lower, 4 higher).  The
+  cost-sensitive fit changed 13-28 of about 740 first-step labels per fold.
 """
 
 from __future__ import annotations
@@ -305,7 +337,8 @@ _PUBLISHED = (
 _RULE = ("Rule for every choice (estimation data only, fixed before any validation run): 2-fold blocked "
          "cross-validation, fold A fits on estimation samples 0..767 and scores the free run on 768..1023 "
          "(started from the outputs just before 768), fold B fits on 256..1023 and scores on 0..255 "
-         "(started from its first outputs); each candidate is identified in two steps (or, for the "
+         "(started from its first outputs); each candidate is identified in two steps (for the "
+         "cost-sensitive starts of 2026-12-22 with the cost-sensitive region fit; for the "
          "hard starts of 2026-12-22, by the hard pipeline) and refined on the fitting part (exact Hessian, no "
          "early stopping, up to the iteration cap); the candidate with the "
          "lowest mean held-out RMS is identified and refined again on the whole estimation record and "
@@ -326,6 +359,9 @@ class _Candidate:
     #: Smooth search (2026-12-22): refine from the hard pipeline's model (:func:`_identify_hard` with this
     #: candidate's hard settings) instead of the two-step model.
     hard_start: bool = False
+    #: Smooth search (2026-12-22, later): the two-step start fits its classifier cost-sensitively
+    #: (``PWARX(refinement="cost-sensitive")``) instead of to the raw labels (``refinement="none"``).
+    cost_sensitive: bool = False
 
     @property
     def label(self) -> str:
@@ -334,7 +370,9 @@ class _Candidate:
     @property
     def start_label(self) -> str:
         """The start of the smooth refinement, as the table names it."""
-        return "hard start (defaults, refine_hard where better)" if self.hard_start else "two-step"
+        if self.hard_start:
+            return "hard start (defaults, refine_hard where better)"
+        return "two-step, cost-sensitive regions" if self.cost_sensitive else "two-step"
 
 
 def _margin_label(cand: _Candidate) -> str:
@@ -372,8 +410,9 @@ def _identify(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, max_ite
               rounds: int) -> tuple[PWARX, Any]:
     """The start of the smooth refinement and its refinement to convergence on the same record.
 
-    The start is the two-step PWARX (LHM + logistic) or, for a ``hard_start`` candidate, the hard pipeline's
-    model (:func:`_identify_hard`'s second model, ``rounds`` rounds of refine_hard; module docstring).
+    The start is the two-step PWARX (LHM + logistic; its region fit cost-sensitive for a ``cost_sensitive``
+    candidate) or, for a ``hard_start`` candidate, the hard pipeline's model (:func:`_identify_hard`'s second
+    model, ``rounds`` rounds of refine_hard; module docstring).
     """
     n0 = max(cand.na, cand.nb)
     with warnings.catch_warnings():
@@ -382,7 +421,8 @@ def _identify(u: np.ndarray, y: np.ndarray, cand: _Candidate, seed: int, max_ite
             plain = _identify_hard(u, y, cand, seed, rounds)[1]
         else:
             plain = PWARX(n_models=cand.n_models, na=cand.na, nb=cand.nb, method="lhm", classifier="logistic",
-                          regressor="modified", refinement="none", random_state=seed,
+                          regressor="modified", refinement="cost-sensitive" if cand.cost_sensitive else "none",
+                          random_state=seed,
                           output_limits=_limits(cand.limited)).fit(u, y)
         res = refine(plain, u, y, temperature=cand.temperature, reg=_REG, hessian="exact", max_iter=max_iter,
                      segments=max(1, round((len(y) - n0) / _SEGMENT_LENGTH)))
@@ -504,14 +544,17 @@ def _missing(reason: str) -> StudyResult:
 
 
 def _candidates(quick: bool) -> list[_Candidate]:
-    """The smooth search: two-step starts with and without the limit, N=2 hard starts with it (2026-12-22)."""
+    """The smooth search: two-step starts with and without the limit, N=2 hard starts and cost-sensitive
+    two-step starts with it (2026-12-22)."""
     hard_start = _Candidate(2, 2, 2, 1.0, True, stable_margin=_HARD_START_MARGIN, holdout=_HARD_START_HOLDOUT,
                             hard_start=True)
     if quick:
         return [_Candidate(2, 2, 2, 1.0, True), hard_start]
-    return [_Candidate(na, nb, N, tau, limited) for limited in (True, False) for na, nb in _ORDERS
-            for N in _N_MODELS for tau in _TEMPERATURES] + [
-        replace(hard_start, na=na, nb=nb, temperature=tau) for na, nb in _ORDERS for tau in _TEMPERATURES]
+    two_step = [_Candidate(na, nb, N, tau, limited) for limited in (True, False) for na, nb in _ORDERS
+                for N in _N_MODELS for tau in _TEMPERATURES]
+    return two_step + [
+        replace(hard_start, na=na, nb=nb, temperature=tau) for na, nb in _ORDERS for tau in _TEMPERATURES] + [
+        replace(c, cost_sensitive=True) for c in two_step if c.limited]
 
 
 def _hard_candidates(quick: bool) -> list[_Candidate]:
@@ -567,11 +610,11 @@ def run(ctx: StudyContext) -> StudyResult:
     cands = _candidates(ctx.quick)
     cv = ctx.map(_cv_case, [(uE, yE, c, ctx.seed, max_iter, rounds) for c in cands], desc="candidates")
     best: dict[bool, tuple[float, _Candidate]] = {}
-    shown_plain: set[tuple[int, int, int, bool, bool]] = set()
+    shown_plain: set[tuple[int, int, int, bool, bool, bool]] = set()
     capped = 0
     for c, r in zip(cands, cv, strict=True):
         score = float(np.mean(r["refined"]))
-        key = (c.na, c.nb, c.n_models, c.limited, c.hard_start)
+        key = (c.na, c.nb, c.n_models, c.limited, c.hard_start, c.cost_sensitive)
         if key not in shown_plain:  # the start does not depend on the temperature
             shown_plain.add(key)
             sel_rows.append({"model": f"PWARX {c.start_label}, {c.label}", "na": c.na, "nb": c.nb, "N": c.n_models,

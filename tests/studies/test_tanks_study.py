@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from pwaopt.studies import tanks
@@ -134,14 +136,24 @@ def test_smooth_search_adds_hard_starts_with_the_limit():
     # has no stability margin and no early stopping; the two-step candidates are unchanged
     cands = tanks._candidates(quick=False)
     hard = [c for c in cands if c.hard_start]
-    assert len(cands) == 20 and len(hard) == 4 and all(c.limited and c.n_models == 2 for c in hard)
+    assert len(hard) == 4 and all(c.limited and c.n_models == 2 and not c.cost_sensitive for c in hard)
     assert all(c.stable_margin is None and c.holdout is None and not c.repartition for c in hard)
     assert {(c.na, c.n_models, c.temperature) for c in hard} == {
         (c.na, 2, c.temperature) for c in cands if not c.hard_start and c.limited}
 
 
-@pytest.mark.parametrize("hard_start", [False, True])
-def test_a_hard_start_refines_the_hard_pipelines_model(monkeypatch, hard_start):
+def test_smooth_search_adds_a_cost_sensitive_twin_of_every_two_step_candidate_with_the_limit():
+    # 2026-12-22, later: the twins differ from their two-step candidates in the start's region fit only
+    cands = tanks._candidates(quick=False)
+    twins = [c for c in cands if c.cost_sensitive]
+    plain = [c for c in cands if not c.cost_sensitive and not c.hard_start]
+    assert len(cands) == 28 and len(plain) == 16 and len(twins) == 8 and len(set(cands)) == 28
+    assert [replace(c, cost_sensitive=False) for c in twins] == [c for c in plain if c.limited]
+    assert len({c.start_label for c in cands}) == 3
+
+
+@pytest.mark.parametrize(("hard_start", "cost_sensitive"), [(False, False), (False, True), (True, False)])
+def test_each_start_kind_refines_its_own_model(monkeypatch, hard_start, cost_sensitive):
     hard_model = PWARX.from_parts(np.array([[0.5, 0.3, 0.0]]), None, 1, 1, "standard")
     seen = {}
 
@@ -157,10 +169,11 @@ def test_a_hard_start_refines_the_hard_pipelines_model(monkeypatch, hard_start):
     monkeypatch.setattr(tanks, "refine", fake_refine)
     u = np.sin(np.arange(300) / 7.0)
     y = np.convolve(u, [0.5, 0.3], mode="full")[:300]
-    cand = tanks._Candidate(1, 1, 2, 1.0, True, holdout=None, hard_start=hard_start)
+    cand = tanks._Candidate(1, 1, 2, 1.0, True, holdout=None, hard_start=hard_start, cost_sensitive=cost_sensitive)
     plain, res = tanks._identify(u, y, cand, 0, 5, 2)
     assert res == "refined" and seen["start"] is plain
     if hard_start:
         assert plain is hard_model and seen["hard"] == (cand, 2)
-    else:  # the two-step model: LHM + logistic, never the hard pipeline
+    else:  # the two-step model: LHM + logistic, never the hard pipeline; its region fit as the candidate says
         assert "hard" not in seen and plain.classifier_.kind == "logistic"
+        assert plain.refinement == ("cost-sensitive" if cost_sensitive else "none")
