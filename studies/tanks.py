@@ -266,6 +266,14 @@ validation record):
   8 twins, on one candidate's margin of 0.011 V (the other seven twins were
   not clearly better than their plain starts: 3 lower, 4 higher).  The
   cost-sensitive fit changed 13-28 of about 740 first-step labels per fold.
+  Its one full run (4e8add5, ``--jobs 1``, 1971 s at load 1-1.7; the
+  cross-validation rows equal the fold runs' to the digit): chosen N=3,
+  na=nb=3, tau 0.3, cost-sensitive start (CV 0.3514 V; final refinement at
+  the 500-iteration cap, training free-run RMS 0.7822 -> 0.1501 V), smooth
+  validation 0.4377 V (0.3228 V before; its start 5.667 V, its argmax
+  limit 3.106 V), fresh check 0.4834 V (0.291 V before): worse on both
+  records the choice did not see; the hard search and its numbers
+  unchanged (0.3466 V); 120 of 120 cross-validation free runs finite.
 """
 
 from __future__ import annotations
