@@ -125,7 +125,7 @@ two-step candidate (na, nb, N, temperature) again with the two steps'
 cost-sensitive region fit (``cost_sensitive``: ``PWARX(refinement=
 "cost-sensitive")``, the logistic classifier fitted to the first step's
 labels cleaned by their neighbours and weighted by their misclassification
-cost, :func:`pwaopt.pwarx.cost_sensitive_labels`; the submodels and
+cost, :func:`pwaopt.classifiers.cost_sensitive_labels`; the submodels and
 everything after the start unchanged).  The same 2-fold cross-validation
 chooses among all 28; the chosen pipeline is re-identified on the whole
 estimation record and validated once, and the fresh check runs it as chosen.
