@@ -65,7 +65,7 @@ import casadi as ca
 import numpy as np
 from pwaopt.models._arx import ArxPlant, linear_rhs
 from pwaopt.studies._framework import StudyContext, StudyResult, check, study
-from pwaopt.studies.pwa_regions import BURN_IN, NOISE, OWN_TARGET, sines, steps
+from pwaopt.studies.pwa_regions import NOISE, OWN_TARGET, unseen_records
 
 import pwaopt as po
 from pwaopt.classifiers import PairwiseClassifier
@@ -129,10 +129,7 @@ def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
     n, n_test = _SIZES[quick]
     u = po.signals.uniform(n, -1.0, 1.0, random_state=seed)
     train = plant.simulate(u, noise=NOISE, random_state=seed + 1000, return_state=True)
-    tests = []
-    for name, ut in (("sines", sines(BURN_IN + n_test)), ("steps", steps(BURN_IN + n_test, seed + 2000))):
-        res = plant.simulate(ut, return_state=True)
-        tests.append((name, ut[BURN_IN:], res.y[BURN_IN:], res.x[BURN_IN]))
+    tests = [(name, ut, res.y, res.x[0]) for name, ut, res in unseen_records(plant, seed, n_test)]
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)

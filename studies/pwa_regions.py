@@ -238,11 +238,16 @@ def records(system: System, seed: int, quick: bool) -> tuple[np.ndarray, np.ndar
     n, n_test = (800, 300) if quick else (2000, 600)
     u = po.signals.uniform(n, -1.0, 1.0, random_state=seed)
     y = plant.simulate(u, noise=NOISE, random_state=seed + 1000)
+    return u, y, unseen_records(plant, seed, n_test)
+
+
+def unseen_records(plant: Any, seed: int, n_test: int) -> list[tuple[str, np.ndarray, SimulationResult]]:
+    """The own systems' test records ``[(class, u, plant result)]``: sines and steps, after :data:`BURN_IN`."""
     tests = []
     for name, ut in (("sines", sines(BURN_IN + n_test)), ("steps", steps(BURN_IN + n_test, seed + 2000))):
         res = plant.simulate(ut, return_state=True)
         tests.append((name, ut[BURN_IN:], SimulationResult(res.y[BURN_IN:], res.x[BURN_IN:], res.mode[BURN_IN:])))
-    return u, y, tests
+    return tests
 
 
 def region_accuracy(model: po.PWARX, system: System, u: np.ndarray, res: Any) -> float:
