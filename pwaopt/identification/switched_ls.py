@@ -75,10 +75,13 @@ INIT_RANGE = (0.0, 1.0)
 
 def memory_estimate(n_samples: int, n_models: int, n_params: int, *, n_init: int = 1, max_iter: int = 0,
                     record_history: bool = False) -> float:
-    """Bytes a fit holds at its peak: about four (N, T) float arrays (the error terms and their
-    temporaries), three (d, T) copies of the regressors, and the parameter history when recorded."""
+    """Bytes a fit holds at its peak: about four (N, T) float arrays per start of a batch (the error
+    terms and their temporaries, :func:`batch_size` starts side by side), two (d, T) copies of the
+    regressors and one per start of a batch (the weighted regressors), and the parameter history
+    when recorded."""
+    batch = batch_size(n_samples, n_models, n_init)
     history = n_init * (max_iter + 1) * n_models * n_params if record_history else 0
-    return 8.0 * (4 * n_models * n_samples + 3 * n_params * n_samples + history)
+    return 8.0 * (4 * batch * n_models * n_samples + (2 + batch) * n_params * n_samples + history)
 
 
 def _exp_cost(log_cost: float) -> float:
@@ -122,6 +125,16 @@ def switched_cost(method: str, Phi: np.ndarray, Y: np.ndarray, theta: np.ndarray
 #: Samples per block of the fused passes: large enough to amortise Python
 #: overhead, small enough for a block of regressors to stay in cache.
 BLOCK = 32768
+#: Random starts run side by side, as one batch, while their error terms (starts x N x T
+#: floats) hold at most this many entries: a pass then costs a few array operations per
+#: batch instead of per start (their Python overhead dominated fits of a few thousand
+#: samples), and a long record still runs one start at a time.
+BATCH_ENTRIES = 1 << 21
+
+
+def batch_size(n_samples: int, n_models: int, n_init: int) -> int:
+    """Number of random starts swept side by side (at least 1, at most ``n_init``; :data:`BATCH_ENTRIES`)."""
+    return max(1, min(n_init, BATCH_ENTRIES // max(1, n_models * n_samples)))
 
 
 @dataclass
@@ -145,142 +158,196 @@ class _Problem:
         return [slice(i, min(i + BLOCK, T)) for i in range(0, T, BLOCK)]
 
 
-class _Sweeper:
-    """State of one random start: parameters, per-model error terms and their per-sample sums.
+#: What one start's sweeps return: parameters, log-cost history, parameter history (or
+#: None), sweeps run, whether they converged, and the rank-deficient updates skipped.
+_Run = tuple[np.ndarray, list[float], "np.ndarray | None", int, bool, int]
+#: Starts of a batch a pass touches: all (``slice(None)``), some (their indices), or none.
+_Rows = slice | np.ndarray | None
 
-    ``S[k, t]`` is ``log e_k(t)^2`` (LGM) or ``e_k(t)^-2`` (LHM), floored as in
-    the module docstring, and ``total[t] = sum_k S[k, t]``.  A pass over the
-    data refreshes the terms of the model updated last and accumulates the
-    normal equations of the model updated next, block by block, so each model
-    update reads the data once.
+
+def _rows(mask: np.ndarray) -> _Rows:
+    if mask.all():
+        return slice(None)
+    return np.flatnonzero(mask) if mask.any() else None
+
+
+class _Sweeper:
+    """State of a batch of random starts swept side by side.
+
+    ``theta[b]`` holds start b's parameters; ``S[k, b, t]`` is start b's
+    ``log e_k(t)^2`` (LGM) or ``e_k(t)^-2`` (LHM), floored as in the module
+    docstring, and ``total[b, t] = sum_k S[k, b, t]``.  A pass over the data
+    refreshes the terms of the model updated last and accumulates the normal
+    equations of the model updated next, block by block and for every start
+    at once, so each model update reads the data once.  Each start gets the
+    arithmetic it would get alone (the same products, sums and scalings, in
+    the same order), so a batch gives every start's result to the bit; a
+    start leaves the batch when it converges.
     """
 
     def __init__(self, prob: _Problem, theta0: np.ndarray) -> None:
         self.p = prob
         self.lgm = prob.method == "lgm"
-        self.theta = theta0.copy()
-        E = prob.Y[None, :] - self.theta @ prob.PhiT
-        self.S = log_e2(E) if self.lgm else inv_e2(E)
+        self.theta = np.array(theta0, dtype=float)  # (B, N, d)
+        E = prob.Y - self.theta @ prob.PhiT  # (B, N, T)
+        S = log_e2(E) if self.lgm else inv_e2(E)
         del E
+        self.S = np.ascontiguousarray(S.transpose(1, 0, 2))  # (N, B, T): one model's terms are contiguous
+        del S
         self.total = self.S.sum(axis=0)
-        self.rank_skips = 0
+        self.rank_skips = np.zeros(self.theta.shape[0], dtype=int)
         self._blocks = prob.blocks()
 
-    def _refresh(self, k: int, sl: slice) -> None:
-        """Recompute model k's error terms on block ``sl`` after its update."""
+    def _refresh(self, k: int, sl: slice, rows: slice | np.ndarray) -> None:
+        """Recompute model k's error terms on block ``sl`` of the starts ``rows`` after its update."""
         p = self.p
-        e = p.Y[sl] - self.theta[k] @ p.PhiT[:, sl]
-        old = self.S[k, sl]
+        # (b, 1, d) @ (d, T): each start's theta_k @ PhiT, the product of one start alone
+        e = p.Y[sl] - np.matmul(self.theta[rows, k][:, None, :], p.PhiT[:, sl])[:, 0]
+        some = not isinstance(rows, slice)  # then old and total are copies, written back below
+        old = self.S[k, rows, sl]
+        total = self.total[rows, sl]
         if self.lgm:
             new = log_e2(e)
-            self.total[sl] += new - old
+            total += new - old
             old[...] = new
-            return
-        new = inv_e2(e)
-        # Where the replaced term dominated the sum, subtracting it would cancel: recompute.
-        dominant = np.flatnonzero(old > 0.5 * self.total[sl])
-        self.total[sl] += new - old
-        old[...] = new
-        if dominant.size:
-            idx = dominant + sl.start
-            self.total[idx] = self.S[:, idx].sum(axis=0)
+            dominant = None
+        else:
+            new = inv_e2(e)
+            # Where the replaced term dominated the sum, subtracting it would cancel: recompute.
+            dominant = old > 0.5 * total
+            total += new - old
+            old[...] = new
+        if some:
+            self.S[k, rows, sl] = old
+        if dominant is not None and dominant.any():
+            total[dominant] = self.S[:, rows, sl][:, dominant].sum(axis=0)
+        if some:
+            self.total[rows, sl] = total
 
-    def _omega(self, m: int, sl: slice) -> tuple[np.ndarray, float]:
-        """Weights w_m^2 of model m on block ``sl`` as ``(omega, log_scale)``.
+    def _omega(self, m: int, sl: slice, rows: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Weights w_m^2 of model m on block ``sl`` of the starts ``rows`` as ``(omega, log_scale)``.
 
-        LGM (2.34): ``omega = exp(log w^2 - log_scale)`` with ``log_scale`` the
-        block maximum; LHM (2.53): ``omega = e_m^-2 / sum_k e_k^-2`` in [0, 1].
+        LGM (2.34): ``omega = exp(log w^2 - log_scale)`` with ``log_scale`` each
+        start's block maximum (``-inf``, and omega 0, where every weight
+        vanishes); LHM (2.53): ``omega = e_m^-2 / sum_k e_k^-2`` in [0, 1].
         """
         p = self.p
         if self.lgm:
-            lw = self.total[sl] - self.S[m, sl]
+            lw = self.total[rows, sl] - self.S[m, rows, sl]
             if p.log_sw is not None:
                 lw = lw + p.log_sw[sl]
-            ref = float(lw.max())
-            if ref == -np.inf:
-                return np.zeros_like(lw), ref
-            return np.exp(lw - ref), ref
-        omega = self.S[m, sl] / self.total[sl]
-        return (omega if p.sw is None else omega * p.sw[sl]), 0.0
+            ref = lw.max(axis=1)
+            with np.errstate(invalid="ignore"):
+                omega = np.exp(lw - ref[:, None])
+            omega[ref == -np.inf] = 0.0
+            return omega, ref
+        omega = self.S[m, rows, sl] / self.total[rows, sl]
+        return (omega if p.sw is None else omega * p.sw[sl]), np.zeros(omega.shape[0])
 
-    def _pass(self, pending: int | None, m: int | None) -> tuple[np.ndarray, np.ndarray]:
-        """One pass: refresh model ``pending``; return model ``m``'s normal equations."""
+    def _pass(self, pending: int, fresh: _Rows, m: int | None) -> tuple[np.ndarray, np.ndarray]:
+        """One pass: refresh model ``pending`` of the starts ``fresh``; return model m's normal equations."""
         p = self.p
-        d = p.PhiT.shape[0]
-        G = np.zeros((d, d))
-        g = np.zeros(d)
-        ref = -np.inf
+        B, d = self.theta.shape[0], p.PhiT.shape[0]
+        G = np.zeros((B, d, d))
+        g = np.zeros((B, d))
+        ref = np.full(B, -np.inf)
         for sl in self._blocks:
-            if pending is not None:
-                self._refresh(pending, sl)
+            if fresh is not None:
+                self._refresh(pending, sl, fresh)
             if m is None:
                 continue
-            omega, bref = self._omega(m, sl)
-            if bref == -np.inf:
-                continue
-            if bref > ref:
-                if ref > -np.inf:
-                    f = np.exp(ref - bref)
-                    G *= f
-                    g *= f
-                ref = bref
-            elif bref < ref:
-                omega *= np.exp(bref - ref)
+            omega, bref = self._omega(m, sl, slice(None))
+            if self.lgm:  # rescale each start to its largest log weight so far (a block of zeros adds nothing)
+                live = bref > -np.inf
+                up = live & (bref > ref)
+                with np.errstate(invalid="ignore"):
+                    grow = np.where(up & (ref > -np.inf), np.exp(ref - bref), 1.0)
+                    shrink = np.where(live & (bref < ref), np.exp(bref - ref), 1.0)
+                G *= grow[:, None, None]
+                g *= grow[:, None]
+                omega *= shrink[:, None]
+                ref = np.where(up, bref, ref)
             X = p.PhiT[:, sl]
-            Xw = X * omega
+            Xw = X * omega[:, None, :]
             G += Xw @ X.T
             g += Xw @ p.Y[sl]
         return G, g
 
-    def _solve(self, m: int, G: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def _solve(self, m: int, b: int, G: np.ndarray, g: np.ndarray) -> np.ndarray:
         p = self.p
         cons = p.constraints[m]
         if cons is not None:
-            return constrained_gram(G, g, cons, solver=p.qp_solver, initvals=self.theta[m])
+            return constrained_gram(G, g, cons, solver=p.qp_solver, initvals=self.theta[b, m])
         res = solve_gram(G, g)
         if res is not None:
             return res.x
         # Ill-conditioned normal equations: QR on the weighted data decides (and
         # raises RankDeficientError when there is no unique solution).
-        omega, _ = self._omega(m, slice(0, p.Y.shape[0]))
-        return weighted_lstsq(p.PhiT.T, p.Y, omega, method="qr").x
+        omega, _ = self._omega(m, slice(0, p.Y.shape[0]), np.array([b]))
+        return weighted_lstsq(p.PhiT.T, p.Y, omega[0], method="qr").x
 
     def sweep(self) -> None:
         """Update models 0..N-1 in turn, each with the latest others, (2.31)-(2.34) / (2.50)-(2.53)."""
-        pending = None
+        B = self.theta.shape[0]
+        fresh = np.zeros(B, dtype=bool)  # starts whose last model moved (its terms are stale)
         for m in range(self.p.n_models):
-            G, g = self._pass(pending, m)
-            try:
-                self.theta[m] = self._solve(m, G, g)
-                pending = m
-            except RankDeficientError:
-                # Keeping theta_m is feasible, so the LGM cost still does not increase.
-                self.rank_skips += 1
-                pending = None
-        if pending is not None:
-            self._pass(pending, None)
+            G, g = self._pass(m - 1, _rows(fresh), m)
+            for b in range(B):
+                try:
+                    self.theta[b, m] = self._solve(m, b, G[b], g[b])
+                    fresh[b] = True
+                except RankDeficientError:
+                    # Keeping theta_m is feasible, so the LGM cost still does not increase.
+                    self.rank_skips[b] += 1
+                    fresh[b] = False
+        if fresh.any():
+            self._pass(self.p.n_models - 1, _rows(fresh), None)
         self.total = self.S.sum(axis=0)  # drop the rounding of the incremental updates
 
-    def log_cost(self) -> float:
-        return _log_cost_from_sums(self.p.method, self.total, self.p.log_sw)
+    def log_cost(self, b: int) -> float:
+        return _log_cost_from_sums(self.p.method, self.total[b], self.p.log_sw)
 
-    def run(self) -> tuple[np.ndarray, list[float], np.ndarray | None, int, bool]:
+    def _keep(self, rows: np.ndarray) -> None:
+        """Drop the starts not in ``rows`` from the batch."""
+        self.theta, self.S = self.theta[rows], self.S[:, rows]
+        self.total, self.rank_skips = self.total[rows], self.rank_skips[rows]
+
+    def run(self) -> list[_Run]:
+        """Sweep every start until it converges or reaches ``max_iter`` sweeps; one result per start."""
         p = self.p
-        history = [self.log_cost()]
-        thetas = [self.theta.copy()] if p.record_history else None
-        converged = False
-        k = 0
+        B = self.theta.shape[0]
+        histories = [[self.log_cost(b)] for b in range(B)]
+        thetas = [[self.theta[b].copy()] for b in range(B)] if p.record_history else None
+        runs: list[_Run | None] = [None] * B
+        alive = np.arange(B)  # the start of each row still in the batch
+
+        def finish(row: int, k: int, converged: bool) -> None:
+            b = alive[row]
+            runs[b] = (self.theta[row].copy(), histories[b], None if thetas is None else np.stack(thetas[b]), k,
+                       converged, int(self.rank_skips[row]))
+
         for k in range(1, p.max_iter + 1):
             before = self.theta.copy()
             self.sweep()
-            history.append(self.log_cost())
-            if thetas is not None:
-                thetas.append(self.theta.copy())
-            step = float(np.max(np.abs(self.theta - before)))
-            if step <= p.tol * max(1.0, float(np.max(np.abs(self.theta)))):
-                converged = True
+            going = np.ones(alive.size, dtype=bool)
+            for row, b in enumerate(alive):
+                histories[b].append(self.log_cost(row))
+                if thetas is not None:
+                    thetas[b].append(self.theta[row].copy())
+                step = float(np.max(np.abs(self.theta[row] - before[row])))
+                if step <= p.tol * max(1.0, float(np.max(np.abs(self.theta[row])))):
+                    finish(row, k, True)
+                    going[row] = False
+            if not going.all():
+                keep = np.flatnonzero(going)
+                self._keep(keep)
+                alive = alive[keep]
+            if alive.size == 0:
                 break
-        return self.theta, history, None if thetas is None else np.stack(thetas), k, converged
+        for row in range(alive.size):
+            finish(row, p.max_iter, False)
+        return runs  # type: ignore[return-value]
+
 
 
 #: Kinds of random start: the thesis's uniform parameters, or least squares on random subsets.
@@ -426,11 +493,13 @@ def _fit(
         check_choice(init, "init", INIT_KINDS)
         starts = [_random_start(init, Phi, Y, n_models, init_range, rng) for _ in range(n_init)]
 
-    runs = []
-    for i, th0 in enumerate(progress(starts, f"{method.upper()} starts")):
-        sweeper = _Sweeper(prob, th0)
-        runs.append(sweeper.run() + (sweeper.rank_skips,))
-        logger.debug("%s start %d: log cost %.6g after %d sweeps", method, i, runs[-1][1][-1], runs[-1][3])
+    size = batch_size(T, n_models, len(starts))
+    batches = [np.stack(starts[i:i + size]) for i in range(0, len(starts), size)]
+    runs: list[_Run] = []
+    for batch in progress(batches, f"{method.upper()} starts, {size} at a time"):
+        runs.extend(_Sweeper(prob, batch).run())
+    for i, r in enumerate(runs):
+        logger.debug("%s start %d: log cost %.6g after %d sweeps", method, i, r[1][-1], r[3])
     start_costs = [r[1][-1] for r in runs]
     theta, hist, thetas, n_iter, conv, _ = runs[_best_start(method, start_costs, Y, n_models, log_sw)]
     skips = sum(r[5] for r in runs)
@@ -500,8 +569,9 @@ _DOC_PARAMS = """
     random_state : int, Generator or None
         Seed of the random starts.
     max_memory : float, default pwaopt.limits.MAX_MEMORY (4e9)
-        Limit in bytes of the fit's memory estimate (about ``8 (4 N T + 3 d
-        T)``), checked before any work; raise it for larger problems.
+        Limit in bytes of the fit's memory estimate (about ``8 (4 B N T + (2 +
+        B) d T)`` with B the starts swept side by side, :func:`batch_size`),
+        checked before any work; raise it for larger problems.
 
     Returns
     -------

@@ -105,6 +105,45 @@ def test_blocked_sweep_equals_the_equations(method):
     assert fit.cost == pytest.approx(expected, rel=1e-9)
 
 
+def _fits(method, Phi, Y, n_models, sample_weight, batch_entries, monkeypatch):
+    monkeypatch.setattr(switched_ls, "BATCH_ENTRIES", batch_entries)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fit = po.get_method(method)(Phi, Y, n_models, n_init=5, max_iter=30, sample_weight=sample_weight,
+                                    record_history=True, random_state=0)
+    return fit, sorted(str(w.message) for w in caught)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), method=st.sampled_from(["lgm", "lhm"]), n_models=st.integers(1, 4),
+       T=st.integers(12, 80), weighted=st.sampled_from([None, "random", "two"]))
+def test_starts_swept_side_by_side_equal_starts_alone(seed, method, n_models, T, weighted):
+    """A batch of starts gives each start the result it gets alone, to the bit: parameters, cost
+    and parameter histories, sweeps, convergence, and the rank-deficient updates it skipped (a
+    weight on two samples only makes some starts skip and others not)."""
+    T = max(T, 2 * n_models)
+    rng = np.random.default_rng(seed)
+    Phi = rng.normal(size=(T, 2))
+    truth = rng.normal(size=(n_models, 2))
+    Y = np.einsum("ij,ij->i", Phi, truth[rng.integers(0, n_models, T)]) + 0.01 * rng.normal(size=T)
+    sw = {None: None, "random": rng.random(T), "two": np.r_[1.0, 1.0, np.zeros(T - 2)]}[weighted]
+    with pytest.MonkeyPatch.context() as mp:
+        alone = _fits(method, Phi, Y, n_models, sw, 1, mp)
+        batch = _fits(method, Phi, Y, n_models, sw, 1 << 30, mp)
+    for a, b in ((alone[0].theta, batch[0].theta), (alone[0].cost_history, batch[0].cost_history),
+                 (alone[0].theta_history, batch[0].theta_history), (alone[0].start_costs, batch[0].start_costs)):
+        np.testing.assert_array_equal(a, b)
+    assert (alone[0].n_iter, alone[0].converged, alone[1]) == (batch[0].n_iter, batch[0].converged, batch[1])
+
+
+def test_batch_size_bounds_the_error_terms_held():
+    """Starts run side by side only while their error terms fit in BATCH_ENTRIES; always at least one."""
+    assert switched_ls.batch_size(4000, 8, 10) == 10
+    assert switched_ls.batch_size(10**6, 8, 10) == 1
+    assert switched_ls.batch_size(10**5, 8, 10) == switched_ls.BATCH_ENTRIES // (8 * 10**5)
+    assert switched_ls.memory_estimate(4000, 8, 3, n_init=10) > switched_ls.memory_estimate(4000, 8, 3, n_init=1)
+
+
 def test_many_models_log_domain():
     """N = 64 models: product weights span far beyond float range, yet the fit stays finite."""
     rng = np.random.default_rng(0)
