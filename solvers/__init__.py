@@ -30,6 +30,7 @@ __all__ = [
     "qp_solver",
     "root_solver",
     "solve_gram",
+    "solve_grams",
     "solve_qp",
     "solver_stats",
     "weighted_gram",
@@ -38,7 +39,7 @@ __all__ = [
 
 #: Where each lazily imported name lives.
 _LAZY: dict[str, str] = {
-    **dict.fromkeys(("LstsqResult", "solve_gram", "weighted_gram", "weighted_lstsq"), "pwaopt.solvers.lstsq"),
+    **dict.fromkeys(("LstsqResult", "solve_gram", "solve_grams", "weighted_gram", "weighted_lstsq"), "pwaopt.solvers.lstsq"),
     **dict.fromkeys(("LinearConstraints", "constrained_gram", "constrained_lstsq", "solve_qp"), "pwaopt.solvers.qp"),
     **dict.fromkeys(("check_plugin", "conic_solver", "has_plugin", "nlp_solver", "qp_solver", "root_solver",
                      "solver_stats"), "pwaopt.solvers.plugins"),

@@ -33,7 +33,7 @@ import scipy.linalg
 
 from pwaopt.solvers._errors import RankDeficientError
 
-__all__ = ["LstsqResult", "solve_gram", "weighted_gram", "weighted_lstsq"]
+__all__ = ["LstsqResult", "solve_gram", "solve_grams", "weighted_gram", "weighted_lstsq"]
 
 #: Condition number of the equilibrated Gram matrix above which "normal" falls back to QR.
 GRAM_COND_LIMIT = 1e10
@@ -73,6 +73,60 @@ def _check_lapack(info: int, routine: str) -> None:
         raise ValueError(f"LAPACK reported an illegal value in argument {-info} of {routine}")
 
 
+def solve_grams(G: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve a stack of normal equations ``G[b] x = g[b]`` by Cholesky after equilibration.
+
+    The arithmetic of each system is the one :func:`solve_gram` documents
+    (which is this function for one system); the equilibration runs on the
+    whole stack at once and LAPACK once per system.
+
+    Parameters
+    ----------
+    G : ndarray of shape (B, d, d)
+    g : ndarray of shape (B, d)
+
+    Returns
+    -------
+    x : ndarray of shape (B, d)
+        The solutions; NaN rows where a system is singular or too ill
+        conditioned for the normal equations (see :func:`solve_gram`).
+    cond : ndarray of shape (B,)
+        Estimated 2-norm condition number of each equilibrated weighted
+        matrix (NaN where ``x`` is).
+
+    Raises
+    ------
+    ValueError
+        If LAPACK reports an illegal argument (a bug, never a property of the data).
+    """
+    diag = np.diagonal(G, axis1=1, axis2=2)
+    usable = np.all(diag > 0.0, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = 1.0 / np.sqrt(diag)
+    Gs = np.asarray(G * s[:, :, None] * s[:, None, :], dtype=np.float64)
+    gs = np.asarray(g * s, dtype=np.float64)
+    x = np.full(gs.shape, np.nan)
+    cond = np.full(gs.shape[0], np.nan)
+    for k in np.flatnonzero(usable):
+        # LAPACK directly: what cho_factor / cho_solve(check_finite=False) call, bit for bit,
+        # without their wrappers' checks, which cost half of a small solve (LHM solves 8000 per fit).
+        c, info = _POTRF(Gs[k], lower=False, clean=False)
+        _check_lapack(info, "POTRF")
+        if info > 0:  # a leading minor is not positive definite
+            continue
+        # Condition estimate of the equilibrated Gram matrix from its Cholesky factor.
+        r = np.abs(np.diag(c))
+        cond_gram = (r.max() / r.min()) ** 2 if r.min() > 0 else np.inf
+        if not np.isfinite(cond_gram) or cond_gram > GRAM_COND_LIMIT:
+            continue
+        z, info = _POTRS(c, gs[k], lower=False)
+        _check_lapack(info, "POTRS")
+        xk = s[k] * z
+        if np.all(np.isfinite(xk)):
+            x[k], cond[k] = xk, np.sqrt(cond_gram)
+    return x, cond
+
+
 def solve_gram(G: np.ndarray, g: np.ndarray) -> LstsqResult | None:
     """Solve the normal equations ``G x = g`` by Cholesky after equilibration.
 
@@ -87,28 +141,10 @@ def solve_gram(G: np.ndarray, g: np.ndarray) -> LstsqResult | None:
     ValueError
         If LAPACK reports an illegal argument (a bug, never a property of the data).
     """
-    diag = np.diag(G).copy()
-    if not np.all(diag > 0.0):
+    x, cond = solve_grams(G[None], g[None])
+    if np.isnan(cond[0]):
         return None
-    s = 1.0 / np.sqrt(diag)
-    Gs = np.asarray(G * s[:, None] * s[None, :], dtype=np.float64)
-    # LAPACK directly: what cho_factor / cho_solve(check_finite=False) call, bit for bit,
-    # without their wrappers' checks, which cost half of a small solve (LHM solves 8000 per fit).
-    c, info = _POTRF(Gs, lower=False, clean=False)
-    _check_lapack(info, "POTRF")
-    if info > 0:  # a leading minor is not positive definite
-        return None
-    # Condition estimate of the equilibrated Gram matrix from its Cholesky factor.
-    r = np.abs(np.diag(c))
-    cond_gram = (r.max() / r.min()) ** 2 if r.min() > 0 else np.inf
-    if not np.isfinite(cond_gram) or cond_gram > GRAM_COND_LIMIT:
-        return None
-    z, info = _POTRS(c, np.asarray(g * s, dtype=np.float64), lower=False)
-    _check_lapack(info, "POTRS")
-    x = s * z
-    if not np.all(np.isfinite(x)):
-        return None
-    return LstsqResult(x=x, cond=float(np.sqrt(cond_gram)), method="normal")
+    return LstsqResult(x=x[0], cond=float(cond[0]), method="normal")
 
 
 def _solve_qr(A: np.ndarray, b: np.ndarray, omega: np.ndarray | None) -> LstsqResult:

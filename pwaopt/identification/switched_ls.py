@@ -61,7 +61,7 @@ from pwaopt.progress import progress
 from pwaopt.solvers import (
     LinearConstraints,
     constrained_gram,
-    solve_gram,
+    solve_grams,
     weighted_lstsq,
 )
 
@@ -273,14 +273,14 @@ class _Sweeper:
             g += Xw @ p.Y[sl]
         return G, g
 
-    def _solve(self, m: int, b: int, G: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def _solve(self, m: int, b: int, G: np.ndarray, g: np.ndarray, x: np.ndarray | None) -> np.ndarray:
+        """Start b's model m from its normal equations ``G``, ``g`` (``x``: their Cholesky solution, NaN if none)."""
         p = self.p
         cons = p.constraints[m]
         if cons is not None:
             return constrained_gram(G, g, cons, solver=p.qp_solver, initvals=self.theta[b, m])
-        res = solve_gram(G, g)
-        if res is not None:
-            return res.x
+        if x is not None and not np.isnan(x[0]):
+            return x
         # Ill-conditioned normal equations: QR on the weighted data decides (and
         # raises RankDeficientError when there is no unique solution).
         omega, _ = self._omega(m, slice(0, p.Y.shape[0]), np.array([b]))
@@ -292,9 +292,10 @@ class _Sweeper:
         fresh = np.zeros(B, dtype=bool)  # starts whose last model moved (its terms are stale)
         for m in range(self.p.n_models):
             G, g = self._pass(m - 1, _rows(fresh), m)
+            X = solve_grams(G, g)[0] if self.p.constraints[m] is None else None
             for b in range(B):
                 try:
-                    self.theta[b, m] = self._solve(m, b, G[b], g[b])
+                    self.theta[b, m] = self._solve(m, b, G[b], g[b], None if X is None else X[b])
                     fresh[b] = True
                 except RankDeficientError:
                     # Keeping theta_m is feasible, so the LGM cost still does not increase.

@@ -56,6 +56,27 @@ def test_solve_gram_is_cho_factor_and_cho_solve_bit_for_bit(seed, d):
     assert solve_gram(np.array([[1.0, 2.0], [2.0, 1.0]]), np.ones(2)) is None  # indefinite: POTRF fails
 
 
+def test_solve_grams_is_solve_gram_per_system():
+    """A stack gives each system solve_gram's solution to the bit, and NaN where solve_gram gives None."""
+    from pwaopt.solvers import solve_gram, solve_grams
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 40, 3))
+    G = np.einsum("bti,btj->bij", A, A)
+    g = rng.normal(size=(6, 3))
+    G[1] = -G[1]  # non-positive diagonal
+    G[2] = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]  # indefinite
+    G[3] = np.outer([1.0, 1.0, 1.0], [1.0, 1.0, 1.0]) + 1e-14 * np.eye(3)  # beyond GRAM_COND_LIMIT
+    x, cond = solve_grams(G, g)
+    for k in range(6):
+        one = solve_gram(G[k], g[k])
+        if one is None:
+            assert np.all(np.isnan(x[k])) and np.isnan(cond[k])
+        else:
+            assert np.array_equal(x[k], one.x) and cond[k] == one.cond
+    assert np.isnan(cond[[1, 2, 3]]).all() and np.isfinite(cond[[0, 4, 5]]).all()
+
+
 def test_a_lapack_argument_error_is_raised_not_taken_for_a_singular_matrix():
     from pwaopt.solvers.lstsq import _check_lapack
 
