@@ -100,17 +100,16 @@ def solve_grams(G: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         If LAPACK reports an illegal argument (a bug, never a property of the data).
     """
     diag = np.diagonal(G, axis1=1, axis2=2)
-    usable = np.all(diag > 0.0, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = 1.0 / np.sqrt(diag)
-    Gs = np.asarray(G * s[:, :, None] * s[:, None, :], dtype=np.float64)
-    gs = np.asarray(g * s, dtype=np.float64)
-    x = np.full(gs.shape, np.nan)
-    cond = np.full(gs.shape[0], np.nan)
-    for k in np.flatnonzero(usable):
+    rows = np.flatnonzero(np.all(diag > 0.0, axis=1))  # the others are singular: not scaled, not solved
+    s = 1.0 / np.sqrt(diag[rows])
+    Gs = np.asarray(G[rows] * s[:, :, None] * s[:, None, :], dtype=np.float64)
+    gs = np.asarray(g[rows] * s, dtype=np.float64)
+    x = np.full(g.shape, np.nan)
+    cond = np.full(g.shape[0], np.nan)
+    for i, k in enumerate(rows):
         # LAPACK directly: what cho_factor / cho_solve(check_finite=False) call, bit for bit,
         # without their wrappers' checks, which cost half of a small solve (LHM solves 8000 per fit).
-        c, info = _POTRF(Gs[k], lower=False, clean=False)
+        c, info = _POTRF(Gs[i], lower=False, clean=False)
         _check_lapack(info, "POTRF")
         if info > 0:  # a leading minor is not positive definite
             continue
@@ -119,9 +118,9 @@ def solve_grams(G: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cond_gram = (r.max() / r.min()) ** 2 if r.min() > 0 else np.inf
         if not np.isfinite(cond_gram) or cond_gram > GRAM_COND_LIMIT:
             continue
-        z, info = _POTRS(c, gs[k], lower=False)
+        z, info = _POTRS(c, gs[i], lower=False)
         _check_lapack(info, "POTRS")
-        xk = s[k] * z
+        xk = s[i] * z
         if np.all(np.isfinite(xk)):
             x[k], cond[k] = xk, np.sqrt(cond_gram)
     return x, cond

@@ -75,10 +75,28 @@ INIT_RANGE = (0.0, 1.0)
 
 def memory_estimate(n_samples: int, n_models: int, n_params: int, *, n_init: int = 1, max_iter: int = 0,
                     record_history: bool = False) -> float:
-    """Bytes a fit holds at its peak: about four (N, T) float arrays per start of a batch (the error
-    terms and their temporaries, :func:`batch_size` starts side by side), two (d, T) copies of the
-    regressors and one per start of a batch (the weighted regressors), and the parameter history
-    when recorded."""
+    """Bytes a fit holds at its peak.
+
+    About four (N, T) float arrays per start of a batch (the error terms and
+    their temporaries, :func:`batch_size` starts side by side), two (d, T)
+    copies of the regressors and one per start of a batch (the weighted
+    regressors), and the parameter history when recorded.
+
+    Parameters
+    ----------
+    n_samples, n_models, n_params : int
+        T, N and d.
+    n_init : int, default 1
+        Number of starts the fit runs (1 when ``theta0`` is given).
+    max_iter : int, default 0
+        Sweeps per start (counts only for the recorded history).
+    record_history : bool, default False
+
+    Returns
+    -------
+    float
+        The estimate in bytes.
+    """
     batch = batch_size(n_samples, n_models, n_init)
     history = n_init * (max_iter + 1) * n_models * n_params if record_history else 0
     return 8.0 * (4 * batch * n_models * n_samples + (2 + batch) * n_params * n_samples + history)
@@ -260,9 +278,9 @@ class _Sweeper:
             if self.lgm:  # rescale each start to its largest log weight so far (a block of zeros adds nothing)
                 live = bref > -np.inf
                 up = live & (bref > ref)
-                with np.errstate(invalid="ignore"):
-                    grow = np.where(up & (ref > -np.inf), np.exp(ref - bref), 1.0)
-                    shrink = np.where(live & (bref < ref), np.exp(bref - ref), 1.0)
+                grow, shrink = np.ones(B), np.ones(B)
+                i, j = up & (ref > -np.inf), live & (bref < ref)  # exponentials only where the old branch took them
+                grow[i], shrink[j] = np.exp(ref[i] - bref[i]), np.exp(bref[j] - ref[j])
                 G *= grow[:, None, None]
                 g *= grow[:, None]
                 omega *= shrink[:, None]
@@ -310,7 +328,7 @@ class _Sweeper:
 
     def _keep(self, rows: np.ndarray) -> None:
         """Drop the starts not in ``rows`` from the batch."""
-        self.theta, self.S = self.theta[rows], self.S[:, rows]
+        self.theta, self.S = self.theta[rows], np.ascontiguousarray(self.S[:, rows])
         self.total, self.rank_skips = self.total[rows], self.rank_skips[rows]
 
     def run(self) -> list[_Run]:
@@ -347,8 +365,7 @@ class _Sweeper:
                 break
         for row in range(alive.size):
             finish(row, p.max_iter, False)
-        return runs  # type: ignore[return-value]
-
+        return [r for r in runs if r is not None]
 
 
 #: Kinds of random start: the thesis's uniform parameters, or least squares on random subsets.
@@ -456,7 +473,8 @@ def _fit(
         if T < d:
             raise DataError(f"Phi has {T} rows but each model has {d} parameters: need at least {d} samples")
         check_samples_per_model(T, n_models, d, what="Phi")
-        check_limit(memory_estimate(T, n_models, d, n_init=n_init, max_iter=max_iter, record_history=record_history),
+        check_limit(memory_estimate(T, n_models, d, n_init=1 if theta0 is not None else n_init, max_iter=max_iter,
+                                    record_history=record_history),
                     max_memory, f"{method}: memory estimate for T={T} samples, N={n_models} models of d={d} "
                     "parameters", "max_memory (bytes; pwaopt identify --max-memory GB)", unit="bytes")
 

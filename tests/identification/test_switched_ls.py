@@ -105,35 +105,77 @@ def test_blocked_sweep_equals_the_equations(method):
     assert fit.cost == pytest.approx(expected, rel=1e-9)
 
 
-def _fits(method, Phi, Y, n_models, sample_weight, batch_entries, monkeypatch):
+def _fits(method, Phi, Y, n_models, batch_entries, monkeypatch, **options):
     monkeypatch.setattr(switched_ls, "BATCH_ENTRIES", batch_entries)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fit = po.get_method(method)(Phi, Y, n_models, n_init=5, max_iter=30, sample_weight=sample_weight,
-                                    record_history=True, random_state=0)
+        fit = po.get_method(method)(Phi, Y, n_models, record_history=True,
+                                    **{"n_init": 5, "max_iter": 30, "random_state": 0, **options})
     return fit, sorted(str(w.message) for w in caught)
+
+
+def _assert_batch_is_alone(method, Phi, Y, n_models, block, **options):
+    """The fit with its starts in one batch equals the fit with one start at a time, to the bit."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(switched_ls, "BLOCK", block)
+        alone = _fits(method, Phi, Y, n_models, 1, mp, **options)
+        batch = _fits(method, Phi, Y, n_models, 1 << 30, mp, **options)
+    for a, b in ((alone[0].theta, batch[0].theta), (alone[0].cost_history, batch[0].cost_history),
+                 (alone[0].theta_history, batch[0].theta_history), (alone[0].start_costs, batch[0].start_costs)):
+        np.testing.assert_array_equal(a, b)
+    assert (alone[0].n_iter, alone[0].converged, alone[1]) == (batch[0].n_iter, batch[0].converged, batch[1])
 
 
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), method=st.sampled_from(["lgm", "lhm"]), n_models=st.integers(1, 4),
-       T=st.integers(12, 80), weighted=st.sampled_from([None, "random", "two"]))
-def test_starts_swept_side_by_side_equal_starts_alone(seed, method, n_models, T, weighted):
+       T=st.integers(12, 80), weighted=st.sampled_from([None, "random", "two"]), block=st.sampled_from([5, 16, 32768]))
+def test_starts_swept_side_by_side_equal_starts_alone(seed, method, n_models, T, weighted, block):
     """A batch of starts gives each start the result it gets alone, to the bit: parameters, cost
-    and parameter histories, sweeps, convergence, and the rank-deficient updates it skipped (a
-    weight on two samples only makes some starts skip and others not)."""
+    and parameter histories, sweeps, convergence, warnings (with several blocks per pass, whose
+    LGM weights are rescaled from block to block; a weight on two samples only makes some starts
+    skip rank-deficient updates and others not)."""
     T = max(T, 2 * n_models)
     rng = np.random.default_rng(seed)
     Phi = rng.normal(size=(T, 2))
     truth = rng.normal(size=(n_models, 2))
     Y = np.einsum("ij,ij->i", Phi, truth[rng.integers(0, n_models, T)]) + 0.01 * rng.normal(size=T)
     sw = {None: None, "random": rng.random(T), "two": np.r_[1.0, 1.0, np.zeros(T - 2)]}[weighted]
-    with pytest.MonkeyPatch.context() as mp:
-        alone = _fits(method, Phi, Y, n_models, sw, 1, mp)
-        batch = _fits(method, Phi, Y, n_models, sw, 1 << 30, mp)
-    for a, b in ((alone[0].theta, batch[0].theta), (alone[0].cost_history, batch[0].cost_history),
-                 (alone[0].theta_history, batch[0].theta_history), (alone[0].start_costs, batch[0].start_costs)):
-        np.testing.assert_array_equal(a, b)
-    assert (alone[0].n_iter, alone[0].converged, alone[1]) == (batch[0].n_iter, batch[0].converged, batch[1])
+    _assert_batch_is_alone(method, Phi, Y, n_models, block, sample_weight=sw)
+
+
+def test_a_batch_whose_starts_skip_different_updates_equals_starts_alone(monkeypatch):
+    """Weights on two samples: some starts of the batch skip a rank-deficient update and others do not,
+    so a pass refreshes a subset of the starts (checked), and each still gets its result alone."""
+    rng = np.random.default_rng(0)
+    Phi = rng.normal(size=(200, 2))
+    Y = np.where(rng.integers(0, 2, 200) == 0, Phi @ [1.0, -0.5], Phi @ [-0.3, 2.0])
+    subsets = []
+    rows = switched_ls._rows
+    monkeypatch.setattr(switched_ls, "_rows", lambda mask: subsets.append(0 < mask.sum() < mask.size) or rows(mask))
+    _assert_batch_is_alone("lhm", Phi, Y, 2, switched_ls.BLOCK, sample_weight=np.r_[1.0, 1.0, np.zeros(198)],
+                           random_state=1)
+    assert any(subsets)
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_lgm_blocks_whose_weights_differ_beyond_float_range_equal_starts_alone(reverse):
+    """LGM with N = 10 on two blocks whose log weights differ by far more than 709 (the second half of
+    the targets 1e20 times the first): the block-to-block rescaling takes no exponential that overflows
+    (the tests turn RuntimeWarnings into errors), and the batch equals the starts alone."""
+    rng = np.random.default_rng(0)
+    Phi = rng.normal(size=(400, 2))
+    Y = rng.normal(size=400)
+    Y[200:] *= 1e20
+    if reverse:  # the large block first
+        Phi, Y = Phi[::-1].copy(), Y[::-1].copy()
+    _assert_batch_is_alone("lgm", Phi, Y, 10, 100, n_init=3, max_iter=5)
+
+
+def test_constrained_starts_side_by_side_equal_starts_alone():
+    """QP updates (bounds on every parameter): the batch equals the starts alone."""
+    Phi, Y = data_254(2, 0.1)
+    bounds = LinearConstraints(lb=-2 * np.ones(4), ub=2 * np.ones(4))
+    _assert_batch_is_alone("lhm", Phi, Y, 4, switched_ls.BLOCK, constraints=bounds, n_init=3, max_iter=5)
 
 
 def test_batch_size_bounds_the_error_terms_held():

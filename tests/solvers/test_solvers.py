@@ -67,6 +67,7 @@ def test_solve_grams_is_solve_gram_per_system():
     G[1] = -G[1]  # non-positive diagonal
     G[2] = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]  # indefinite
     G[3] = np.outer([1.0, 1.0, 1.0], [1.0, 1.0, 1.0]) + 1e-14 * np.eye(3)  # beyond GRAM_COND_LIMIT
+    G[4, 2, :] = G[4, :, 2] = 0.0  # a zero diagonal entry: skipped without a warning (tests raise on warnings)
     x, cond = solve_grams(G, g)
     for k in range(6):
         one = solve_gram(G[k], g[k])
@@ -74,7 +75,7 @@ def test_solve_grams_is_solve_gram_per_system():
             assert np.all(np.isnan(x[k])) and np.isnan(cond[k])
         else:
             assert np.array_equal(x[k], one.x) and cond[k] == one.cond
-    assert np.isnan(cond[[1, 2, 3]]).all() and np.isfinite(cond[[0, 4, 5]]).all()
+    assert np.isnan(cond[[1, 2, 3, 4]]).all() and np.isfinite(cond[[0, 5]]).all()
 
 
 def test_a_lapack_argument_error_is_raised_not_taken_for_a_singular_matrix():
