@@ -181,8 +181,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
         from a clustering start (:func:`~pwaopt.pwarx.joint.joint_identify`).
     refinement_options : dict, optional
         Options of the joint refinement: ``loss`` (``"huber"`` default, or
-        ``"squared"``), ``max_iter`` (20), ``tol`` (1e-2), ``patience`` (1), ``moves`` (``"local"``
-        or ``"global"``), ``escapes`` (1), ``cluster_gammas``
+        ``"squared"``), ``max_iter`` (20), ``tol`` (1e-2), ``patience`` (1), ``moves``
+        (``"local-global"``, ``"local"`` or ``"global"``), ``escapes`` (1), ``cluster_gammas``
         (``(1.0,)``; ``()`` for the two-step start alone).
     stable_margin : float, optional
         With ``refinement="joint"``: every refitted submodel's

@@ -37,7 +37,10 @@ clustering start: J 0.0388 / 0.0424 with global moves in 14 / 2 sweeps,
 the start allows);
 after the descent, ``escapes`` split-merge trials (merge the region that
 costs least to lose, split the one of largest loss, descend again; kept
-only if J falls) move regions to where the function needs them.
+only if J falls) move regions to where the function needs them; with the
+default ``"local-global"`` moves, one last descent with global moves from
+the best iterate (kept only if J falls) gives back a region that the local
+moves lost (:mod:`pwaopt.pwarx.joint_moves`, "Global polish").
 
 Loss (choice, documented here): the default ``"huber"``,
 ``rho(e) = e^2/2`` for ``|e| <= c`` and ``c |e| - c^2/2`` beyond, with
@@ -210,7 +213,7 @@ def _prepare(
         R0 = loss_values(E0, threshold)
         classifier = fit_partition(make_classifier, C, R0, np.argmin(R0, axis=1), cap)
     Z = standardised(C)
-    problem = Problem(Phi, Y, C, Z, neighbour_index(Z) if moves == "local" else None,
+    problem = Problem(Phi, Y, C, Z, None if moves == "global" else neighbour_index(Z),
                        keeping_choice(make_classifier, classifier), float(threshold), cap, max_iter, tol, patience,
                        na, margin)
     return problem, theta, classifier, escapes, loss
@@ -243,7 +246,7 @@ def joint_fit(
     stable_margin: float | None = None,
     threshold: float | None = None,
     start: str = "given",
-    moves: str = "local",
+    moves: str = "local-global",
     escapes: int = ESCAPES,
 ) -> JointResult:
     """Alternate submodel and partition refits of a hard PWARX model (module docstring).
@@ -282,9 +285,11 @@ def joint_fit(
         give one value to compare the costs of several starts.
     start : str, default "given"
         Name of the start, recorded in the result.
-    moves : {"local", "global"}, default "local"
+    moves : {"local-global", "local", "global"}, default "local-global"
         Which submodels a sample may move to in the partition step: those of
-        the regions of its nearest samples, or all
+        the regions of its nearest samples (``"local"``), or all
+        (``"global"``); ``"local-global"``: local, then one descent with
+        global moves from the best iterate, kept if it lowers J
         (:mod:`pwaopt.pwarx.joint_moves`).
     escapes : int, default 1
         Largest number of split-merge trials after the descent
@@ -305,7 +310,7 @@ def joint_fit(
     problem, theta, classifier, escapes, loss = _prepare(
         Phi, Y, C, theta, classifier, make_classifier, loss=loss, max_iter=max_iter, tol=tol, patience=patience,
         na=na, stable_margin=stable_margin, threshold=threshold, moves=moves, escapes=escapes)
-    run = problem.escape(problem.descend(theta, classifier), escapes)
+    run = problem.refine(theta, classifier, escapes, polish=moves == "local-global")
     return _result(run, problem, loss, t0, start)
 
 
@@ -378,7 +383,7 @@ def joint_identify(
     na: int = 0,
     stable_margin: float | None = None,
     random_state: Any = None,
-    moves: str = "local",
+    moves: str = "local-global",
     escapes: int = ESCAPES,
 ) -> tuple[JointResult, list[JointResult]]:
     """:func:`joint_fit` from several starts; the run of least cost J is kept.
@@ -455,7 +460,7 @@ def joint_identify(
     first = [Descent(p, [p[0]], [p[0]]) for p in points]
     k = min(range(len(starts)), key=lambda i: points[i][0])
     problem, th, clf, name, _ = starts[k]
-    first[k] = problem.escape(problem.descend(th, clf), escapes)
+    first[k] = problem.refine(th, clf, escapes, polish=moves == "local-global")
     results = [_result(run, st[0], loss, st[4], st[3]) for run, st in zip(first, starts)]
     logger.info("joint_identify: costs %s, kept %r, %d split-merge escapes (%.3g s)",
                 [f"{r.cost:.4g}" for r in results], name, results[k].escapes, time.perf_counter() - t0)

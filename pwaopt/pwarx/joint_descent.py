@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -252,6 +252,22 @@ class Problem:
                 run.converged = True
                 break
         return run
+
+    def polish(self, run: Descent) -> Descent:
+        """One descent with global moves from ``run``'s best iterate, appended to ``run`` (kept if J falls).
+
+        The ``"local-global"`` moves' last step (:mod:`pwaopt.pwarx.joint_moves`): every
+        sample may move to the submodel of least loss among all N, so a region
+        that local moves lost can come back; ``best_history`` stays non-increasing.
+        """
+        _, theta, clf, _ = run.best
+        run.extend(replace(self, neighbours=None).descend(theta, clf))
+        return run
+
+    def refine(self, theta: np.ndarray, clf: Classifier, escapes: int, polish: bool) -> Descent:
+        """The whole refinement from ``(theta, clf)``: the descent, its split-merge trials, and the polish if asked."""
+        run = self.escape(self.descend(theta, clf), escapes)
+        return self.polish(run) if polish else run
 
     def escape(self, run: Descent, escapes: int) -> Descent:
         """Split-merge trials (:mod:`pwaopt.pwarx.joint_moves`) from ``run``'s best iterate.

@@ -30,6 +30,29 @@ Split-merge escapes
     giving one half the freed label ``m``.  The joint refinement refits the
     submodels and the partition on these labels, descends again, and keeps
     the result only if its cost is lower.
+
+Global polish (``"local-global"``, the default)
+    Local moves cannot give a region back to a submodel that lost every
+    sample near it, and split-merge trials try only the pair
+    :func:`escape_pairs` ranks first, so a mode can stay lost (measured on
+    a 4-region development system, mode shares 0.29, 0.10, 0.25, 0.36: local
+    moves put two submodels on one mode, and the 0.10 mode's submodel is
+    0.27 off; after the polish 0.005; the regression test
+    ``test_the_global_polish_recovers_a_mode_that_local_moves_lose``).  After
+    the local descent and its split-merge trials, one more descent with
+    ``"global"`` moves starts from the best iterate; it is kept only if it
+    lowers the cost, so the result's cost is never above the local
+    descent's.  It does not recover every lost mode: on a system whose
+    smallest mode holds 6.4 % of the samples and has dynamics near a
+    neighbour's, only ``"global"`` moves from the start do
+    (docs/investigations.md, 2026-12-22 battery).  Protocol: a rule
+    written before its runs (adopt iff, on 40 development systems of the
+    issue's shapes and of ``pwa-random``'s generator not used by any study,
+    with free runs on fresh records of the training input's distribution,
+    the mean Fit of the fair cases rose by 0.5 points, no fewer of them
+    reached 97 %, and nonlinear system 1's one-step Fit fell by at most 0.5
+    points): +0.76 points over 12 fair cases, 6 at 97 % against 5,
+    nonlinear system 1 unchanged (91.55 %).
 """
 
 from __future__ import annotations
@@ -40,8 +63,9 @@ from scipy.spatial import cKDTree
 __all__ = ["MOVES", "NEIGHBOURS", "escape_pairs", "local_best", "neighbour_index", "split_merge_labels",
            "standardised"]
 
-#: Kinds of partition move: the restricted choice of the module docstring, or the best of all submodels.
-MOVES: tuple[str, ...] = ("local", "global")
+#: Kinds of partition move (module docstring): the restricted choice, the best of all submodels, or the
+#: restricted choice followed by one descent with the best of all (kept if it lowers the cost).
+MOVES: tuple[str, ...] = ("local", "global", "local-global")
 #: Nearest samples whose regions a sample may move to (choice: a few times the 2 n_c + 1 neighbours
 #: that surround a point in n_c dimensions, so that every adjacent region is reachable from a sample
 #: at its boundary).

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import warnings
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 import pwaopt as po
 from pwaopt import classifiers
 from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.models._arx import ArxPlant, linear_rhs
 from pwaopt.pwarx import PWARX
 from pwaopt.pwarx.joint import (
     cluster_start,
@@ -51,7 +53,7 @@ def _logistic():
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), noise=st.sampled_from([0.0, 0.01, 0.1]),
        loss=st.sampled_from(["huber", "squared"]), n_models=st.integers(2, 3),
-       moves=st.sampled_from(["local", "global"]), escapes=st.sampled_from([0, 1, 3]))
+       moves=st.sampled_from(["local", "global", "local-global"]), escapes=st.sampled_from([0, 1, 3]))
 def test_the_kept_cost_never_increases(seed, noise, loss, n_models, moves, escapes):
     _, _, X, Phi, Y = _pwa_record(THETA, W, 200, noise, seed)
     rng = np.random.default_rng(seed)
@@ -69,6 +71,57 @@ def test_the_kept_cost_never_increases(seed, noise, loss, n_models, moves, escap
     e = Y - np.einsum("ij,ij->i", Phi, res.theta[modes])
     assert np.mean(loss_values(e, res.threshold)) == pytest.approx(res.cost, rel=1e-9, abs=1e-15)
     np.testing.assert_array_equal(res.labels, modes)
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), noise=st.sampled_from([0.0, 0.01, 0.1]), escapes=st.sampled_from([0, 1]))
+def test_the_global_polish_never_raises_the_local_cost(seed, noise, escapes):
+    """"local-global" is "local" followed by a descent kept only if it lowers J: its cost is at most
+    the local one, and its record starts with the local run's."""
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 200, noise, seed)
+    theta0 = np.random.default_rng(seed).normal(size=(3, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        local, both = (joint_fit(Phi, Y, X, theta0, None, _logistic, max_iter=8, moves=m, escapes=escapes)
+                       for m in ("local", "local-global"))
+    assert both.cost <= local.cost
+    n = local.cost_history.size
+    np.testing.assert_array_equal(both.cost_history[:n], local.cost_history)
+    assert both.n_iter >= local.n_iter
+
+
+def _lost_mode_record():
+    """A discontinuous 4-region system of x = [y(t), u(t)] (the 2026-12-22 development set's draw 10 of the
+    u-dependent shape, docs/investigations.md; mode shares 0.29, 0.10, 0.25, 0.36), 2000 samples with
+    measurement noise std 0.01; its true submodels."""
+    H = np.array([[0.0, 1.0], [-0.915561, 0.40218], [-0.608649, 0.793439]])
+    c = np.array([-0.234724, 0.00893, 0.257245])
+    theta = np.array([[0.206239, -0.305873, -0.001962], [-0.040611, -0.639396, -0.260835],
+                      [-0.744625, 0.417357, -0.233348], [-0.206931, -0.640466, 0.132482]])
+
+    def region(x):
+        v = [H[k, 0] * x[0] + H[k, 1] * x[1] - c[k] for k in range(3)]
+        return ca.if_else(v[0] < 0, ca.if_else(v[1] < 0, 0, 1), ca.if_else(v[2] < 0, 2, 3))
+
+    plant = ArxPlant(na=1, nb=1, rhs=linear_rhs(theta, affine=True), switching="state", n_modes=4, region=region)
+    u = po.signals.uniform(2000, -1.0, 1.0, random_state=0)
+    return u, plant.simulate(u, noise=0.01, random_state=1000), theta
+
+
+@pytest.mark.slow
+def test_the_global_polish_recovers_a_mode_that_local_moves_lose():
+    """With local moves alone two submodels end on one mode and mode 1 is lost; the default moves
+    (local, then the global polish) recover every submodel to within 0.02."""
+    u, y, theta = _lost_mode_record()
+
+    def errors(moves):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            m = PWARX(n_models=4, na=1, nb=1, random_state=0, refinement_options={"moves": moves}).fit(u, y)
+        return np.linalg.norm(m.theta_[None, :, :] - theta[:, None, :], axis=2).min(axis=1)  # per true mode
+
+    assert errors("local").max() > 0.1
+    assert errors("local-global").max() < 0.02
 
 
 def test_recovers_a_separable_system_exactly():
