@@ -98,8 +98,9 @@ def test_escapes_lower_the_cost_on_a_smooth_system():
     def make():
         return classifiers.get("pairwise", random_state=0)
 
-    plain = joint_fit(Phi, reg.Y, reg.X, fit.theta, None, make, escapes=0)
-    escaped = joint_fit(Phi, reg.Y, reg.X, fit.theta, None, make, escapes=3)
+    # local moves alone, so that the escaped run's record starts with the plain one (no polish after it)
+    plain = joint_fit(Phi, reg.Y, reg.X, fit.theta, None, make, escapes=0, moves="local")
+    escaped = joint_fit(Phi, reg.Y, reg.X, fit.theta, None, make, escapes=3, moves="local")
     assert escaped.cost <= plain.cost
     np.testing.assert_allclose(escaped.best_history[: plain.best_history.size], plain.best_history)
     assert np.all(np.diff(escaped.best_history) <= 0) and escaped.best_history[-1] == escaped.cost
