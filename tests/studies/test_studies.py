@@ -32,7 +32,7 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
     # mpc-nl3's model is PWARX's defaults: since the boundary placement and the joint refinement's local moves
     # (2026-12-20) its quick closed loop halves Method IV's variance (2.73x)
     "mpc-nl3": {"H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails"},
-    "mpc-motor": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
+    "mpc-motor": {"H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails"},
     "stability": {"a certificate found and verified": "holds"},
     # bench-mpc: its speed claims and "miqp equals enumerate" (judged on the steps Bonmin proves optimal
     # within its time limit, which depend on the machine's speed) are timing verdicts
