@@ -26,9 +26,10 @@ and a descent stops when ``patience`` sweeps in a row lower the best J by
 less than ``tol`` times J, when no sample wants to move (a fixed point), or
 after ``max_iter`` sweeps.
 
-Moves (beyond PARC; :mod:`pwaopt.pwarx.joint_moves`): by default a sample
+Moves (beyond PARC; :mod:`pwaopt.pwarx.joint_moves`): in the descent a sample
 may only move to a region that holds one of its nearest samples (``moves=
-"local"``), so every candidate partition is a deformation of the current one
+"local"``, and the first part of the default ``"local-global"``), so every
+candidate partition is a deformation of the current one
 (the best of all N submodels, ``"global"``, interleaves on a smooth system
 and the descent jumps; nonlinear system 1, N = 8, seed 0, first-step /
 clustering start: J 0.0388 / 0.0424 with global moves in 14 / 2 sweeps,
@@ -39,8 +40,8 @@ after the descent, ``escapes`` split-merge trials (merge the region that
 costs least to lose, split the one of largest loss, descend again; kept
 only if J falls) move regions to where the function needs them; with the
 default ``"local-global"`` moves, one last descent with global moves from
-the best iterate (kept only if J falls) gives back a region that the local
-moves lost (:mod:`pwaopt.pwarx.joint_moves`, "Global polish").
+the best iterate (kept only if J falls) can give back a region that the
+local moves lost (:mod:`pwaopt.pwarx.joint_moves`, "Global polish").
 
 Loss (choice, documented here): the default ``"huber"``,
 ``rho(e) = e^2/2`` for ``|e| <= c`` and ``c |e| - c^2/2`` beyond, with
