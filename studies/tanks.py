@@ -274,6 +274,16 @@ validation record):
   limit 3.106 V), fresh check 0.4834 V (0.291 V before): worse on both
   records the choice did not see; the hard search and its numbers
   unchanged (0.3466 V); 120 of 120 cross-validation free runs finite.
+
+Library change, 2026-12-22 (not a change of this study): the joint
+refinement of the defaults ends with the global polish
+(:mod:`pwaopt.pwarx.joint_moves`, adopted by its own rule on synthetic
+development systems), so every hard candidate starts elsewhere.  Full run
+at ca542f2 (``--jobs 1``, 2068 s): best hard CV 0.4054 V (N=2, na=nb=3,
+margin 0.02, no early stopping, refine_hard; the previous choice N=2,
+na=nb=2 now 0.5612 V against 0.3532 V), hard validation 0.4557 V against
+0.3466 V, fresh check 0.857 V against 0.325 V; the smooth search unchanged
+(0.4377 V); 120 of 120 cross-validation free runs finite.
 """
 
 from __future__ import annotations
