@@ -65,7 +65,7 @@ import casadi as ca
 import numpy as np
 from pwaopt.models._arx import ArxPlant, linear_rhs
 from pwaopt.studies._framework import StudyContext, StudyResult, check, study
-from pwaopt.studies.pwa_regions import NOISE, OWN_TARGET, unseen_records
+from pwaopt.studies.pwa_regions import NOISE, OWN_TARGET, unseen_records, worst_reference_fit
 
 import pwaopt as po
 from pwaopt.classifiers import PairwiseClassifier
@@ -150,9 +150,7 @@ def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
         fits[DEFAULTS][name] = model.score(ut, yt, kind="simulation")
         one_step[name] = model.score(ut, yt)
         fits[PERFECT][name] = perfect.score(ut, yt, kind="simulation")
-        start = max(na, nb)
-        fits[MOVED][name] = min(float(po.metrics.fit_percent(yt[start:], np.asarray(p.simulate(ut, x0=x0))[start:]))
-                                for p in moved)
+        fits[MOVED][name] = worst_reference_fit(yt, [p.simulate(ut, x0=x0) for p in moved], max(na, nb))
     fewest = int(np.bincount(truth, minlength=n_models).min())
     rows = []
     for label, by_class in fits.items():

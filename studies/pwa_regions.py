@@ -293,6 +293,12 @@ def _case(case: tuple[str, int, str, bool]) -> list[dict[str, Any]]:
     return rows
 
 
+def worst_reference_fit(y: np.ndarray, runs: list[Any], start: int) -> float:
+    """Worst free-run Fit (3.27) of the reference ``runs`` (perturbed true plants) on the record ``y``,
+    from sample ``start`` (the first ``max(na, nb)`` are initial conditions)."""
+    return min(float(po.metrics.fit_percent(y[start:], np.asarray(r)[start:])) for r in runs)
+
+
 def _reference_case(case: tuple[str, int, bool]) -> list[dict[str, Any]]:
     """The reference rows of one system and seed (module docstring): no fit, the true plant perturbed."""
     sys_name, seed, quick = case
@@ -308,7 +314,7 @@ def _reference_case(case: tuple[str, int, bool]) -> list[dict[str, Any]]:
             label = ROUNDED
             runs = [type(system.plant)(y0=float(res.y[0]) * (1.0 + po.pwarx.predictability.MACHINE_EPSILON))
                     .simulate(ut)]
-        free = min(float(po.metrics.fit_percent(res.y[start:], np.asarray(r)[start:])) for r in runs)
+        free = worst_reference_fit(res.y, runs, start)
         rows.append({"system": sys_name, "estimator": label, "seed": seed, "test": name, "region acc (%)": np.nan,
                      "one-step Fit (%)": np.nan, "free-run Fit (%)": free, "seconds": 0.0, "error": ""})
     return rows

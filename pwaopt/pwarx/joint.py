@@ -216,7 +216,7 @@ def _prepare(
     Z = standardised(C)
     problem = Problem(Phi, Y, C, Z, None if moves == "global" else neighbour_index(Z),
                        keeping_choice(make_classifier, classifier), float(threshold), cap, max_iter, tol, patience,
-                       na, margin)
+                       na, margin, polish_last=moves == "local-global")
     return problem, theta, classifier, escapes, loss
 
 
@@ -311,7 +311,7 @@ def joint_fit(
     problem, theta, classifier, escapes, loss = _prepare(
         Phi, Y, C, theta, classifier, make_classifier, loss=loss, max_iter=max_iter, tol=tol, patience=patience,
         na=na, stable_margin=stable_margin, threshold=threshold, moves=moves, escapes=escapes)
-    run = problem.refine(theta, classifier, escapes, polish=moves == "local-global")
+    run = problem.refine(theta, classifier, escapes)
     return _result(run, problem, loss, t0, start)
 
 
@@ -461,7 +461,7 @@ def joint_identify(
     first = [Descent(p, [p[0]], [p[0]]) for p in points]
     k = min(range(len(starts)), key=lambda i: points[i][0])
     problem, th, clf, name, _ = starts[k]
-    first[k] = problem.refine(th, clf, escapes, polish=moves == "local-global")
+    first[k] = problem.refine(th, clf, escapes)
     results = [_result(run, st[0], loss, st[4], st[3]) for run, st in zip(first, starts)]
     logger.info("joint_identify: costs %s, kept %r, %d split-merge escapes (%.3g s)",
                 [f"{r.cost:.4g}" for r in results], name, results[k].escapes, time.perf_counter() - t0)

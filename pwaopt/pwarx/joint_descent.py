@@ -211,6 +211,8 @@ class Problem:
     patience: int
     na: int
     margin: float | None
+    #: Whether :meth:`refine` ends with :meth:`polish` (``moves="local-global"``).
+    polish_last: bool = False
 
     def losses(self, theta: np.ndarray) -> np.ndarray:
         return loss_values(self.Y[:, None] - self.Phi @ theta.T, self.threshold)
@@ -261,13 +263,13 @@ class Problem:
         that local moves lost can come back; ``best_history`` stays non-increasing.
         """
         _, theta, clf, _ = run.best
-        run.extend(replace(self, neighbours=None).descend(theta, clf))
+        run.extend(replace(self, neighbours=None, polish_last=False).descend(theta, clf))
         return run
 
-    def refine(self, theta: np.ndarray, clf: Classifier, escapes: int, polish: bool) -> Descent:
-        """The whole refinement from ``(theta, clf)``: the descent, its split-merge trials, and the polish if asked."""
+    def refine(self, theta: np.ndarray, clf: Classifier, escapes: int) -> Descent:
+        """The whole refinement from ``(theta, clf)``: the descent, its split-merge trials, and the polish if set."""
         run = self.escape(self.descend(theta, clf), escapes)
-        return self.polish(run) if polish else run
+        return self.polish(run) if self.polish_last else run
 
     def escape(self, run: Descent, escapes: int) -> Descent:
         """Split-merge trials (:mod:`pwaopt.pwarx.joint_moves`) from ``run``'s best iterate.
