@@ -197,7 +197,9 @@ def _is_inf(value: Any, sign: int) -> bool:
 
 
 # --------------------------------------------------------------------------- size guards
-def check_samples_per_model(n_samples: int, n_models: int, n_params: int, *, what: str = "the data") -> None:
+def check_samples_per_model(
+    n_samples: int, n_models: int, n_params: int, *, what: str = "the data", startup: int = 0
+) -> None:
     """Refuse a fit with more parameters per model than samples per model.
 
     N models of ``n_params`` parameters each need ``n_samples >= n_models *
@@ -216,19 +218,28 @@ def check_samples_per_model(n_samples: int, n_models: int, n_params: int, *, wha
         Parameters per model (the length of phi).
     what : str
         What holds the samples, for the message (e.g. ``"Phi"``).
+    startup : int, default 0
+        Samples of the record that give no regressor row (``max(na, nb)`` for
+        an ARX record): with ``startup > 0`` the message counts regressor rows
+        and names the record length they need, ``n_models * n_params + startup``.
 
     Raises
     ------
     DataError
-        Naming the numbers: samples, models, parameters, samples per model,
-        and the largest N the data allow.
+        Naming the numbers: samples (or rows and record length), models,
+        parameters, samples per model, and the largest N the data allow.
     """
     if n_samples < n_models * n_params:
         most = n_samples // n_params if n_params else 0
+        unit = "regressor rows" if startup else "samples"
+        need = f"need at least {n_models * n_params} {unit}"
+        if startup:
+            need += f" from at least {n_models * n_params + startup} samples (the first {startup} start the regressors)"
+        fewest = f"or at most {most} model(s) on these data" if most else "more than these data hold for one model"
         raise DataError(
-            f"{what} has {n_samples} samples for n_models={n_models} models of {n_params} parameters each: "
-            f"{n_samples / n_models:.3g} samples per model, fewer than its {n_params} parameters; "
-            f"need at least {n_models * n_params} samples (or at most {most} model(s) on these data)"
+            f"{what} {'give' if startup else 'has'} {n_samples} {unit} for n_models={n_models} models of "
+            f"{n_params} parameters each: {n_samples / n_models:.3g} {unit} per model, fewer than its {n_params} "
+            f"parameters; {need} ({fewest})"
         )
 
 

@@ -99,6 +99,6 @@ def check_model_size(n_samples: int, N: int, na: int, nb: int, n_u: int, what: s
     n0 = max(na, nb)
     d = na + nb * n_u + 1
     try:
-        check_samples_per_model(max(n_samples - n0, 0), N, d, what=f"{what} ({n_samples} samples, {n0} for start-up)")
+        check_samples_per_model(max(n_samples - n0, 0), N, d, what=f"{what} ({n_samples} samples)", startup=n0)
     except DataError as exc:
         raise DataError(f"-N {N} with --na {na} --nb {nb}: {exc}") from None

@@ -70,7 +70,7 @@ from pwaopt._validation import (
     divergence_bound,
 )
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError, DivergenceWarning
+from pwaopt.exceptions import ConvergenceWarning, DataError, DivergenceWarning
 from pwaopt.identification import Method, as_method
 from pwaopt.pwarx.base import PWARXModelBase, check_divergence_bound
 from pwaopt.pwarx.joint import JointResult, joint_identify
@@ -95,6 +95,25 @@ logger = logging.getLogger(__name__)
 #: Stability margin of the free-run guard (module docstring): spectral radius at most 0.98, the margin the
 #: ``tanks`` study's hard search used since pwaopt 0.2 (a choice, not tuned here).
 SAFE_MARGIN = 0.02
+
+
+def _first_step(method: Method, Phi: np.ndarray, Y: np.ndarray, n_models: int, seed: int) -> Any:
+    """The first step's fit; its warnings re-issued at the caller of ``PWARX.fit``.
+
+    A first step that stops at its sweep limit says so in the identification
+    layer's words ("increase max_iter or tol"); through a PWARX those are
+    ``method_options``, so the re-issued ConvergenceWarning names them.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fit = method.fit(Phi, Y, n_models, random_state=seed)
+    for w in caught:
+        message = str(w.message)
+        if issubclass(w.category, ConvergenceWarning) and "max_iter" in message:
+            message += (" (through PWARX: method_options={'max_iter': ...}); the next steps start from its "
+                        "last iterate")
+        warnings.warn(message, w.category, stacklevel=3)
+    return fit
 
 
 @model_class(FILE_FORMAT)
@@ -328,7 +347,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
                 f"u and y give {n_rows} regressors but each model has {d} parameters: "
                 f"need at least {d + first_index(layout.na, layout.nb) + 1} samples"
             )
-        check_samples_per_model(n_rows, self.n_models, d, what="u and y")
+        check_samples_per_model(n_rows, self.n_models, d, what="u and y",
+                                startup=first_index(layout.na, layout.nb) + 1)
         Xc = X[:, layout.classifier_index]
         if Xc.shape[1] == 0:
             raise ValueError(
@@ -338,7 +358,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         rng = as_generator(self.random_state)
         seed_method, seed_clf = (int(s) for s in rng.integers(0, 2**31 - 1, size=2))
         method = as_method(self.method, self.method_options)
-        fit = method.fit(Phi, Y, self.n_models, random_state=seed_method)
+        fit = _first_step(method, Phi, Y, self.n_models, seed_method)
         joint: JointResult | None = None
 
         def run_joint(margin: float | None) -> JointResult:

@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -74,7 +75,7 @@ import numpy as np
 
 from pwaopt._validation import Constraint, check_declared, check_real
 from pwaopt.classifiers.base import Classifier
-from pwaopt.exceptions import DataError, SolverError
+from pwaopt.exceptions import ConvergenceWarning, DataError, SolverError
 from pwaopt.pwarx.joint_descent import (
     Descent,
     Problem,
@@ -347,7 +348,10 @@ def cluster_start(
     Z = standardised(C)
     # one thread: on a few thousand points the OpenMP threads' start-up is most of the time (NL1, T = 4000,
     # N = 8: 0.2-0.3 s against 0.04 s on the shared 2-core machine), and the labels were the same (data seeds 0-3)
-    with threadpool_limits(limits=1):
+    # fewer distinct points than clusters (degenerate data, already reported by the first step's RankWarning)
+    # leave clusters empty, which the loop below handles; scikit-learn's own warning about it is not passed on
+    with threadpool_limits(limits=1), warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
         labels = KMeans(n_models, n_init=3, random_state=sklearn_seed(random_state)).fit_predict(Z)
     d = Phi.shape[1]
     theta = np.zeros((n_models, d))

@@ -288,8 +288,9 @@ def _spec(tmp_path: Path, n_modes: int, p: int) -> Path:
 
 def test_size_guards(capsys, d, tmp_path):
     code, _, err = run(capsys, "identify", d / "data.csv", "-N", "1000000", "-o", tmp_path / "m.json")
-    one_line_error(code, err, "-N 1000000 with --na 2 --nb 2: data.csv (u -> y) (300 samples, 2 for start-up) has "
-                   "298 samples for n_models=1000000 models of 5 parameters each")
+    one_line_error(code, err, "-N 1000000 with --na 2 --nb 2: data.csv (u -> y) (300 samples) give 298 regressor rows "
+                   "for n_models=1000000 models of 5 parameters each")
+    assert "need at least 5000000 regressor rows from at least 5000002 samples" in err
     code, _, err = run(capsys, "control", d / "model.json", "--plant", "nl2", "--reference", "4.21",
                        "--steps", "1000000000", "-o", tmp_path / "c.csv")
     one_line_error(code, err, "--steps 1000000000 (a run of about 120 GB): 1,000,000,000 exceeds the limit of "

@@ -44,6 +44,22 @@ def test_exactly_enough_samples_per_model_is_accepted():
         check_samples_per_model(19, 4, 5)
 
 
+@pytest.mark.parametrize("T", [20, 21])
+def test_too_short_a_record_names_the_samples_it_needs(T):
+    # PWARX(4, 2, 2): 4 models of 5 parameters need 20 regressor rows; the first max(na, nb) = 2 samples give none
+    rng = np.random.default_rng(3)
+    u = rng.uniform(-1, 1, 22)
+    y = np.sin(np.cumsum(u))
+    with pytest.raises(DataError, match=re.escape(
+            f"u and y give {T - 2} regressor rows for n_models=4 models of 5 parameters each")) as info:
+        po.PWARX(4, 2, 2).fit(u[:T], y[:T])
+    assert "need at least 20 regressor rows from at least 22 samples" in str(info.value)
+    assert "at most 3 model(s)" in str(info.value)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        po.PWARX(4, 2, 2, refinement="none").fit(u, y)  # 22 samples are enough
+
+
 def test_memory_estimate_over_the_limit_is_refused_and_the_limit_can_be_raised():
     rng = np.random.default_rng(2)
     Phi, Y = rng.normal(size=(4000, 3)), rng.normal(size=4000)

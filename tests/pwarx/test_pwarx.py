@@ -551,3 +551,28 @@ def test_sklearn_style(nl2_data):
         warnings.simplefilter("ignore")
         m4 = PWARX(n_models=2, classifier="logistic", method_options={"max_iter": 1}, random_state=0).fit(u, y)
     assert m4.n_iter_ == 1
+
+
+def test_a_first_step_at_its_sweep_limit_says_how_to_raise_it_through_pwarx():
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, 300)
+    y = np.sin(np.cumsum(u))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        PWARX(3, 1, 1, refinement="none", method_options={"max_iter": 2}).fit(u, y)
+    conv = [w for w in caught if issubclass(w.category, ConvergenceWarning) and "LHM" in str(w.message)]
+    assert len(conv) == 1
+    assert "method_options={'max_iter': ...}" in str(conv[0].message)
+    assert conv[0].filename == __file__  # attributed to the caller of fit, not to pwaopt's internals
+
+
+def test_degenerate_data_warn_in_pwaopts_words_only():
+    # all-zero u and y: the first step's RankWarning says what is wrong; scikit-learn's k-means warning
+    # about duplicate points (the joint refinement's clustering start) is not passed on
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        PWARX(2, 1, 1).fit(np.zeros(200), np.zeros(200))
+    categories = {w.category for w in caught}
+    assert po.exceptions.RankWarning in categories
+    assert all(w.category.__module__.startswith("pwaopt") or w.category is ConvergenceWarning for w in caught)
+    assert not any("distinct clusters" in str(w.message) for w in caught)
