@@ -172,23 +172,29 @@ def _per_system(values: dict[tuple[int, int], float]) -> list[float]:
     return [float(np.mean([v for (d, _), v in values.items() if d == draw])) for draw in draws]
 
 
-def verdicts_of(rows: list[dict[str, Any]]) -> list[Any]:
-    """The two verdicts of the module docstring, one value per system (the mean over its seeds)."""
+def verdicts_of(rows: list[dict[str, Any]], *, fair: set[Any] | None = None, prefix: str = "",
+                what: str = "random systems") -> list[Any]:
+    """The two verdicts of the module docstring, one value per system (the mean over its seeds).
+
+    ``fair`` gives the fair ``(draw, seed)`` cases (default: :func:`_fair`'s);
+    ``prefix`` starts every verdict's name and ``what`` names the systems in
+    its claim (``pwaopt.studies.pwa_shapes`` judges each noise kind apart).
+    """
     by = {(r["draw"], r["seed"], r["row"]): r["worst (%)"] for r in rows}
     cases = sorted({(r["draw"], r["seed"]) for r in rows})
     n_seeds = len({s for _, s in cases})
-    fair = sorted(_fair(rows))
+    fair_cases = sorted(_fair(rows) if fair is None else fair)
     out = []
-    if fair:
-        values = _per_system({c: by[(*c, DEFAULTS)] for c in fair})
-        out.append(check("fair systems 97 %", f"defaults on the fair random systems (noise std {NOISE}): worst test "
+    if fair_cases:
+        values = _per_system({c: by[(*c, DEFAULTS)] for c in fair_cases})
+        out.append(check(f"{prefix}fair systems 97 %", f"defaults on the fair {what} (noise std {NOISE}): worst test "
                          f"class's free-run Fit at least {OWN_TARGET} %", values,
                          bound=OWN_TARGET, sense=">=", tolerance=0.0, spread="sem", source="study", seeds=n_seeds,
-                         how=f"worst class's free-run Fit (3.27) over the {len(fair)} fair (system, seed) cases, "
+                         how=f"worst class's free-run Fit (3.27) over the {len(fair_cases)} fair (system, seed) cases, "
                          f"mean over their {len(values)} systems"))
     values = _per_system({c: by[(*c, DEFAULTS)] - by[(*c, PERFECT)] for c in cases})
-    out.append(check("at the perfect-label reference", f"the defaults at most {REFERENCE_GAP:g} points below the "
-                     "perfect-label reference (true submodels, pairwise partition on the true modes)", values,
+    out.append(check(f"{prefix}at the perfect-label reference", f"the defaults at most {REFERENCE_GAP:g} points below "
+                     "the perfect-label reference (true submodels, pairwise partition on the true modes)", values,
                      bound=-REFERENCE_GAP, sense=">=", tolerance=0.0, spread="sem", source="study", seeds=n_seeds,
                      how=f"defaults' worst-class free-run Fit minus the reference's, mean over {len(values)} systems"))
     return out

@@ -1,0 +1,71 @@
+"""The pwa-shapes study's generator, plants and fair cases (the quick study runs in test_studies.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pwaopt.studies import pwa_shapes as ps
+
+import pwaopt as po
+
+
+def _modes_by_definition(shape, H, c, X):
+    v = X @ H.T - c  # v_k < 0: below threshold k
+    if shape == "A":
+        return np.where(v[:, 0] < 0, 0, np.where(v[:, 1] < 0, 1, 2))
+    return np.where(v[:, 0] < 0, np.where(v[:, 1] < 0, 0, 1), np.where(v[:, 2] < 0, 2, 3))
+
+
+@pytest.mark.parametrize("shape", ps.SHAPES)
+@pytest.mark.parametrize("continuous", [False, True])
+def test_shaped_system_is_reproducible_stable_and_simulates_its_definition(shape, continuous):
+    theta, H, c, na, nb = ps.shaped_system(shape, 2, continuous)
+    theta2, H2, c2, _, _ = ps.shaped_system(shape, 2, continuous)
+    assert np.array_equal(theta, theta2) and np.array_equal(H, H2) and np.array_equal(c, c2)
+    assert (na, nb, theta.shape[0]) == ((2, 1, 3) if shape == "A" else (1, 1, 4))
+    np.testing.assert_allclose(np.linalg.norm(H, axis=1), 1.0)
+    if shape == "B":
+        assert np.array_equal(H[0], [0.0, 1.0])  # a threshold on u(t) first
+    if not continuous:  # the continuous variant's later submodels are moved along the boundaries
+        for row in theta:
+            assert np.max(np.abs(np.roots(np.r_[1.0, -row[:na]]))) < 0.85
+    u = po.signals.uniform(400, -1.0, 1.0, random_state=1)
+    res = ps.shaped_plant(shape, theta, H, c, na, nb).simulate(u, return_state=True)
+    reg = po.arx_regressors(u, res.y, na, nb)
+    modes = np.asarray(res.mode, dtype=int)[reg.t]
+    assert np.array_equal(modes, _modes_by_definition(shape, H, c, reg.X))
+    np.testing.assert_allclose(reg.Y, np.sum(np.column_stack([reg.X, np.ones(reg.t.size)]) * theta[modes], axis=1),
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("shape", ps.SHAPES)
+def test_the_continuous_variant_agrees_on_every_boundary(shape):
+    theta, H, c, na, nb = ps.shaped_system(shape, 4, True)
+    rng = np.random.default_rng(0)
+    for k in range(1, theta.shape[0]):  # submodels k-1 and k meet on h_{k-1}^T x = c_{k-1}
+        x = rng.normal(size=na + nb)
+        x -= (H[k - 1] @ x - c[k - 1]) * H[k - 1]  # project onto the hyperplane (unit normal)
+        phi = np.r_[x, 1.0]
+        assert theta[k] @ phi == pytest.approx(theta[k - 1] @ phi, abs=1e-12)
+
+
+def test_a_shifted_plant_moves_every_threshold():
+    theta, H, c, na, nb = ps.shaped_system("B", 1, False)
+    u = po.signals.uniform(400, -1.0, 1.0, random_state=2)
+    res = ps.shaped_plant("B", theta, H, c, na, nb, 0.05).simulate(u, return_state=True)
+    reg = po.arx_regressors(u, res.y, na, nb)
+    assert np.array_equal(np.asarray(res.mode, dtype=int)[reg.t], _modes_by_definition("B", H, c + 0.05, reg.X))
+
+
+def test_fair_cases_need_the_reference_and_the_smallest_mode_share():
+    def rows(system, moved, share):
+        return [{"system": system, "seed": 0, "row": ps.DEFAULTS, "worst (%)": 90.0, "smallest mode share": share},
+                {"system": system, "seed": 0, "row": ps.MOVED, "worst (%)": moved, "smallest mode share": np.nan}]
+
+    table = rows("A0d", 99.5, 0.1) + rows("A1d", 98.0, 0.1) + rows("B0c", 100.0, 0.01)
+    assert ps.fair_cases(table) == {("A0d", 0)}
+
+
+def test_an_unknown_shape_is_refused():
+    with pytest.raises(ValueError, match="shape must be one of"):
+        ps.shaped_system("C", 0, False)
