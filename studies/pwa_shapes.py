@@ -45,8 +45,11 @@ docs/investigations.md (2026-12-22, "a battery of systems shaped like the
 issue's"), run then with draws 0-7 and seed 0 (fair cases at 97 %: 22 of 30
 with measurement noise, 26 of 30 with process noise, before the global polish
 of the joint refinement); its draws 8-15 served as development systems of the
-polish's adoption rule.  This study runs draws 0-7 (full) again; no setting
-of the library or of the study was chosen on its numbers.
+polish's adoption rule.  The battery judged each (system, test class) apart;
+the verdicts here judge a system by its worst class, as ``pwa-random`` does,
+and the notes give the battery's count beside them.  This study runs draws
+0-7 (full) again; no setting of the library or of the study was chosen on its
+numbers.
 """
 
 from __future__ import annotations
@@ -182,6 +185,19 @@ def fair_cases(rows: list[dict[str, Any]]) -> set[tuple[str, int]]:
             if r["row"] == MOVED and r["worst (%)"] >= FAIR and share[(r["system"], r["seed"])] >= MIN_SHARE}
 
 
+def _fair_classes(rows: list[dict[str, Any]]) -> dict[tuple[str, int, str], float]:
+    """The defaults' free-run Fit of every fair (system, seed, test class): a class judged on its own."""
+    by = {(r["system"], r["seed"], r["row"]): r for r in rows}
+    out = {}
+    for (system, seed, label), r in by.items():
+        if label != DEFAULTS or r["smallest mode share"] < MIN_SHARE:
+            continue
+        for cls in ("sines (%)", "steps (%)"):
+            if by[(system, seed, MOVED)][cls] >= FAIR:
+                out[(system, seed, cls)] = r[cls]
+    return out
+
+
 @study("pwa-shapes", title="Random PWARX systems of the issue's two shapes: the defaults beside a perfect-label "
        "reference, measurement and process noise")
 def run(ctx: StudyContext) -> StudyResult:
@@ -209,6 +225,10 @@ def run(ctx: StudyContext) -> StudyResult:
             f"{sum(v >= OWN_TARGET for v in worst(PERFECT, fair))}; over all systems the defaults average "
             f"{np.mean(worst(DEFAULTS)):.2f} %, the reference {np.mean(worst(PERFECT)):.2f} %."
             if fair else f"{kind} noise: {n_sys} usable systems, no fair case.")
+        classes = _fair_classes(sub)
+        notes.append(f"{kind} noise, counted per (system, test class) as the exploratory battery counted: "
+                     f"{len(classes)} fair, the defaults reach {OWN_TARGET:g} % in "
+                     f"{sum(v >= OWN_TARGET for v in classes.values())}.")
     if ctx.quick:
         notes.append(f"Quick version: draw {_DRAWS[True].start} of both shapes, discontinuous and continuous, "
                      "measurement noise, one seed; not the study's result.")

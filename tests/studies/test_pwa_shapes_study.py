@@ -69,3 +69,15 @@ def test_fair_cases_need_the_reference_and_the_smallest_mode_share():
 def test_an_unknown_shape_is_refused():
     with pytest.raises(ValueError, match="shape must be one of"):
         ps.shaped_system("C", 0, False)
+
+
+def test_fair_classes_judge_each_test_class_on_its_own():
+    table = [{"system": "A0d", "seed": 0, "row": ps.DEFAULTS, "sines (%)": 96.0, "steps (%)": 99.0,
+              "smallest mode share": 0.1},
+             {"system": "A0d", "seed": 0, "row": ps.MOVED, "sines (%)": 98.0, "steps (%)": 100.0,
+              "smallest mode share": np.nan},
+             {"system": "B0d", "seed": 0, "row": ps.DEFAULTS, "sines (%)": 99.0, "steps (%)": 99.0,
+              "smallest mode share": 0.01},
+             {"system": "B0d", "seed": 0, "row": ps.MOVED, "sines (%)": 100.0, "steps (%)": 100.0,
+              "smallest mode share": np.nan}]
+    assert ps._fair_classes(table) == {("A0d", 0, "steps (%)"): 99.0}  # A0d's sines reference 98 < 99; B0d 1 % share
