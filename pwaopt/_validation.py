@@ -234,12 +234,13 @@ def check_samples_per_model(
         unit = "regressor rows" if startup else "samples"
         need = f"need at least {n_models * n_params} {unit}"
         if startup:
-            need += f" from at least {n_models * n_params + startup} samples (the first {startup} start the regressors)"
+            first = "the first sample starts" if startup == 1 else f"the first {startup} start"
+            need += f" from at least {n_models * n_params + startup} samples ({first} the regressors)"
         fewest = f"or at most {most} model(s) on these data" if most else "more than these data hold for one model"
         raise DataError(
             f"{what} {'give' if startup else 'has'} {n_samples} {unit} for n_models={n_models} models of "
             f"{n_params} parameters each: {n_samples / n_models:.3g} {unit} per model, fewer than its {n_params} "
-            f"parameters; {need} ({fewest})"
+            f"parameters; {need}; {fewest}"
         )
 
 

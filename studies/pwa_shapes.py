@@ -11,12 +11,17 @@
 
 The normals are random unit vectors, the offsets ``c_k`` random quantiles
 (0.3-0.7) of ``h_k^T x`` along a 3000-sample pilot run of submodel 0; the
-submodels have a stable autoregressive part (roots of modulus 0.2-0.85, or
-real in [-0.85, 0.85]), input gains of magnitude 0.3-1.0 and offsets in
-[-0.3, 0.3].  Each shape is drawn *discontinuous* as is, and *continuous*:
-each next submodel then equals the previous one on their boundary
-(``theta_k = theta_{k-1} + g [h_{k-1}; -c_{k-1}]``, ``|g|`` in [0.4, 0.8]),
-so only the dynamics' slopes jump.  The training record is 2000 samples of u
+submodels are drawn with a stable autoregressive part (roots of modulus
+0.2-0.85, or real in [-0.85, 0.85]), input gains of magnitude 0.3-1.0 and
+offsets in [-0.3, 0.3].  Each shape is drawn *discontinuous* as is, and
+*chained* (suffix ``c``): each next submodel then equals the previous one on
+the previous hyperplane (``theta_k = theta_{k-1} + g [h_{k-1}; -c_{k-1}]``,
+``|g|`` in [0.4, 0.8]), which makes the model continuous across that
+hyperplane where regions k-1 and k meet on it, and nowhere else: in shape A
+across the 0|1 and 1|2 boundaries but not where region 2 meets region 0; in
+shape B only across the 2|3 boundary (the 0|1 boundary on h_1 and every boundary on h_0 jump).
+The chained variant's later submodels are moved away from the drawn ranges
+(a record that diverges is left out).  The training record is 2000 samples of u
 uniform in [-1, 1], with noise std 0.01 added to the measured output
 (*measurement* noise: the regressors are noisy) or to the equation
 (*process* noise: the regressors are exact); a draw whose record diverges
@@ -42,7 +47,8 @@ over systems.
 
 Protocol history: the generator is the exploratory battery of
 docs/investigations.md (2026-12-22, "a battery of systems shaped like the
-issue's"), run then with draws 0-7 and seed 0 (fair cases at 97 %: 22 of 30
+issue's", where the chained variant is called continuous), run then with
+draws 0-7 and seed 0 (fair cases at 97 %: 22 of 30
 with measurement noise, 26 of 30 with process noise, before the global polish
 of the joint refinement); its draws 8-15 served as development systems of the
 polish's adoption rule.  The battery judged each (system, test class) apart;
@@ -96,8 +102,12 @@ def _stable_ar(rng: np.random.Generator, na: int) -> np.ndarray:
     return -np.real(np.poly(roots))[1:]
 
 
-def shaped_system(shape: str, draw: int, continuous: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
-    """``(theta, H, c, na, nb)`` of system ``draw`` of ``shape`` (module docstring): submodels, normals, offsets."""
+def shaped_system(shape: str, draw: int, chained: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """``(theta, H, c, na, nb)`` of system ``draw`` of ``shape`` (module docstring): submodels, normals, offsets.
+
+    ``chained`` draws the chained variant (the battery's "continuous": continuous only across the
+    boundaries the module docstring lists).
+    """
     if shape not in SHAPES:
         raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
     rng = np.random.default_rng(10_000 + draw)
@@ -114,7 +124,7 @@ def shaped_system(shape: str, draw: int, continuous: bool) -> tuple[np.ndarray, 
                      region=lambda x: 0)
     Xp = arx_regressors(pilot_u, pilot.simulate(pilot_u), na, nb).X
     c = np.array([np.quantile(Xp @ H[k], rng.uniform(0.3, 0.7)) for k in range(n_modes - 1)])
-    if continuous:
+    if chained:  # module docstring
         for k in range(1, n_modes):
             theta[k] = theta[k - 1] + rng.uniform(0.4, 0.8) * rng.choice([-1, 1]) * np.r_[H[k - 1], -c[k - 1]]
     return theta, H, c, na, nb
@@ -138,8 +148,8 @@ def shaped_plant(shape: str, theta: np.ndarray, H: np.ndarray, c: np.ndarray, na
 
 def _case(case: tuple[str, int, bool, str, int]) -> list[dict[str, Any]]:
     """The three rows of one system, noise kind and seed (module docstring); none for a divergent draw."""
-    shape, draw, continuous, noise_kind, seed = case
-    theta, H, c, na, nb = shaped_system(shape, draw, continuous)
+    shape, draw, chained, noise_kind, seed = case
+    theta, H, c, na, nb = shaped_system(shape, draw, chained)
     n_models = theta.shape[0]
     plant = shaped_plant(shape, theta, H, c, na, nb)
     u = po.signals.uniform(N_TRAIN, -1.0, 1.0, random_state=seed)
@@ -158,7 +168,7 @@ def _case(case: tuple[str, int, bool, str, int]) -> list[dict[str, Any]]:
     perfect = po.PWARX.from_parts(theta, PairwiseClassifier(random_state=seed).fit(reg.X, truth, n_models), na, nb)
     moved = [shaped_plant(shape, theta, H, c, na, nb, s) for s in (BOUNDARY_SHIFT, -BOUNDARY_SHIFT)]
     share = float(np.bincount(truth, minlength=n_models).min() / truth.size)
-    base = {"system": f"{shape}{draw}{'c' if continuous else 'd'}", "noise": noise_kind, "seed": seed,
+    base = {"system": f"{shape}{draw}{'c' if chained else 'd'}", "noise": noise_kind, "seed": seed,
             "N": n_models, "na": na, "nb": nb}
     rows = []
     for label in (DEFAULTS, PERFECT, MOVED):
@@ -203,8 +213,8 @@ def _fair_classes(rows: list[dict[str, Any]]) -> dict[tuple[str, int, str], floa
 def run(ctx: StudyContext) -> StudyResult:
     """Every shape, draw, continuity and noise kind (module docstring)."""
     t0 = time.perf_counter()
-    cases = [(shape, draw, cont, kind, ctx.seed) for kind in NOISE_KINDS[ctx.quick] for shape in SHAPES
-             for cont in (False, True) for draw in _DRAWS[ctx.quick]]
+    cases = [(shape, draw, chained, kind, ctx.seed) for kind in NOISE_KINDS[ctx.quick] for shape in SHAPES
+             for chained in (False, True) for draw in _DRAWS[ctx.quick]]
     rows = [r for part in ctx.map(_case, cases, desc="systems") for r in part]
     verdicts, notes = [], []
     for kind in NOISE_KINDS[ctx.quick]:
@@ -230,7 +240,7 @@ def run(ctx: StudyContext) -> StudyResult:
                      f"{len(classes)} fair, the defaults reach {OWN_TARGET:g} % in "
                      f"{sum(v >= OWN_TARGET for v in classes.values())}.")
     if ctx.quick:
-        notes.append(f"Quick version: draw {_DRAWS[True].start} of both shapes, discontinuous and continuous, "
+        notes.append(f"Quick version: draw {_DRAWS[True].start} of both shapes, discontinuous and chained, "
                      "measurement noise, one seed; not the study's result.")
     notes.append(f"Study time {time.perf_counter() - t0:.0f} s (shared 2-core machine).")
     return StudyResult(table=rows, notes=notes, verdicts=verdicts, keys=["noise", "system", "seed", "row"])

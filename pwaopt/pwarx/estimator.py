@@ -97,22 +97,37 @@ logger = logging.getLogger(__name__)
 SAFE_MARGIN = 0.02
 
 
-def _first_step(method: Method, Phi: np.ndarray, Y: np.ndarray, n_models: int, seed: int) -> Any:
-    """The first step's fit; its warnings re-issued at the caller of ``PWARX.fit``.
+def _first_step(method: Method, Phi: np.ndarray, Y: np.ndarray, n_models: int, seed: int, last: bool) -> Any:
+    """The first step's fit; pwaopt's own warnings from it re-issued at the caller of ``PWARX.fit``.
 
     A first step that stops at its sweep limit says so in the identification
     layer's words ("increase max_iter or tol"); through a PWARX those are
-    ``method_options``, so the re-issued ConvergenceWarning names them.
+    ``method_options``, so the re-issued ConvergenceWarning names them (and,
+    unless the first step is the last, ``last=False``, says that the next
+    steps start from its last iterate).  Warnings of other libraries keep
+    their own origin, and every warning is passed on even when the fit
+    raises.
     """
+    fit, error = None, None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fit = method.fit(Phi, Y, n_models, random_state=seed)
+        try:
+            fit = method.fit(Phi, Y, n_models, random_state=seed)
+        except BaseException as exc:  # passed on below, after the warnings it gave
+            error = exc
     for w in caught:
         message = str(w.message)
+        ours = w.category.__module__.startswith("pwaopt") or issubclass(w.category, ConvergenceWarning)
+        if not ours:
+            warnings.warn_explicit(message, w.category, w.filename, w.lineno, source=w.source)
+            continue
         if issubclass(w.category, ConvergenceWarning) and "max_iter" in message:
-            message += (" (through PWARX: method_options={'max_iter': ...}); the next steps start from its "
-                        "last iterate")
+            message += " (through PWARX: method_options={'max_iter': ..., 'tol': ...})"
+            if not last:
+                message += "; the next steps start from its last iterate"
         warnings.warn(message, w.category, stacklevel=3)
+    if error is not None:
+        raise error
     return fit
 
 
@@ -347,8 +362,12 @@ class PWARX(PWARXModelBase, BaseEstimator):
                 f"u and y give {n_rows} regressors but each model has {d} parameters: "
                 f"need at least {d + first_index(layout.na, layout.nb) + 1} samples"
             )
-        check_samples_per_model(n_rows, self.n_models, d, what="u and y",
-                                startup=first_index(layout.na, layout.nb) + 1)
+        if inside.all():
+            check_samples_per_model(n_rows, self.n_models, d, what="u and y",
+                                    startup=first_index(layout.na, layout.nb) + 1)
+        else:  # censored targets: the rows inside the limits count, and no record length follows from them
+            check_samples_per_model(n_rows, self.n_models, d, what=f"the targets strictly inside output_limits="
+                                    f"{self.output_limits} ({n_rows} of {inside.size})")
         Xc = X[:, layout.classifier_index]
         if Xc.shape[1] == 0:
             raise ValueError(
@@ -358,7 +377,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         rng = as_generator(self.random_state)
         seed_method, seed_clf = (int(s) for s in rng.integers(0, 2**31 - 1, size=2))
         method = as_method(self.method, self.method_options)
-        fit = _first_step(method, Phi, Y, self.n_models, seed_method)
+        fit = _first_step(method, Phi, Y, self.n_models, seed_method, last=self.refinement == "none")
         joint: JointResult | None = None
 
         def run_joint(margin: float | None) -> JointResult:

@@ -348,8 +348,9 @@ def cluster_start(
     Z = standardised(C)
     # one thread: on a few thousand points the OpenMP threads' start-up is most of the time (NL1, T = 4000,
     # N = 8: 0.2-0.3 s against 0.04 s on the shared 2-core machine), and the labels were the same (data seeds 0-3)
-    # fewer distinct points than clusters (degenerate data, already reported by the first step's RankWarning)
-    # leave clusters empty, which the loop below handles; scikit-learn's own warning about it is not passed on
+    # fewer distinct points than clusters leave clusters empty, which the loop below handles (their models stay
+    # zero); this start then competes with the others on its cost J (joint_identify keeps the least), so
+    # scikit-learn's warning about it is not passed on
     with threadpool_limits(limits=1), warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         labels = KMeans(n_models, n_init=3, random_state=sklearn_seed(random_state)).fit_predict(Z)

@@ -165,3 +165,13 @@ def test_a_stable_closed_loop_stays_silent_and_a_given_bound_is_used():
     with pytest.warns(DivergenceWarning, match="exceeds the bound 0.1 \\(given\\)"):
         res = closed_loop(_Integrator(), _Gain(0.5), np.ones(40), divergence_bound=0.1)
     assert res.diverged_at == 1
+
+
+def test_censored_targets_are_counted_as_rows_inside_the_limits_without_a_record_length():
+    rng = np.random.default_rng(4)
+    u = rng.uniform(-1, 1, 100)
+    y = np.clip(np.sin(np.cumsum(u)), -0.2, 0.2)  # most targets at a limit: censored, left out
+    with pytest.raises(DataError, match=re.escape("the targets strictly inside output_limits=(-0.2, 0.2)")) as info:
+        po.PWARX(4, 2, 2, output_limits=(-0.2, 0.2)).fit(u, y)
+    assert "need at least 20 regressor rows" not in str(info.value) and "samples (the first" not in str(info.value)
+    assert "need at least 20 samples" in str(info.value)

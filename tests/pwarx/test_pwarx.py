@@ -562,8 +562,36 @@ def test_a_first_step_at_its_sweep_limit_says_how_to_raise_it_through_pwarx():
         PWARX(3, 1, 1, refinement="none", method_options={"max_iter": 2}).fit(u, y)
     conv = [w for w in caught if issubclass(w.category, ConvergenceWarning) and "LHM" in str(w.message)]
     assert len(conv) == 1
-    assert "method_options={'max_iter': ...}" in str(conv[0].message)
+    assert "method_options={'max_iter': ..., 'tol': ...}" in str(conv[0].message)
+    assert "next steps" not in str(conv[0].message)  # refinement="none": the first step's models are final
     assert conv[0].filename == __file__  # attributed to the caller of fit, not to pwaopt's internals
+
+
+class _WarnsThenFails:
+    """A first-step method that warns (pwaopt's and another library's warning) and then fails."""
+
+    def fit(self, Phi, Y, n_models, random_state=None):
+        warnings.warn("a pwaopt warning", po.exceptions.RankWarning)
+        warnings.warn("another library's warning", FutureWarning)
+        raise po.exceptions.DataError("the first step failed")
+
+
+def test_first_step_warnings_are_passed_on_when_it_fails_and_others_keep_their_origin(monkeypatch):
+    from pwaopt.pwarx import estimator
+
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, 200)
+    y = np.sin(np.cumsum(u))
+    monkeypatch.setattr(estimator, "as_method", lambda method, options=None: _WarnsThenFails())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(po.exceptions.DataError, match="the first step failed"):
+            PWARX(2, 1, 1).fit(u, y)
+    by = {w.category: w for w in caught}
+    assert by[po.exceptions.RankWarning].filename == __file__  # pwaopt's: at the caller of fit
+    # the other library's warning keeps the line it was raised at (inside the method), not the fit call's
+    assert by[FutureWarning].lineno == _WarnsThenFails.fit.__code__.co_firstlineno + 2
+    assert by[FutureWarning].lineno != by[po.exceptions.RankWarning].lineno
 
 
 def test_degenerate_data_warn_in_pwaopts_words_only():

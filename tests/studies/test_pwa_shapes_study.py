@@ -17,16 +17,16 @@ def _modes_by_definition(shape, H, c, X):
 
 
 @pytest.mark.parametrize("shape", ps.SHAPES)
-@pytest.mark.parametrize("continuous", [False, True])
-def test_shaped_system_is_reproducible_stable_and_simulates_its_definition(shape, continuous):
-    theta, H, c, na, nb = ps.shaped_system(shape, 2, continuous)
-    theta2, H2, c2, _, _ = ps.shaped_system(shape, 2, continuous)
+@pytest.mark.parametrize("chained", [False, True])
+def test_shaped_system_is_reproducible_stable_and_simulates_its_definition(shape, chained):
+    theta, H, c, na, nb = ps.shaped_system(shape, 2, chained)
+    theta2, H2, c2, _, _ = ps.shaped_system(shape, 2, chained)
     assert np.array_equal(theta, theta2) and np.array_equal(H, H2) and np.array_equal(c, c2)
     assert (na, nb, theta.shape[0]) == ((2, 1, 3) if shape == "A" else (1, 1, 4))
     np.testing.assert_allclose(np.linalg.norm(H, axis=1), 1.0)
     if shape == "B":
         assert np.array_equal(H[0], [0.0, 1.0])  # a threshold on u(t) first
-    if not continuous:  # the continuous variant's later submodels are moved along the boundaries
+    if not chained:  # the chained variant's later submodels are moved away from the drawn ranges
         for row in theta:
             assert np.max(np.abs(np.roots(np.r_[1.0, -row[:na]]))) < 0.85
     u = po.signals.uniform(400, -1.0, 1.0, random_state=1)
@@ -38,15 +38,37 @@ def test_shaped_system_is_reproducible_stable_and_simulates_its_definition(shape
                                atol=1e-12)
 
 
-@pytest.mark.parametrize("shape", ps.SHAPES)
-def test_the_continuous_variant_agrees_on_every_boundary(shape):
+def _on_boundary(rng, H, c, k, n):
+    """``n`` random points on hyperplane ``h_k^T x = c_k`` (unit normal)."""
+    X = rng.normal(scale=2.0, size=(n, H.shape[1]))
+    return X - (X @ H[k] - c[k])[:, None] * H[k]
+
+
+@pytest.mark.parametrize("shape, joins", [("A", [(0, 1, 0), (1, 2, 1)]), ("B", [(2, 3, 2)])])
+def test_the_chained_variant_is_continuous_across_the_boundaries_its_docstring_lists(shape, joins):
     theta, H, c, na, nb = ps.shaped_system(shape, 4, True)
     rng = np.random.default_rng(0)
-    for k in range(1, theta.shape[0]):  # submodels k-1 and k meet on h_{k-1}^T x = c_{k-1}
-        x = rng.normal(size=na + nb)
-        x -= (H[k - 1] @ x - c[k - 1]) * H[k - 1]  # project onto the hyperplane (unit normal)
-        phi = np.r_[x, 1.0]
-        assert theta[k] @ phi == pytest.approx(theta[k - 1] @ phi, abs=1e-12)
+    for a, b, k in joins:  # regions a and b meet on hyperplane k: points there with a on one side, b on the other
+        X = _on_boundary(rng, H, c, k, 4000)
+        eps = 1e-7 * H[k]
+        below, above = _modes_by_definition(shape, H, c, X - eps), _modes_by_definition(shape, H, c, X + eps)
+        sel = (below == a) & (above == b)
+        assert np.count_nonzero(sel) > 10
+        phi = np.column_stack([X[sel], np.ones(np.count_nonzero(sel))])
+        np.testing.assert_allclose(phi @ theta[a], phi @ theta[b], atol=1e-12)
+
+
+def test_the_chained_variant_of_shape_b_jumps_across_its_other_boundaries():
+    theta, H, c, na, nb = ps.shaped_system("B", 4, True)
+    rng = np.random.default_rng(1)
+    for k in (0, 1):  # h_0 (u(t) = c_0) and h_1 (regions 0|1): the chain does not make these continuous
+        X = _on_boundary(rng, H, c, k, 4000)
+        eps = 1e-7 * H[k]
+        below, above = _modes_by_definition("B", H, c, X - eps), _modes_by_definition("B", H, c, X + eps)
+        sel = below != above
+        phi = np.column_stack([X[sel], np.ones(np.count_nonzero(sel))])
+        jump = np.abs(np.sum(phi * (theta[below[sel]] - theta[above[sel]]), axis=1))
+        assert np.count_nonzero(sel) > 10 and np.max(jump) > 1e-3
 
 
 def test_a_shifted_plant_moves_every_threshold():
