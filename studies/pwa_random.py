@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -120,15 +121,20 @@ def voronoi_plant(theta: np.ndarray, centres: np.ndarray, na: int, nb: int) -> A
                     region=region)
 
 
-def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
-    """The three rows of one system and seed (module docstring)."""
-    draw, seed, quick = case
-    theta, centres, na, nb = voronoi_system(draw)
+def case_rows(
+    plant: Any, moved: list[Any], theta: np.ndarray, na: int, nb: int, u: np.ndarray, train: Any, seed: int,
+    base: dict[str, Any], own: Callable[[np.ndarray], dict[str, Any]], *, moved_label: str = MOVED,
+    n_test: int = 600,
+) -> list[dict[str, Any]]:
+    """The three rows of one case (module docstring), each with its test classes' free-run Fits and the worst.
+
+    ``train`` is the plant's noisy training record (``simulate(..., return_state=True)``: its ``mode`` are
+    the true modes); the defaults (``PWARX(N, na, nb, regressor="standard")``) are fitted to it, the
+    perfect-label reference is the true ``theta`` with the ``"pairwise"`` partition fitted to its true
+    modes, and ``moved`` are the perturbed true plants of the reference row ``moved_label``.  ``own(truth)``
+    gives the defaults row's own columns from the true modes of the training regressors.
+    """
     n_models = theta.shape[0]
-    plant = voronoi_plant(theta, centres, na, nb)
-    n, n_test = _SIZES[quick]
-    u = po.signals.uniform(n, -1.0, 1.0, random_state=seed)
-    train = plant.simulate(u, noise=NOISE, random_state=seed + 1000, return_state=True)
     tests = [(name, ut, res.y, res.x[0]) for name, ut, res in unseen_records(plant, seed, n_test)]
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -139,27 +145,40 @@ def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
     truth = np.asarray(train.mode, dtype=int)[reg.t]
     gate = PairwiseClassifier(random_state=seed).fit(reg.X, truth, n_models)
     perfect = po.PWARX.from_parts(theta, gate, na, nb, regressor="standard")
-    rng = np.random.default_rng(seed + 5000)
-    moves = [rng.normal(size=centres.shape) for _ in range(2)]
-    moved = [voronoi_plant(theta, centres + CENTRE_SHIFT * m / np.linalg.norm(m, axis=1, keepdims=True), na, nb)
-             for m in moves]
-    base = {"draw": draw, "seed": seed, "N": n_models, "na": na, "nb": nb}
-    fits: dict[str, dict[str, float]] = {DEFAULTS: {}, PERFECT: {}, MOVED: {}}
+    fits: dict[str, dict[str, float]] = {DEFAULTS: {}, PERFECT: {}, moved_label: {}}
     one_step: dict[str, float] = {}
     for name, ut, yt, x0 in tests:
         fits[DEFAULTS][name] = model.score(ut, yt, kind="simulation")
         one_step[name] = model.score(ut, yt)
         fits[PERFECT][name] = perfect.score(ut, yt, kind="simulation")
-        fits[MOVED][name] = worst_reference_fit(yt, [p.simulate(ut, x0=x0) for p in moved], max(na, nb))
-    fewest = int(np.bincount(truth, minlength=n_models).min())
+        fits[moved_label][name] = worst_reference_fit(yt, [p.simulate(ut, x0=x0) for p in moved], max(na, nb))
+    own_columns = {**own(truth), "seconds": seconds}
     rows = []
     for label, by_class in fits.items():
-        own = label == DEFAULTS
+        mine = label == DEFAULTS
         rows.append({**base, "row": label, "sines (%)": by_class["sines"], "steps (%)": by_class["steps"],
                      "worst (%)": min(by_class.values()),
-                     "one-step worst (%)": min(one_step.values()) if own else np.nan,
-                     "fewest in a mode": fewest if own else np.nan, "seconds": seconds if own else np.nan})
+                     "one-step worst (%)": min(one_step.values()) if mine else np.nan,
+                     **{k: (v if mine else np.nan) for k, v in own_columns.items()}})
     return rows
+
+
+def _case(case: tuple[int, int, bool]) -> list[dict[str, Any]]:
+    """The three rows of one system and seed (module docstring)."""
+    draw, seed, quick = case
+    theta, centres, na, nb = voronoi_system(draw)
+    n_models = theta.shape[0]
+    plant = voronoi_plant(theta, centres, na, nb)
+    n, n_test = _SIZES[quick]
+    u = po.signals.uniform(n, -1.0, 1.0, random_state=seed)
+    train = plant.simulate(u, noise=NOISE, random_state=seed + 1000, return_state=True)
+    rng = np.random.default_rng(seed + 5000)
+    moves = [rng.normal(size=centres.shape) for _ in range(2)]
+    moved = [voronoi_plant(theta, centres + CENTRE_SHIFT * m / np.linalg.norm(m, axis=1, keepdims=True), na, nb)
+             for m in moves]
+    base = {"draw": draw, "seed": seed, "N": n_models, "na": na, "nb": nb}
+    return case_rows(plant, moved, theta, na, nb, u, train, seed, base, n_test=n_test,
+                     own=lambda truth: {"fewest in a mode": int(np.bincount(truth, minlength=n_models).min())})
 
 
 def _fair(rows: list[dict[str, Any]]) -> set[tuple[int, int]]:

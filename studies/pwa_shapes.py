@@ -61,19 +61,16 @@ numbers.
 from __future__ import annotations
 
 import time
-import warnings
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from pwaopt.models._arx import ArxPlant, linear_rhs
 from pwaopt.studies._framework import StudyContext, StudyResult, study
-from pwaopt.studies.pwa_random import DEFAULTS, PERFECT, verdicts_of
-from pwaopt.studies.pwa_regions import BOUNDARY_SHIFT, NOISE, OWN_TARGET, unseen_records, worst_reference_fit
+from pwaopt.studies.pwa_random import DEFAULTS, PERFECT, case_rows, verdicts_of
+from pwaopt.studies.pwa_regions import BOUNDARY_SHIFT, NOISE, OWN_TARGET
 
 import pwaopt as po
-from pwaopt.classifiers import PairwiseClassifier
-from pwaopt.exceptions import ConvergenceWarning
 from pwaopt.regressors import arx_regressors
 
 #: The reference row (module docstring).
@@ -157,35 +154,12 @@ def _case(case: tuple[str, int, bool, str, int]) -> list[dict[str, Any]]:
     train = plant.simulate(u, random_state=seed + 1000, return_state=True, **noise)
     if not np.all(np.isfinite(train.y)) or np.max(np.abs(train.y)) > _DIVERGED:
         return []
-    tests = [(name, ut, res.y, res.x[0]) for name, ut, res in unseen_records(plant, seed, N_TEST)]
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = po.PWARX(n_models=n_models, na=na, nb=nb, random_state=seed).fit(u, train.y)
-    seconds = time.perf_counter() - t0
-    reg = arx_regressors(u, train.y, na, nb)
-    truth = np.asarray(train.mode, dtype=int)[reg.t]
-    perfect = po.PWARX.from_parts(theta, PairwiseClassifier(random_state=seed).fit(reg.X, truth, n_models), na, nb)
     moved = [shaped_plant(shape, theta, H, c, na, nb, s) for s in (BOUNDARY_SHIFT, -BOUNDARY_SHIFT)]
-    share = float(np.bincount(truth, minlength=n_models).min() / truth.size)
     base = {"system": f"{shape}{draw}{'c' if chained else 'd'}", "noise": noise_kind, "seed": seed,
             "N": n_models, "na": na, "nb": nb}
-    rows = []
-    for label in (DEFAULTS, PERFECT, MOVED):
-        by_class = {}
-        for name, ut, yt, x0 in tests:
-            if label == DEFAULTS:
-                by_class[name] = model.score(ut, yt, kind="simulation")
-            elif label == PERFECT:
-                by_class[name] = perfect.score(ut, yt, kind="simulation")
-            else:
-                by_class[name] = worst_reference_fit(yt, [p.simulate(ut, x0=x0) for p in moved], max(na, nb))
-        own = label == DEFAULTS
-        rows.append({**base, "row": label, "sines (%)": by_class["sines"], "steps (%)": by_class["steps"],
-                     "worst (%)": min(by_class.values()),
-                     "one-step worst (%)": min(model.score(ut, yt) for _, ut, yt, _ in tests) if own else np.nan,
-                     "smallest mode share": share if own else np.nan, "seconds": seconds if own else np.nan})
-    return rows
+    return case_rows(plant, moved, theta, na, nb, u, train, seed, base, moved_label=MOVED, n_test=N_TEST,
+                     own=lambda truth: {"smallest mode share":
+                                        float(np.bincount(truth, minlength=n_models).min() / truth.size)})
 
 
 def fair_cases(rows: list[dict[str, Any]]) -> set[tuple[str, int]]:
