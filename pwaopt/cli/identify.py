@@ -119,8 +119,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
     nbs = int_list(args.nb or ("1,2,3" if args.select else "2"), "--nb", 0)
     if not args.select and max(len(Ns), len(nas), len(nbs)) > 1:
         raise ValueError("lists of N, na or nb need --select (to choose among them)")
-    if args.max_memory is not None and args.method not in ("lgm", "lhm"):
-        raise ValueError(f"--max-memory bounds the LGM/LHM fit: it does not apply to --method {args.method}")
+    for flag, value in (("--max-memory", args.max_memory), ("--sweeps", args.sweeps)):
+        if value is not None and args.method not in ("lgm", "lhm"):
+            raise ValueError(f"{flag} bounds the LGM/LHM fit: it does not apply to --method {args.method}")
     limits = parse_limits(args.output_limits, "--output-limits")
     with command_outputs(args, ("-o/--output", args.output),
                          {"DATA.csv": args.data, "the validation file": validation_path(args)}) as outputs:
@@ -130,7 +131,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
         params: dict[str, Any] = {
             "method": args.method, "classifier": args.classifier or DEFAULT_CLASSIFIER, "regressor": args.regressor,
             "refinement": args.refinement, "output_limits": limits,
-            "method_options": None if args.max_memory is None else {"max_memory": args.max_memory * 1e9},
+            "method_options": {k: v for k, v in (("max_memory", None if args.max_memory is None else
+                                                      args.max_memory * 1e9), ("max_iter", args.sweeps))
+                               if v is not None} or None,
         }
         start = time.perf_counter()
         if args.select:

@@ -168,6 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     ide.add_argument("--jobs", type=POSITIVE_INT, default=1, help="processes for --select (default: 1)")
     ide.add_argument("--max-memory", type=float_type(0.0, strict=True), default=None, metavar="GB",
                      help=f"limit of the LGM/LHM memory estimate, in GB (default: {MAX_MEMORY / 1e9:g})")
+    ide.add_argument("--sweeps", type=POSITIVE_INT, default=None, metavar="S",
+                     help="largest number of LGM/LHM sweeps per random start (their max_iter; default: 100)")
     ide.add_argument("-o", "--output", type=Path, default=Path("model.json"), metavar="MODEL.json",
                      help="model file to write (default: model.json)")
     _add_figure_options(ide, "MODEL.png beside MODEL.json")

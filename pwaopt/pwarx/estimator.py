@@ -122,7 +122,7 @@ def _first_step(method: Method, Phi: np.ndarray, Y: np.ndarray, n_models: int, s
             warnings.warn_explicit(message, w.category, w.filename, w.lineno, source=w.source)
             continue
         if issubclass(w.category, ConvergenceWarning) and "max_iter" in message:
-            message += " (through PWARX: method_options={'max_iter': ..., 'tol': ...})"
+            message += " (through PWARX: method_options={'max_iter': ..., 'tol': ...}; pwaopt identify --sweeps S)"
             if not last:
                 message += "; the next steps start from its last iterate"
         warnings.warn(message, w.category, stacklevel=3)

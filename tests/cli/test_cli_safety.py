@@ -310,7 +310,17 @@ def test_size_guards(capsys, d, tmp_path):
                    "--max-memory GB)")
     code, _, err = run(capsys, "identify", d / "data.csv", "--method", "klinreg", "--max-memory", "1")
     one_line_error(code, err, "--max-memory bounds the LGM/LHM fit: it does not apply to --method klinreg")
+    code, _, err = run(capsys, "identify", d / "data.csv", "--method", "klinreg", "--sweeps", "5")
+    one_line_error(code, err, "--sweeps bounds the LGM/LHM fit: it does not apply to --method klinreg")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.json"]  # only the spec written by the test
+
+
+def test_a_first_step_at_its_sweep_limit_names_the_flag_that_raises_it(capsys, d, tmp_path):
+    code, _, err = run(capsys, "identify", d / "data.csv", "-N", "2", "--refinement", "none", "--sweeps", "1",
+                       "-o", tmp_path / "m.json")
+    assert code == 0, err
+    warned = [line for line in err.splitlines() if "LHM did not converge in max_iter=1 sweeps" in line]
+    assert len(warned) == 1 and "pwaopt identify --sweeps S" in warned[0]
 
 
 def test_raising_a_limit_lets_the_work_run(capsys, d, tmp_path):
