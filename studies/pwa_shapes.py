@@ -82,7 +82,7 @@ MIN_SHARE = 0.02
 #: Shapes, noise kinds, draws and seeds, full and quick (the quick form is a subset of the full run).
 SHAPES = ("A", "B")
 NOISE_KINDS = {False: ("measurement", "process"), True: ("measurement",)}
-_DRAWS = {False: range(8), True: range(1)}
+_DRAWS = {False: range(8), True: range(2)}
 #: Training and test lengths.
 N_TRAIN, N_TEST = 2000, 600
 #: Records that leave this bound are divergent draws (left out).
@@ -214,7 +214,8 @@ def run(ctx: StudyContext) -> StudyResult:
                      f"{len(classes)} fair, the defaults reach {OWN_TARGET:g} % in "
                      f"{sum(v >= OWN_TARGET for v in classes.values())}.")
     if ctx.quick:
-        notes.append(f"Quick version: draw {_DRAWS[True].start} of both shapes, discontinuous and chained, "
+        notes.append(f"Quick version: draws {_DRAWS[True].start}-{_DRAWS[True].stop - 1} of both shapes, "
+                     "discontinuous and chained, "
                      "measurement noise, one seed; not the study's result.")
     notes.append(f"Study time {time.perf_counter() - t0:.0f} s (shared 2-core machine).")
     return StudyResult(table=rows, notes=notes, verdicts=verdicts, keys=["noise", "system", "seed", "row"])

@@ -42,7 +42,7 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
     "bench-regions": {"NL1 defaults Fit": "fails"},
     # quick: the full run's first four systems, seed 0 (the full run fails the first: docs/studies.md)
     "pwa-random": {"fair systems 97 %": "tie", "at the perfect-label reference": "holds"},
-    # quick: draw 0 of both shapes (4 systems, one of them fair), measurement noise only
+    # quick: draws 0-1 of both shapes (8 systems, 2 of them fair), measurement noise only
     "pwa-shapes": {"measurement noise: fair systems 97 %": "holds",
                    "measurement noise: at the perfect-label reference": "tie"},
     "tanks": {"hard PWARX <= 0.30 V": "fails", "smooth PWARX <= 0.25 V": "fails", "CV free runs finite": "holds"},
