@@ -408,7 +408,7 @@ def refine_hard(
     if validation is not None:
         if not isinstance(validation, (tuple, list)) or len(validation) != 2:
             raise TypeError(f"validation must be a (u, y) pair or None, got {type(validation).__name__}")
-        held_out = check_record(smooth, validation[0], validation[1])
+        held_out = check_record(smooth, validation[0], validation[1], held_out=True)
     elif holdout is not None:
         share = check_real(holdout, "holdout", minimum=0.0, strict=True)
         if share > 0.5:

@@ -262,7 +262,8 @@ def refine(
     TypeError
         If ``model`` is neither a PWARX nor a SmoothPWARX, or an option has the wrong type.
     DataError
-        On bad records (NaN, lengths, shapes, too short).
+        On bad records (NaN, lengths, shapes, too short, fewer regressor rows per
+        submodel than its parameters).
     ValueError
         On bad options (non-positive temperature, segments out of range,
         ``lo >= hi``, unknown Hessian).

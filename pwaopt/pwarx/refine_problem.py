@@ -28,6 +28,7 @@ from pwaopt._validation import (
     check_limit,
     check_limits,
     check_real,
+    check_samples_per_model,
 )
 from pwaopt.exceptions import DataError
 from pwaopt.pwarx.early_stopping import Monitor, finite, heldout_cost_function
@@ -64,21 +65,32 @@ DEFAULT_SEGMENT_LENGTH = 64
 MAX_REFINE_WORK = 1e8
 
 
-def check_record(model: SmoothPWARX, u: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``(U, Y)`` of a training or held-out record of ``model``, or a DataError naming the problem."""
-    U = as_signal(u, "u")
-    Y = as_array(y, "y", ndim=(1, 2))
+def check_record(model: SmoothPWARX, u: Any, y: Any, *, held_out: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(U, Y)`` of a training or held-out record of ``model``, or a DataError naming the problem.
+
+    A training record (``held_out=False``) must also give every submodel as many regressor rows
+    as it has parameters (:func:`~pwaopt._validation.check_samples_per_model`, the rule of
+    ``PWARX.fit``): the refinement re-fits them all, and with fewer rows it fits the record's
+    noise.  The messages of a held-out record name it ("validation u", "validation y").
+    """
+    nu, ny = ("validation u", "validation y") if held_out else ("u", "y")
+    U = as_signal(u, nu)
+    Y = as_array(y, ny, ndim=(1, 2))
     if Y.ndim == 2:
         if Y.shape[1] != 1:
-            raise DataError(f"y must have one output column, got shape {Y.shape}")
+            raise DataError(f"{ny} must have one output column, got shape {Y.shape}")
         Y = Y[:, 0]
     if U.shape[0] != Y.shape[0]:
-        raise DataError(f"u and y must have the same number of rows: u has {U.shape[0]}, y has {Y.shape[0]}")
+        raise DataError(f"{nu} and {ny} must have the same number of rows: {nu} has {U.shape[0]}, "
+                        f"{ny} has {Y.shape[0]}")
     if U.shape[1] != model.n_u_:
-        raise DataError(f"u must have {model.n_u_} input column(s) (the model's), got shape {U.shape}")
+        raise DataError(f"{nu} must have {model.n_u_} input column(s) (the model's), got shape {U.shape}")
     n0 = model.n_start
     if Y.shape[0] < n0 + 2:
-        raise DataError(f"u and y need at least max(na, nb) + 2 = {n0 + 2} samples, got {Y.shape[0]}")
+        raise DataError(f"{nu} and {ny} need at least max(na, nb) + 2 = {n0 + 2} samples, got {Y.shape[0]}")
+    if not held_out:
+        check_samples_per_model(Y.shape[0] - n0, model.n_models, model.regressor_layout.n_phi,
+                                what="u and y", startup=n0)
     return U, Y
 
 
@@ -268,7 +280,7 @@ class RefineProblem:
             return None
         if not isinstance(validation, (tuple, list)) or len(validation) != 2:
             raise TypeError(f"validation must be a (u, y) pair or None, got {type(validation).__name__}")
-        return check_record(model, validation[0], validation[1])
+        return check_record(model, validation[0], validation[1], held_out=True)
 
     def _check_segments(self, segments: int | None) -> int:
         n_tg = self.Y.shape[0] - self.n0

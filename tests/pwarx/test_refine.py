@@ -124,6 +124,9 @@ def test_bad_inputs(record):
         refine(true, np.where(np.arange(u.size) == 5, np.nan, u), y)
     with pytest.raises(DataError, match="at least"):
         refine(true, u[:2], y[:2])
+    # the rule of PWARX.fit: 2 submodels of 3 parameters need 6 regressor rows (7 samples, na = nb = 1)
+    with pytest.raises(DataError, match="regressor rows per model, fewer than its 3 parameters"):
+        refine(true, u[:6], y[:6])
     with pytest.raises(ValueError, match="temperature"):
         refine(true, u, y, temperature=0.0)
     with pytest.raises(ValueError, match="segments"):
@@ -183,6 +186,10 @@ def test_validation_bad_inputs(record):
         refine(true, u, y, validation=u)
     with pytest.raises(DataError, match="same number of rows"):
         refine(true, u, y, validation=(u, y[:-1]))
+    with pytest.raises(DataError, match="^validation u holds 1 NaN"):  # the held-out record is named
+        refine(true, u, y, validation=(np.where(np.arange(u.size) == 5, np.nan, u), y))
+    with pytest.raises(DataError, match="^validation y must have one output column"):
+        refine(true, u, y, validation=(u, np.column_stack([y, y])))
     with pytest.raises(ValueError, match="patience"):
         refine(true, u, y, validation=(u, y), patience=0)
 
