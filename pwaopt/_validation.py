@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt.exceptions import DataError
-from pwaopt.limits import DIVERGENCE_FACTOR
+from pwaopt.limits import DIVERGENCE_FACTOR, MAX_ABS_VALUE
 
 
 def as_array(
@@ -49,11 +49,14 @@ def as_array(
     Raises
     ------
     DataError
-        If the value is not numeric, has the wrong number of dimensions, holds
+        If the value is not numeric (complex numbers included: their imaginary
+        part would be dropped), has the wrong number of dimensions, holds
         non-finite values or has too few rows.
     """
     if isinstance(value, (str, bytes)):
         raise DataError(f"{name} must be numeric, got a {type(value).__name__}")
+    if np.iscomplexobj(value):
+        raise DataError(f"{name} must be real, got complex values")
     try:
         arr = np.array(value, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:
@@ -74,9 +77,15 @@ def as_array(
 def as_signal(value: Any, name: str, *, allow_nonfinite: bool = False) -> np.ndarray:
     """Return a signal as a 2-D ``(T, n)`` float array (time along axis 0).
 
-    A 1-D input of length ``T`` becomes ``(T, 1)``.
+    A 1-D input of length ``T`` becomes ``(T, 1)``.  Unless ``allow_nonfinite``,
+    values beyond :data:`pwaopt.limits.MAX_ABS_VALUE` in magnitude are refused
+    (a DataError, as the CSV reader refuses such cells): the fits square and sum
+    the data, which would overflow.
     """
     arr = as_array(value, name, ndim=(1, 2), allow_nonfinite=allow_nonfinite)
+    if not allow_nonfinite and arr.size and float(np.max(np.abs(arr))) > MAX_ABS_VALUE:
+        raise DataError(f"{name} holds values beyond {MAX_ABS_VALUE:g} in magnitude (largest "
+                        f"{float(np.max(np.abs(arr))):.3g}): rescale the signal")
     return arr.reshape(-1, 1) if arr.ndim == 1 else arr
 
 

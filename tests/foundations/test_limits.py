@@ -10,6 +10,8 @@ import pytest
 
 import pwaopt as po
 from pwaopt._validation import (
+    as_array,
+    as_signal,
     check_limit,
     check_samples_per_model,
     divergence_bound,
@@ -175,3 +177,16 @@ def test_censored_targets_are_counted_as_rows_inside_the_limits_without_a_record
         po.PWARX(4, 2, 2, output_limits=(-0.2, 0.2)).fit(u, y)
     assert "need at least 20 regressor rows" not in str(info.value) and "samples (the first" not in str(info.value)
     assert "need at least 20 samples" in str(info.value)
+
+
+def test_signals_beyond_the_largest_magnitude_and_complex_values_are_refused():
+    u = np.linspace(-1.0, 1.0, 50)
+    with pytest.raises(DataError, match=r"^u holds values beyond 1e\+100 in magnitude \(largest 2e\+200\)"):
+        po.PWARX(n_models=2, classifier="logistic", refinement="none").fit(u * 2e200, u)
+    with pytest.raises(DataError, match="^y holds values beyond 1e\\+100"):
+        as_signal(np.r_[u, 1e101], "y")
+    assert as_signal(np.r_[u, 1e100], "y").shape == (51, 1)  # the limit itself is accepted
+    with pytest.raises(DataError, match="^u must be real, got complex values"):
+        po.PWARX(n_models=2, classifier="logistic", refinement="none").fit(u + 1j, u)
+    with pytest.raises(DataError, match="must be real"):
+        as_array([1.0, 2.0 + 0.5j], "theta")
