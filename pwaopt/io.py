@@ -273,8 +273,9 @@ def read_csv(path: str | os.PathLike[str], *, min_rows: int = 1) -> CsvTable:
     FileNotFoundError
         If the file does not exist.
     DataError
-        If it is not UTF-8 text, is empty, has no header, or fewer than
-        ``min_rows`` data rows.
+        If it is not UTF-8 text, is empty, has no header, has a data row with
+        more (non-empty) cells than the header, or fewer than ``min_rows`` data
+        rows.
     """
     p = _check_file(path)
     try:
@@ -290,8 +291,9 @@ def parse_csv(text: str, path: str | os.PathLike[str], *, min_rows: int = 1) -> 
     Raises
     ------
     DataError
-        If the text is empty, has no header, repeats a column name, or has
-        fewer than ``min_rows`` data rows.
+        If the text is empty, has no header, repeats a column name, has a data
+        row with more (non-empty) cells than the header, or has fewer than
+        ``min_rows`` data rows.
     """
     p = Path(path)
     numbered = [(k + 1, ln) for k, ln in enumerate(text.splitlines())
@@ -317,7 +319,12 @@ def parse_csv(text: str, path: str | os.PathLike[str], *, min_rows: int = 1) -> 
         if c and c in first:
             raise DataError(f"{p}: columns {first[c]} and {j} (0-based) are both named {c!r}: rename one")
         first.setdefault(c, j)
-    data = [r + [""] * (len(columns) - len(r)) for r in rows[1:]]
+    width = len(columns)
+    for (line, _), r in zip(numbered[1:], rows[1:]):
+        if len(r) > width and any(c.strip() for c in r[width:]):  # trailing empty cells are harmless
+            raise DataError(f"{p} line {line} has {len(r)} cells, the header names {width} columns: "
+                            "a cell too many (a missing header name, or a stray delimiter)")
+    data = [r[:width] + [""] * (width - len(r)) for r in rows[1:]]
     if len(data) < min_rows:
         raise DataError(f"{p} has {len(data)} data row(s); at least {min_rows} are needed")
     return CsvTable(path=p, columns=columns, rows=data, lines=[k for k, _ in numbered[1:]])

@@ -100,6 +100,12 @@ def test_line_numbers_count_comment_and_blank_lines(tmp_path):
         table.column("u")
 
 
+def test_a_row_with_a_cell_too_many_is_refused_and_trailing_empty_cells_are_not(tmp_path):
+    with pytest.raises(DataError, match="line 4 has 3 cells, the header names 2 columns: a cell too many"):
+        read_csv(write(tmp_path, "u,y\n1,2\n# c\n3,4,5\n"))
+    assert read_csv(write(tmp_path, "u,y\n1,2,\n3,4,,\n", "t.csv")).rows == [["1", "2"], ["3", "4"]]
+
+
 def test_duplicate_column_names_are_refused(tmp_path):
     with pytest.raises(DataError, match="columns 0 and 2 .* are both named 'u': rename one"):
         read_csv(write(tmp_path, "u,y,u\n1,2,3\n"))
