@@ -123,6 +123,13 @@ def check_varies(rec: Record, what: str) -> None:
                         f"to {what} and the Fit (3.27) is undefined")
 
 
+def check_inputs(rec: Record, model: Any, model_path: Path, u_option: str = "--u") -> None:
+    """Refuse a record whose input columns do not match the model's number of inputs, naming both."""
+    if len(rec.u_cols) != model.n_u_:
+        raise ValueError(f"{rec.label}: {len(rec.u_cols)} input column(s) but {model_path.name} has "
+                         f"{model.n_u_} input(s): name them with {u_option} (comma-separated)")
+
+
 def default_beside(path: Path, suffix: str) -> Path:
     """``DIR/STEM{suffix}`` for ``path = DIR/STEM.ext``."""
     return path.with_name(f"{path.stem}{suffix}")
@@ -134,5 +141,6 @@ def command_outputs(args: argparse.Namespace, main: tuple[str, Path], inputs: di
     from pwaopt.output import OutputSet
 
     label, path = main
-    figure = None if args.no_figure else (args.figure or path.with_suffix(".png"))
+    # no default figure beside a path without a file name ("-o ."): the check below names the folder
+    figure = None if args.no_figure or not (args.figure or path.name) else (args.figure or path.with_suffix(".png"))
     return OutputSet({label: path, **(extra or {}), "--figure": figure}, inputs, figures=["--figure"])

@@ -7,6 +7,7 @@ import argparse
 from pwaopt.cli.console import busy
 from pwaopt.cli.options import limits_text, parse_limits
 from pwaopt.cli.records import (
+    check_inputs,
     command_outputs,
     default_beside,
     read_records,
@@ -35,10 +36,9 @@ def cmd_refine(args: argparse.Namespace) -> int:
         model = load_model(args.model)
         n0 = model.n_start
         est, val = read_records(args, min_rows=n0 + 2)
-        for rec in (est, val):
-            if rec is not None and len(rec.u_cols) != model.n_u_:
-                raise ValueError(f"{rec.label}: {len(rec.u_cols)} input column(s) but {args.model.name} "
-                                 f"has {model.n_u_} input(s)")
+        check_inputs(est, model, args.model)
+        if val is not None:
+            check_inputs(val, model, args.model, "--validation-u")
         if args.segments is not None and args.segments > est.n - n0:
             raise ValueError(f"--segments must be at most the {est.n - n0} simulated samples of {args.data.name}, "
                              f"got {args.segments}")

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt.cli.options import number_text
-from pwaopt.cli.records import command_outputs, default_beside, read_record
+from pwaopt.cli.records import check_inputs, command_outputs, default_beside, read_record
 from pwaopt.cli.scores import fit_rms, free_run
 
 __all__ = ["cmd_simulate_predict"]
@@ -32,6 +32,7 @@ def cmd_simulate_predict(args: argparse.Namespace) -> int:
         if simulate and y_col is None:
             y_col = "y" if "y" in table.columns else None
         rec, _ = read_record(args.data, args.u, y_col, table=table)
+        check_inputs(rec, model, args.model)
         y = rec.y
         if simulate:
             if y is not None:

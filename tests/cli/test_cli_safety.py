@@ -140,6 +140,8 @@ BEFORE_WORK = [
     (("-o", "{t}/m.json", "--figure", "{t}/ro/f.png"), "the folder {t}/ro is read-only"),
     (("-o", "{t}/file.txt/m.json"), "{t}/file.txt is not a folder"),
     (("-o", "{t}"), "is a folder: give a file name"),
+    (("-o", "."), "-o/--output . is a folder: give a file name"),  # no default figure beside a nameless path
+    (("-o", ""), "-o/--output . is a folder: give a file name"),
 ]
 
 

@@ -257,6 +257,8 @@ def test_identify_bad_csv(capsys, tmp_path, name):
         (("simulate", "{d}/nl2.csv", "{d}/test.csv"), "nl2.csv is not valid JSON"),  # not JSON
         (("simulate", "{d}/not_model.json", "{d}/test.csv"), "unknown model file format"),
         (("predict", "{d}/model.json", "{d}/test.csv", "--y", "z"), "no column 'z'"),
+        (("simulate", "{d}/model.json", "{d}/nl2.csv", "--u", "time,u"),
+         "2 input column(s) but model.json has 1 input(s): name them with --u"),
         (("control", "{d}/model.json", "--plant", "nope", "--reference", "4.21"), "unknown plant 'nope'"),
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "wave"), "unknown reference 'wave'"),
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "{d}/nl2.csv:r"), "no column 'r'"),
