@@ -131,6 +131,18 @@ def _first_step(method: Method, Phi: np.ndarray, Y: np.ndarray, n_models: int, s
     return fit
 
 
+def _warn_beyond_limits(Y: np.ndarray, lo: float, hi: float, limits: Any) -> None:
+    """Warn (at the caller of ``fit``) when targets lie strictly beyond the declared output limits."""
+    beyond = (Y < lo) | (Y > hi)
+    if np.any(beyond):
+        excess = float(np.max(np.maximum(lo - Y, Y - hi)))
+        warnings.warn(
+            f"{int(beyond.sum())} of {Y.size} targets lie beyond output_limits={limits} (by up to {excess:.3g}); "
+            "a saturated output reads at its limit, so the limits may be declared wrong; those targets are "
+            "treated as censored (left out of the fit)", UserWarning, stacklevel=3,
+        )
+
+
 @model_class(FILE_FORMAT)
 class PWARX(PWARXModelBase, BaseEstimator):
     """Piecewise-affine ARX model identified in two steps (thesis chapter 3), then jointly refined.
@@ -340,6 +352,10 @@ class PWARX(PWARXModelBase, BaseEstimator):
         ConvergenceWarning
             From the first-step method or the classifier when they stop at
             their iteration limit.
+        UserWarning
+            When measured targets lie strictly beyond ``output_limits``: a
+            saturated output reads at its limit, so such a limit is likely
+            declared wrong (the targets are still treated as censored).
         """
         self._check_params()
         layout = regressor_layout(self.na, self.nb, 1, self.regressor)
@@ -348,6 +364,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         layout = regressor_layout(layout.na, layout.nb, n_u, self.regressor)
         lo, hi = self.limits
         inside = (reg.Y > lo) & (reg.Y < hi)  # censored targets (at a limit) are left out
+        _warn_beyond_limits(reg.Y, lo, hi, self.output_limits)
         X, Y = reg.X[inside], reg.Y[inside]
         Phi = add_constant(X)
         n_rows, d = Phi.shape

@@ -57,6 +57,16 @@ def test_predictions_and_free_run_are_clipped():
     assert np.allclose([float(F(x)[0]) for x in X], model.predict_from_regressors(X))
 
 
+def test_targets_beyond_the_limits_are_reported():
+    u, y = _record(300)  # saturated at HI: every target at or below it, none beyond
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        PWARX(n_models=2, na=1, nb=1, classifier="logistic", refinement="none", output_limits=(None, HI)).fit(u, y)
+    n_beyond = int(np.sum(po.arx_regressors(u, y, 1, 1).Y > 0.5))
+    with pytest.warns(UserWarning, match=rf"^{n_beyond} of 299 targets lie beyond output_limits=\(None, 0.5\)"):
+        PWARX(n_models=2, na=1, nb=1, classifier="logistic", refinement="none", output_limits=(None, 0.5)).fit(u, y)
+
+
 def test_fit_leaves_censored_targets_out():
     u, y = _record(2000)
     model = PWARX(n_models=2, na=1, nb=1, classifier="logistic", random_state=0,
