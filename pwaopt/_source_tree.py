@@ -1,7 +1,7 @@
 """Import ``pwaopt.models``, ``pwaopt.solvers`` and ``pwaopt.studies`` from a source checkout.
 
 The repository keeps ``models/``, ``solvers/`` and ``studies/`` at its top
-level (DESIGN.md), and ``pyproject.toml`` maps them to subpackages of
+level (the project's layout), and ``pyproject.toml`` maps them to subpackages of
 ``pwaopt`` when the distribution is installed (``[tool.setuptools.package-dir]``).
 A Python started in the checkout finds the checkout's ``pwaopt/`` first (the
 current folder leads ``sys.path``), whether or not a copy is installed, and

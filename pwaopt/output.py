@@ -1,6 +1,6 @@
 """Every file pwaopt writes: checked before the work, written atomically, never over an input.
 
-The one helper of DESIGN.md ("every file written goes through one helper"):
+The one helper that every file written goes through (a design rule of the project):
 the library's writers (:meth:`pwaopt.PWARX.save`, :func:`pwaopt.io.write_csv`,
 figures) call :func:`write_bytes` / :func:`write_text` / :func:`save_figure`,
 and a command that writes several files stages them in an :class:`OutputSet`.

@@ -5,7 +5,7 @@ with :func:`study`.  Modules of this package whose names do not start with an
 underscore are imported by :func:`discover`, so adding a study is adding a
 module: there is no hand-kept list.
 
-Outputs (DESIGN.md): ``DIR/NAME.json`` with keys ``study, title, table,
+Outputs (the contract studies, tests and outside checks read): ``DIR/NAME.json`` with keys ``study, title, table,
 reference, figures, seconds`` (plus ``notes``, ``quick``, ``seed``, ``verdicts``,
 and ``keys`` / ``compare`` where the study declares them), ``DIR/NAME.md`` and
 the PNG figures.

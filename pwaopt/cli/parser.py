@@ -225,8 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
             "input(s), the measured output (if any) and the model output, and a figure; prints the "
             "Fit (3.27) and the RMS error when the output column is present."
             + (" Without an output column the first max(na, nb) outputs are taken as 0 (or give --y-init). "
-               "A free run that leaves 1e3 times the largest measured |y| is reported as diverged (a warning "
-               "naming the first sample)." if name == "simulate" else ""),
+               "A free run is reported as diverged (a warning naming the first sample) when it leaves 1e3 "
+               "times the largest measured |y| (with --y) or the model's own bound, stored in its file: 1e3 "
+               "times the largest |y| of its training data (of its initial outputs, at least 1, for a model "
+               "that never saw data); the rest of the run is then NaN." if name == "simulate" else ""),
         )
         sp.add_argument("model", type=Path, metavar="MODEL.json")
         sp.add_argument("data", type=Path, metavar="DATA.csv")

@@ -1,6 +1,6 @@
 """Closed-loop simulation of a plant under a controller stepped once per sample.
 
-Timing convention (DESIGN.md): ``reference[t]`` is the desired ``y[t]``; at
+Timing convention (the project's, for every controller): ``reference[t]`` is the desired ``y[t]``; at
 time ``t`` the controller sees the outputs up to ``y[t]``, the inputs up to
 ``u[t-1]`` and ``reference[t+1]``, and returns ``u[t]``, which the plant
 applies to produce ``y[t+1]``.  At the last step there is no

@@ -15,7 +15,7 @@ weighted least squares, using the already-updated models ``1..m-1``
 (2.23)-(2.34) and (2.43)-(2.53).  For LGM each update minimises the cost
 exactly over ``theta_m``, so the cost never increases (2.35)-(2.36).
 
-Numerics (see DESIGN.md): the LGM weight ``prod_{j != m} e_j^2`` under- or
+Numerics: the LGM weight ``prod_{j != m} e_j^2`` under- or
 overflows for N >= 8, so it is formed in the log domain and scaled per
 update (a weighted least-squares solution is unchanged when all weights are
 scaled).  The LHM weight (2.53) ``e_m^-2 / sum_k e_k^-2`` is formed from the

@@ -356,7 +356,7 @@ def select_order(
     criterion : {"one-step", "simulation", "product"}, default "one-step"
         Validation criterion: one-step-ahead Fit, free-run Fit of the hard
         model on the held-out record, which rewards models that simulate
-        well (see DESIGN.md on real data), or the product of both errors
+        well (on Cascaded Tanks the plain two steps do not: the ``tanks`` study), or the product of both errors
         (module docstring).
     tolerance : float, default 0.0
         Parsimony: among the cases whose criterion is within ``tolerance``

@@ -1,4 +1,4 @@
-"""The regressor convention of DESIGN.md: x(t), x~(t) and phi(t)."""
+"""The regressor convention of the thesis (3.3), (3.13): x(t), x~(t) and phi(t)."""
 
 from __future__ import annotations
 
