@@ -223,7 +223,7 @@ class ShootingNLP:
             else:
                 lbg.append(np.array([self.y_bounds[0]]))
                 ubg.append(np.array([self.y_bounds[1]]))
-        p = np.concatenate((s0, v0, [0.0 if u_prev is None else 1.0], ref, pk.T.reshape(-1)))
+        p = np.concatenate((s0, v0, [0.0 if u_prev is None else 1.0], ref, pk.reshape(-1)))  # stage-major, as ca.vec(P)
         args = {"x0": w0, "p": p, "lbx": self._lbw, "ubx": self._ubw, "lbg": np.concatenate(lbg),
                 "ubg": np.concatenate(ubg)}
         sol = self._nlp(**args)

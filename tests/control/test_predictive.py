@@ -152,6 +152,16 @@ def test_hard_gating_with_an_mlp_classifier(mlp_model):
         assert np.all(ctrl.hm.margins(data, info.plan_u, ctrl.margin) >= -1e-6)
 
 
+@pytest.mark.parametrize("horizon", [2, 3])
+def test_hard_gating_is_feasible_from_its_own_warm_start(model, horizon):
+    """The fixed-mode NLP of every stage gets that stage's mode: one-hot and disturbance per stage, stage-major
+    (they were passed parameter-major, which made 37 of 40 steps infeasible at H = 2)."""
+    ref = po.signals.reference_4_21(40)
+    ctrl = PredictiveControl(model, horizon=horizon, solver="ipopt", gating="hard", u_bounds=UB, rate_limit=DU)
+    res = closed_loop(po.models.get("nl2"), ctrl, ref)
+    assert res.n_infeasible == 0
+
+
 def test_oracle_beats_model_based_control_on_nl2(model):
     ref = po.signals.reference_4_21(40)
     oracle = OracleNMPC(po.models.get("nl2"), horizon=5, u_bounds=UB, rate_limit=DU, preview=ref)
