@@ -21,7 +21,11 @@ This module imports no pwaopt code.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import casadi as ca
@@ -36,6 +40,7 @@ __all__ = [
     "merge_options",
     "nlp_solver",
     "qp_solver",
+    "quiet_stdout",
     "root_solver",
     "solver_stats",
 ]
@@ -174,6 +179,41 @@ def root_solver(name: str, plugin: str, residual: ca.Function, options: Mapping[
     Raises :class:`SolverError` as :func:`nlp_solver` does.
     """
     return _build("rootfinder", ca.rootfinder, name, plugin, residual, options)
+
+
+@contextlib.contextmanager
+def quiet_stdout() -> Iterator[None]:
+    """Send the C-level standard output to /dev/null for the duration of a solve.
+
+    Bonmin's branch-and-bound messages (``NLP0012I``, ``NLP0014I ...``) ignore
+    its log-level options (the house defaults set them all to 0) and are
+    written by C++ code straight to file descriptor 1; library code must not
+    print, so the descriptor (and Python's ``sys.stdout``, through which
+    CasADi's Python module prints) is redirected and restored.  The C library's
+    buffer is flushed before the descriptor is restored: written to a pipe or
+    a file, the messages sit in that buffer and would reach the real output
+    later.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+        # CasADi's Python module prints through sys.stdout, which need not be descriptor 1 (a captured test)
+        with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+            yield
+    finally:
+        _flush_c_stdio()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)`` of the C library, where it can be found (no-op otherwise)."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library handle on this platform
+        pass
 
 
 def solver_stats(solver: ca.Function) -> dict[str, Any]:

@@ -60,7 +60,7 @@ from pwaopt.control._horizon import (
     interval_affine,
     polyhedral_pieces,
 )
-from pwaopt.solvers.plugins import conic_solver, nlp_solver, solver_stats
+from pwaopt.solvers.plugins import conic_solver, nlp_solver, quiet_stdout, solver_stats
 
 __all__ = ["MI_SOLVERS", "MixedIntegerBackend", "polyhedral_pieces"]
 
@@ -397,7 +397,9 @@ class MixedIntegerBackend:
             pdiag = np.diag(Hq) - np.diag(self.Hq)
             start = time.perf_counter()
             try:
-                sol = self._solver(x0=x0, p=np.concatenate((a_nz, g, pdiag)), lbx=lbx, ubx=ubx, lbg=lba, ubg=uba)
+                with quiet_stdout():  # Bonmin's NLP log ignores its log-level options
+                    sol = self._solver(x0=x0, p=np.concatenate((a_nz, g, pdiag)), lbx=lbx, ubx=ubx, lbg=lba,
+                                       ubg=uba)
             except RuntimeError as exc:  # Bonmin raises on some internal failures
                 logger.debug("Bonmin failed: %s", exc)
                 return Solution(np.zeros((H, n_u)), np.inf, False, False, np.inf, "Bonmin error")

@@ -40,11 +40,7 @@ binaries) did not finish in 10 minutes.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import casadi as ca
@@ -59,31 +55,12 @@ from pwaopt.identification.assignment import (
     one_solution_fit,
 )
 from pwaopt.identification.base import SwitchedFit, register_method
-from pwaopt.solvers.plugins import nlp_solver, qp_solver, solver_stats
+from pwaopt.solvers.plugins import nlp_solver, qp_solver, quiet_stdout, solver_stats
 
 __all__ = ["MAX_BINARIES", "mip"]
 
 #: Default largest number of binary variables ``T * N`` that :func:`mip` accepts.
 MAX_BINARIES = 100
-
-
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Send the C-level standard output to /dev/null for the duration of a solve.
-
-    Bonmin's branch-and-bound messages (``NLP0014I ...``) ignore its log-level
-    options and are written by C++ code straight to file descriptor 1; library
-    code must not print, so the descriptor is redirected and restored.
-    """
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def _default_bound(Phi: np.ndarray, Y: np.ndarray) -> float:
@@ -220,7 +197,7 @@ def mip(
                 "bonmin": {"print_level": 0, "sb": "yes", "bb_log_level": 0, "nlp_log_level": 0},
             }
             S = nlp_solver("mip", solver, prob, opts)
-        with _quiet_stdout():
+        with quiet_stdout():
             sol = S(**bounds)
     except RuntimeError as exc:
         raise SolverError(f"mip: {solver} failed: {exc}") from None

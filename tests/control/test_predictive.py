@@ -152,6 +152,16 @@ def test_hard_gating_with_an_mlp_classifier(mlp_model):
         assert np.all(ctrl.hm.margins(data, info.plan_u, ctrl.margin) >= -1e-6)
 
 
+def test_miqp_prints_nothing(model, capfd):
+    """Bonmin's NLP log (NLP0012I / NLP0014I lines) goes to file descriptor 1 whatever its log options say."""
+    ctrl = PredictiveControl(model, horizon=3, solver="miqp", u_bounds=UB, rate_limit=DU)
+    capfd.readouterr()
+    ctrl.step(np.array([0.2, -0.1]), np.array([0.3]), np.array([0.5, 0.8, 1.0]))
+    assert ctrl.last_step.success
+    out, err = capfd.readouterr()
+    assert out == "" and "NLP00" not in err
+
+
 @pytest.mark.parametrize("horizon", [2, 3])
 def test_hard_gating_is_feasible_from_its_own_warm_start(model, horizon):
     """The fixed-mode NLP of every stage gets that stage's mode: one-hot and disturbance per stage, stage-major
