@@ -110,7 +110,7 @@ import casadi as ca
 import numpy as np
 from sklearn.base import clone
 
-from pwaopt._validation import check_int, check_real
+from pwaopt._validation import check_int, check_real, check_samples_per_model
 from pwaopt.classifiers import misclassification_weights
 from pwaopt.exceptions import DataError, SolverError
 from pwaopt.pwarx.estimator import PWARX
@@ -414,6 +414,8 @@ def refine_hard(
         if share > 0.5:
             raise ValueError(f"holdout must be a share in (0, 0.5], got {share:g}")
         (U, Y), held_out = _split_holdout(U, Y, share, model.n_start)
+        check_samples_per_model(Y.shape[0] - model.n_start, model.n_models, model.regressor_layout.n_phi,
+                                what=f"the training part of holdout={share:g}", startup=model.n_start)
     else:
         held_out = None
     stab = None

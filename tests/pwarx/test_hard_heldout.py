@@ -95,7 +95,10 @@ def test_bad_held_out_options_rejected(record):
         refine_hard(start, u, y, holdout=0.0)
     with pytest.raises(TypeError, match="holdout"):
         refine_hard(start, u, y, holdout="0.2")
-    with pytest.raises(DataError, match="holdout"):
-        refine_hard(start, u[:4], y[:4], holdout=0.5)
+    with pytest.raises(DataError, match="holdout=0.05 of 10 samples leaves too few"):
+        refine_hard(start, u[:10], y[:10], holdout=0.05)
+    # the training part must give each submodel its parameters' worth of rows (the rule of PWARX.fit)
+    with pytest.raises(DataError, match="the training part of holdout=0.5 give 4 regressor rows"):
+        refine_hard(start, u[:10], y[:10], holdout=0.5)
     with pytest.raises(TypeError, match="pair"):
         refine_hard(start, u, y, validation=u)
