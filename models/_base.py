@@ -136,6 +136,12 @@ class CasadiPlant:
         Orders of ``true_theta``.
     affine : bool or None
         Whether ``true_theta`` has the constant column.
+    smooth_output : casadi.Function or None
+        ``y = smooth_output(x)``, a differentiable surrogate of ``h`` where
+        ``h`` is not (a quantised measurement, whose gradient is zero), for
+        gradient-based control on the plant itself
+        (:class:`pwaopt.control.OracleNMPC` tracks it); ``None`` when ``h``
+        serves.
     """
 
     name: ClassVar[str] = ""
@@ -145,6 +151,7 @@ class CasadiPlant:
     na: int | None = None
     nb: int | None = None
     affine: bool | None = None
+    smooth_output: ca.Function | None = None
 
     def __init__(
         self,

@@ -155,6 +155,8 @@ class DCMotor(CasadiPlant):
         f = ca.Function("f", [x, u, m], [x_next], ["x", "u", "mode"], ["x_next"])
         h = ca.Function("h", [x], [v], ["x"], ["y"])
         super().__init__(f=f, h=h, x0=np.zeros(4), ts=p.ts)
+        # the encoder's velocity estimate without quantisation (h's gradient is zero almost everywhere)
+        self.smooth_output = ca.Function("v", [x], [(x[2] - x[3]) / (p.velocity_window * p.gear_ratio)])
 
     @property
     def max_velocity(self) -> float:

@@ -201,7 +201,6 @@ def tracking_study(
     horizons: Sequence[int],
     quick_horizons: Sequence[int],
     quick_solvers: Sequence[str],
-    oracle_output: Any = None,
     oracle_solver: str = "ipopt",
     regressor: str = "standard",
 ) -> tuple[list[dict[str, Any]], dict[str, Any], list[tuple[str, Any]]]:
@@ -244,7 +243,7 @@ def tracking_study(
             summary["ms"][(solver, H)] = row["ms per step"]
             if H == max(hs) and solver == solvers[0]:
                 runs.append((f"H = {H}, {solver}", res))
-        oracle = OracleNMPC(plant, horizon=H, solver=oracle_solver, preview=reference, output=oracle_output,
+        oracle = OracleNMPC(plant, horizon=H, solver=oracle_solver, preview=reference,
                             u_init=st.u_init, **bounds)
         row, res = run_row(plant, oracle, reference, st.u_init, controller="oracle NMPC (true plant)",
                            solver=oracle_solver, H=H)

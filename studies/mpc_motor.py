@@ -13,19 +13,17 @@ suffices) and ``|u(t) - u(t-1)| <= 0.25 V`` (the thesis has no motor control
 experiment; this reference and these limits are ours).
 Rows: Method IV (H = 1), every solver at H = 2, 5, 10, and the oracle NMPC
 on the simulated motor.  The oracle tracks the velocity the encoder
-estimates before quantisation, ``(theta(t) - theta(t - w)) / (w ratio)``,
-since the quantised measurement has a zero gradient.
+estimates before quantisation, ``(theta(t) - theta(t - w)) / (w ratio)``
+(the plant's ``smooth_output``, which OracleNMPC uses by default), since the
+quantised measurement has a zero gradient.
 """
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 from pwaopt.studies._chapter4 import tracking_figure
 from pwaopt.studies._framework import StudyContext, StudyResult, study
 from pwaopt.studies._mpc import load_note, tracking_study, tracking_verdicts
-
-import pwaopt as po
 
 
 def reference(n: int, ts: float = 0.02) -> np.ndarray:
@@ -35,13 +33,6 @@ def reference(n: int, ts: float = 0.02) -> np.ndarray:
     return ramp * (9.0 + 5.0 * np.sin(2 * np.pi * 0.25 * t) + 2.5 * np.sin(2 * np.pi * 0.75 * t))
 
 
-def smooth_velocity() -> ca.Function:
-    """The encoder's velocity estimate without quantisation, as a CasADi function of the motor state."""
-    p = po.models.get("dc-motor").params
-    x = ca.SX.sym("x", 4)
-    return ca.Function("v", [x], [(x[2] - x[3]) / (p.velocity_window * p.gear_ratio)])
-
-
 @study("mpc-motor", title="Predictive control of the geared motor on its two-mode PWARX model "
                           "(0 <= u <= 5 V, |du| <= 0.25 V): horizons, solvers, oracle NMPC")
 def run(ctx: StudyContext) -> StudyResult:
@@ -49,7 +40,7 @@ def run(ctx: StudyContext) -> StudyResult:
     T = 60 if ctx.quick else 200
     ref = reference(T)
     rows, summary, runs = tracking_study(ctx, "dc-motor", reference=ref, horizons=(2, 5, 10), quick_horizons=(5,),
-                                         quick_solvers=("enumerate", "milp", "sqp"), oracle_output=smooth_velocity())
+                                         quick_solvers=("enumerate", "milp", "sqp"))
     theta = summary["model"].theta_
     verdicts, notes = tracking_verdicts(summary, 5)
     notes.append("Identified submodels v(t+1) = a v(t) + b u(t) + c: "

@@ -344,6 +344,8 @@ class OracleNMPC:
     output : casadi.Function, optional
         ``y = output(x)`` to track instead of ``plant.h`` (e.g. a smooth
         surrogate of a quantised measurement, whose gradient is zero).
+        Default: the plant's ``smooth_output`` where it has one (the
+        ``dc-motor``'s encoder), else ``plant.h``.
     x0 : array_like, optional
         Initial state of the replay.
     u_init : float or array_like, default 0.0
@@ -391,7 +393,8 @@ class OracleNMPC:
         u = ca.SX.sym("u", n_u)
         pk = ca.SX(0, 1)
         F = ca.Function("F", [x, u, pk], [plant.f(x, u, 0)])
-        h = output if output is not None else plant.h
+        smooth = getattr(plant, "smooth_output", None)
+        h = output if output is not None else (plant.h if smooth is None else smooth)
         Y = ca.Function("Y", [x], [h(x)[0]])
         self._Y = Y
         self.nlp = ShootingNLP(F, Y, 0, H, self.solver, q=self.q, lam=self.lam, rho=self.rho,

@@ -180,6 +180,19 @@ def test_oracle_beats_model_based_control_on_nl2(model):
     assert res.n_infeasible == 0 and res.tracking_error_variance() < iv.tracking_error_variance()
 
 
+def test_oracle_tracks_a_plants_smooth_output_by_default():
+    """The motor's encoder output is quantised (zero gradient): the oracle tracks its smooth surrogate."""
+    motor = po.models.get("dc-motor")
+    x = np.array([0.1, 30.0, 5.0, 4.99])
+    p = motor.params
+    assert float(motor.smooth_output(x)) == pytest.approx((x[2] - x[3]) / (p.velocity_window * p.gear_ratio))
+    assert float(OracleNMPC(motor, horizon=2, u_bounds=(0.0, 5.0))._Y(x)) == float(motor.smooth_output(x))
+    nl3 = po.models.get("nl3")
+    assert nl3.smooth_output is None
+    z = np.array([0.3, -0.2])
+    assert float(OracleNMPC(nl3, horizon=2)._Y(z)) == float(nl3.h(z)[0])
+
+
 def test_oracle_replays_a_state_space_plant():
     plant = po.models.get("nl3")
     ref = 0.5 * np.ones(15)
