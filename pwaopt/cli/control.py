@@ -14,6 +14,9 @@ __all__ = ["cmd_control"]
 
 #: Method IV's solvers (the others of ``--solver`` are predictive).
 ONE_STEP_SOLVERS = ("exact", "ipopt", "qp")
+#: The predictive solvers that need polyhedral regions and finite input bounds, and the default of --horizon.
+EXACT_PREDICTIVE = ("enumerate", "milp", "miqp")
+PREDICTIVE_DEFAULT = "enumerate"
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -30,9 +33,31 @@ def _check_options(args: argparse.Namespace) -> None:
         if args.solver not in (None, *ONE_STEP_SOLVERS):
             raise ValueError(f"--solver {args.solver} is a predictive solver: give --horizon H, or use one of "
                              f"{', '.join(ONE_STEP_SOLVERS)} for Method IV")
-    elif args.solver in ("exact", "qp"):
-        raise ValueError(f"--solver {args.solver} is Method IV's; with --horizon use enumerate, milp, miqp, "
-                         "ipopt, fatrop or sqp")
+    else:
+        if args.solver in ("exact", "qp"):
+            raise ValueError(f"--solver {args.solver} is Method IV's; with --horizon use enumerate, milp, miqp, "
+                             "ipopt, fatrop or sqp")
+        if args.method is not None:
+            raise ValueError("--method chooses the mode of one-step-ahead control (Methods I-V); the predictive "
+                             "controller of --horizon H has none: drop --method or --horizon")
+        solver = args.solver or PREDICTIVE_DEFAULT
+        if solver in EXACT_PREDICTIVE and args.u_bounds is None:
+            default = " (the default)" if args.solver is None else ""
+            raise ValueError(f"--horizon with --solver {solver}{default} needs --u-bounds LO HI (its big-M "
+                             "constants and pruning bounds come from finite input bounds), or use --solver ipopt, "
+                             "fatrop or sqp")
+
+
+def _check_model(args: argparse.Namespace, model: Any) -> None:
+    """Refuse a model the chosen predictive solver cannot use, naming the options (before any loop runs)."""
+    from pwaopt.control._horizon import has_polyhedral_regions
+
+    solver = args.solver or PREDICTIVE_DEFAULT
+    if args.horizon is not None and solver in EXACT_PREDICTIVE and not has_polyhedral_regions(model.classifier_):
+        kind = getattr(model.classifier_, "kind", type(model.classifier_).__name__)
+        raise ValueError(f"--solver {solver} needs a model whose classifier has polyhedral regions; "
+                         f"{args.model.name}'s is {kind!r}: use --solver ipopt, fatrop or sqp, or identify the "
+                         "model with a polyhedral classifier (--classifier pairwise-select, logistic, ...)")
 
 
 def _controllers(args: argparse.Namespace, methods: list[str], model: Any, plant: Any,
@@ -49,7 +74,7 @@ def _controllers(args: argparse.Namespace, methods: list[str], model: Any, plant
                 for method in methods]
     from pwaopt.control import OracleNMPC, PredictiveControl
 
-    solver = args.solver or "enumerate"
+    solver = args.solver or PREDICTIVE_DEFAULT
     kw = {"lam": args.lam, "rho": args.rho, "u_bounds": u_bounds, "rate_limit": args.rate_limit,
           "y_bounds": None if args.y_bounds is None else tuple(args.y_bounds), "preview": reference}
     out = [(f"H{args.horizon}", f"H = {args.horizon} ({solver})",
@@ -89,7 +114,7 @@ def cmd_control(args: argparse.Namespace) -> int:
     out = args.output or default_beside(args.model, "-control.csv")
     inputs = {"MODEL.json": args.model, "the --reference file": reference_file(args.reference)}
     with command_outputs(args, ("-o/--output", out), inputs) as outputs:
-        methods = [m.strip() for m in args.method.split(",") if m.strip()]
+        methods = [m.strip() for m in (args.method or "IV").split(",") if m.strip()]
         if not methods:
             raise ValueError("--method needs at least one of I, II, III, IV, V")
 
@@ -101,6 +126,7 @@ def cmd_control(args: argparse.Namespace) -> int:
         from pwaopt.studies.report import markdown_table
 
         model = load_model(args.model, kinds=("pwarx",))
+        _check_model(args, model)
         plant = models.get(args.plant)
         reference = parse_reference(args.reference, args.steps)
         rows, runs = [], {}

@@ -259,8 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
         "desired output: a thesis reference of pwaopt.signals by equation number (" + ", ".join(NAMED_REFERENCES)
         + "), 'square:AMP:PERIOD' (levels +-AMP, PERIOD samples), 'sine:AMP:PERIOD', "
         "'const:VALUE', or 'FILE.csv:COLUMN' (a column of a CSV file; its length sets --steps)"))
-    ctl.add_argument("--method", default="IV",
-                     help="how the mode is chosen: I, II, III, IV or V, or a list such as IV,V (default: IV)")
+    ctl.add_argument("--method", default=None,
+                     help="how the mode is chosen: I, II, III, IV or V, or a list such as IV,V (default: IV); "
+                     "one-step-ahead control only (not with --horizon)")
     ctl.add_argument("--solver", default=None,
                      choices=("exact", "ipopt", "qp", "milp", "miqp", "enumerate", "fatrop", "sqp"),
                      help="Method IV's solver: exact (default), ipopt, qp; with --horizon the predictive "

@@ -191,6 +191,12 @@ class HardModel:
         return xl, xh
 
 
+def has_polyhedral_regions(classifier: Any) -> bool:
+    """Whether the classifier's regions are polyhedra that ``regions()`` exports (the exact solvers need them)."""
+    is_poly = getattr(classifier, "is_polyhedral", getattr(classifier, "is_linear", False))
+    return bool(is_poly) and callable(getattr(classifier, "regions", None))
+
+
 def polyhedral_pieces(classifier: Any, solver: str) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """``[(mode, G, g), ...]``: the polyhedral pieces of the classifier's regions.
 
@@ -199,8 +205,7 @@ def polyhedral_pieces(classifier: Any, solver: str) -> list[tuple[int, np.ndarra
     TypeError
         If the classifier has no polyhedral regions; the message names what to use.
     """
-    is_poly = getattr(classifier, "is_polyhedral", getattr(classifier, "is_linear", False))
-    if not is_poly or not callable(getattr(classifier, "regions", None)):
+    if not has_polyhedral_regions(classifier):
         kind = getattr(classifier, "kind", type(classifier).__name__)
         raise TypeError(
             f"solver={solver!r} needs a model whose classifier has polyhedral regions (classifier.regions()); "

@@ -263,6 +263,12 @@ def test_identify_bad_csv(capsys, tmp_path, name):
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "wave"), "unknown reference 'wave'"),
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "{d}/nl2.csv:r"), "no column 'r'"),
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "4.21", "--method", "V"), "Method V needs"),
+        (("control", "{d}/model.json", "--plant", "nl2", "--reference", "4.21", "--horizon", "3", "--method", "IV"),
+         "--method chooses the mode of one-step-ahead control"),
+        (("control", "{d}/model.json", "--plant", "nl2", "--reference", "4.21", "--horizon", "3"),
+         "--horizon with --solver enumerate (the default) needs --u-bounds LO HI"),
+        (("control", "{d}/svm.json", "--plant", "nl2", "--reference", "4.21", "--horizon", "3", "--solver", "milp",
+          "--u-bounds", "-2", "2"), "--solver milp needs a model whose classifier has polyhedral regions; svm.json's"),
         (("transition", "{d}/nope.json"), "nope.json: no such file"),
         (("transition", "{d}/bad.json"), "is not valid JSON"),
         (("transition", "{d}/no_b.json"), "lacks key(s) ['B']"),
@@ -288,5 +294,9 @@ def test_bad_input_is_one_line(capsys, session, args, message):
     (d / "unobservable.json").write_text('{"A": [[[0.5, 0], [0, 0.2]]], "B": [[1, 2]], "C": [1, 0]}')
     (d / "names.json").write_text('{"A": [[["a", 1], [0, 0.2]]], "B": [[1, 2]], "C": [1, 0]}')
     (d / "nan.json").write_text('{"A": [[[NaN]]], "B": [[1]], "C": [1]}')
+    if "{d}/svm.json" in args and not (d / "svm.json").exists():  # a model whose regions are not polyhedra
+        u = po.signals.uniform(200, -2.2, 2.2, random_state=0)
+        po.PWARX(n_models=2, na=2, nb=2, classifier="svm", refinement="none", random_state=0).fit(
+            u, po.models.get("nl2").simulate(u)).save(d / "svm.json")
     code, _, err = run(capsys, *(a.format(d=d) for a in args))
     _one_line_error(code, err, message)
