@@ -386,6 +386,9 @@ class PredictiveControl:
             idx = np.minimum(self._t + 1 + np.arange(H), ref.size - 1)
             out = ref[idx]
             if abs(out[0] - r[0]) > 1e-9 * max(1.0, abs(r[0])):
+                if self._t + 1 >= ref.size:  # past the preview's end (closed_loop's last step repeats r(T-1))
+                    raise DataError(f"the preview holds {ref.size} samples but the run needs r({self._t + 1}) "
+                                    f"= {r[0]!r}: give the run's whole reference as preview")
                 raise DataError(
                     f"r_next={r[0]!r} does not match preview[{int(idx[0])}]={out[0]!r}: the preview is out of "
                     "step with the run (call reset() before a new run; closed_loop does)"

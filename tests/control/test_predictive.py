@@ -265,6 +265,11 @@ def test_step_input_checks(model):
         ctrl.step(np.array([np.nan, 0.0]), np.zeros(1), 0.0)
     with pytest.raises(DataError, match="u_history"):
         ctrl.step(np.zeros(2), np.zeros((1, 2)), 0.0)
+    # a preview shorter than the run is named as such, not as a run out of step
+    ref = po.signals.reference_4_21(40)
+    short = PredictiveControl(model, horizon=3, solver="enumerate", u_bounds=UB, preview=ref[:5])
+    with pytest.raises(DataError, match="the preview holds 5 samples but the run needs r\\(5\\)"):
+        closed_loop(po.models.get("nl2"), short, ref)
 
 
 def test_disturbance_estimate_is_the_last_one_step_error(model):
