@@ -50,8 +50,9 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_generator, check_choice, check_int, check_real
+from pwaopt._validation import as_array, as_generator, check_choice, check_int, check_real
 from pwaopt.analysis.systems import PWASystem, model_system
+from pwaopt.exceptions import DataError
 
 __all__ = ["KINDS", "LyapunovResult", "lyapunov", "transitions"]
 
@@ -206,7 +207,16 @@ def lyapunov(
     ImportError
         If cvxpy is missing (install ``pwaopt[analysis]``).
     TypeError
-        If ``system`` is neither a PWASystem nor a PWARX model.
+        If ``system`` is neither a PWASystem nor a PWARX model, or its
+        classifier has no polyhedral regions.
+    ValueError
+        On bad options (a non-positive ``eps`` or ``sample_radius``, a
+        ``domain`` that is not a finite box with lower < upper, a solver that
+        cvxpy does not have), and for a PWARX model whose zero-input system
+        has no equilibrium (:func:`~pwaopt.analysis.systems.model_system`:
+        then there is no point to certify; give a PWASystem of another input).
+        An LMI search that fails is not an error: the result's ``found`` is
+        False and its ``status`` says why.
     """
     try:
         import cvxpy as cp
@@ -226,11 +236,17 @@ def lyapunov(
         else:
             raise TypeError(f"system must be a PWASystem or a fitted PWARX model, got {type(system).__name__}")
     n, nc = system.n_states, system.n_cells
+    if sample_radius is not None:
+        sample_radius = check_real(sample_radius, "sample_radius", minimum=0.0, strict=True)
     dom = None
     if domain is not None:
-        lo, hi = domain
-        dom = (np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy(),
-               np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy())
+        if not isinstance(domain, (tuple, list)) or len(domain) != 2:
+            raise TypeError(f"domain must be a (lower, upper) pair, got {type(domain).__name__}")
+        try:
+            dom = tuple(np.broadcast_to(as_array(b, f"domain {side}", ndim=(0, 1)), (n,)).copy()
+                        for b, side in zip(domain, ("lower", "upper")))
+        except ValueError as exc:  # a DataError, or a bound of the wrong length
+            raise DataError(f"domain: {exc} (the box needs {n} finite lower and upper bounds)") from None
         if np.any(dom[0] >= dom[1]):
             raise ValueError(f"domain: lower must be < upper, got {domain!r}")
     pairs = transitions(system, dom)
@@ -297,6 +313,9 @@ def lyapunov(
     for Pb in (Pbar[:1] if kind == "common" else Pbar):
         cons.append(sym(Pb) << mu * np.eye(n + 1))
     prob = cp.Problem(cp.Minimize(mu), cons)
+    if solver is not None and str(solver).upper() not in cp.installed_solvers():
+        raise ValueError(f"solver {solver!r} is not an installed cvxpy solver; installed: "
+                         f"{', '.join(cp.installed_solvers())}")
     names = [solver] if solver else [s for s in ("CLARABEL", "SCS") if s in cp.installed_solvers()]
     if not names:
         raise ImportError("no SDP solver for cvxpy is installed: pip install clarabel (or 'pwaopt[analysis]')")

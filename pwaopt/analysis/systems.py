@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from pwaopt._validation import as_array, check_real
 from pwaopt.control.checks import check_model
 from pwaopt.exceptions import DataError
 
@@ -85,6 +86,8 @@ class PWASystem:
             raise DataError("G and g must hold one (m_i, n) matrix and (m_i,) vector per cell")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(a))):
             raise DataError("A and a must be finite")
+        if not all(np.all(np.isfinite(Gi)) and np.all(np.isfinite(gi)) for Gi, gi in zip(G, g)):
+            raise DataError("G and g must be finite (a cell's rows G_i z <= g_i)")
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "a", a)
         object.__setattr__(self, "G", G)
@@ -187,7 +190,7 @@ def model_system(model: Any, u: float | Any = 0.0) -> PWASystem:
     theta, classifier, na, nb, regressor, n_u = check_model(model)
     if na < 1:
         raise ValueError("model_system needs na >= 1 (the outputs are the state)")
-    u0 = np.broadcast_to(np.asarray(u, dtype=float), (n_u,)).copy()
+    u0 = np.broadcast_to(as_array(u, "u", ndim=(0, 1)), (n_u,)).copy()
     n_x = na + nb * n_u
     cidx = np.arange(n_x) if regressor == "standard" else np.concatenate((np.arange(na), np.arange(na + n_u, n_x)))
     A_list, a_list, G_list, g_list, modes = [], [], [], [], []
@@ -246,10 +249,8 @@ def closed_loop_system(model: Any, reference: float, lam: float = 0.0) -> PWASys
         )
     if n_u != 1:
         raise ValueError(f"closed_loop_system handles one input, the model has n_u={n_u}")
-    r = float(reference)
-    lam = float(lam)
-    if lam < 0:
-        raise ValueError(f"lam must be >= 0, got {lam}")
+    r = check_real(reference, "reference")
+    lam = check_real(lam, "lam", minimum=0.0)
     n = na + nb - 1  # z = x~(t)
     A_list, a_list, G_list, g_list, modes = [], [], [], [], []
     for s, Gp, gp in _pieces(classifier):

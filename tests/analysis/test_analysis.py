@@ -139,3 +139,32 @@ def test_pwa_system_checks_shapes():
     with pytest.raises(po.exceptions.DataError, match="one"):
         PWASystem(np.zeros((1, 2, 2)), np.zeros((1, 2)), (np.zeros((1, 2)),), (np.zeros(2),), np.zeros(1),
                   np.zeros(2))
+
+
+def test_pwa_system_refuses_non_finite_cells():
+    with pytest.raises(po.exceptions.DataError, match="G and g must be finite"):
+        PWASystem(np.zeros((1, 2, 2)), np.zeros((1, 2)), (np.array([[np.nan, 0.0]]),), (np.zeros(1),), np.zeros(1),
+                  np.zeros(2))
+
+
+@pytest.mark.parametrize(
+    ("options", "error", "message"),
+    [
+        ({"domain": (np.nan, 1.0)}, po.exceptions.DataError, "domain: domain lower holds 1 NaN"),
+        ({"domain": ([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])}, po.exceptions.DataError, "the box needs 2 finite"),
+        ({"domain": 1.0}, TypeError, "domain must be a"),
+        ({"sample_radius": -1.0}, ValueError, "sample_radius must be > 0"),
+        ({"sample_radius": np.nan}, ValueError, "sample_radius must be finite"),
+        ({"solver": "bogus"}, ValueError, "solver 'bogus' is not an installed cvxpy solver"),
+    ],
+)
+def test_lyapunov_refuses_bad_options_naming_them(options, error, message):
+    with pytest.raises(error, match=message):
+        lyapunov(_two_cell(np.eye(2) * 0.5, np.eye(2) * 0.5), **options)
+
+
+def test_model_system_refuses_a_non_finite_input():
+    model = po.PWARX.from_parts(np.array([[0.5, 0.1, 0.0], [0.4, 0.2, 0.1]]), (np.array([[-1.0], [1.0]]),
+                                np.zeros(2)), 1, 1, "modified")
+    with pytest.raises(po.exceptions.DataError, match="u holds 1 NaN"):
+        model_system(model, u=np.nan)
