@@ -111,7 +111,10 @@ def as_box(value: Any, n_u: int, name: str) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     ValueError
-        If ``value`` is not a pair, or a lower bound exceeds its upper bound.
+        If ``value`` is not a pair, a bound does not have one entry or
+        ``n_u``, a lower bound exceeds its upper bound, or a bound is
+        infinite on the wrong side (a lower bound of +inf, an upper of -inf:
+        no input satisfies it).
     DataError
         If a bound is NaN.
     """
@@ -119,12 +122,20 @@ def as_box(value: Any, n_u: int, name: str) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = value
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a pair (lower, upper), got {value!r}") from None
-    lo = np.broadcast_to(np.asarray(lo, dtype=float), (n_u,)).copy()
-    hi = np.broadcast_to(np.asarray(hi, dtype=float), (n_u,)).copy()
+    bounds = []
+    for side, b in (("lower", lo), ("upper", hi)):
+        arr = np.asarray(b, dtype=float)
+        if arr.size not in (1, n_u) or arr.ndim > 1:
+            raise ValueError(f"{name}: the {side} bound must be a number or one entry per input ({n_u}), "
+                             f"got shape {arr.shape}")
+        bounds.append(np.broadcast_to(arr.reshape(-1), (n_u,)).copy())
+    lo, hi = bounds
     if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
         raise DataError(f"{name} holds NaN")
     if np.any(lo > hi):
         raise ValueError(f"{name}: lower must be <= upper, got {lo} and {hi}")
+    if np.any(lo == np.inf) or np.any(hi == -np.inf):
+        raise ValueError(f"{name}: a lower bound of +inf or an upper bound of -inf admits no input, got {lo} and {hi}")
     return lo, hi
 
 

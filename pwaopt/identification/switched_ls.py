@@ -372,6 +372,16 @@ class _Sweeper:
 INIT_KINDS = ("uniform", "subsets")
 
 
+def _check_init_range(value: Any) -> tuple[float, float]:
+    """``init_range`` as a pair of finite floats ``lo <= hi``, or a TypeError/ValueError naming it."""
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise TypeError(f"init_range must be a pair (low, high), got {value!r}")
+    lo, hi = (check_real(v, f"init_range[{k}]") for k, v in enumerate(value))
+    if lo > hi:
+        raise ValueError(f"init_range must have low <= high, got {value!r}")
+    return lo, hi
+
+
 def _random_start(
     init: str, Phi: np.ndarray, Y: np.ndarray, n_models: int, init_range: tuple[float, float],
     rng: np.random.Generator,
@@ -466,6 +476,7 @@ def _fit(
     n_models = check_int(n_models, "n_models", minimum=1)
     n_init, max_iter, tol = check_declared(METHOD_OPTIONS, n_init=n_init, max_iter=max_iter, tol=tol)
     max_memory = check_real(max_memory, "max_memory", minimum=0.0, strict=True)
+    init_range = _check_init_range(init_range)
 
     def size_guards(T: int, d: int) -> None:
         if d < 1:

@@ -213,6 +213,10 @@ def test_milp_with_a_non_polyhedral_classifier_names_what_to_use(mlp_model):
 def test_bad_settings(model):
     with pytest.raises(ValueError, match="lower must be <= upper"):
         PredictiveControl(model, u_bounds=(1.0, -1.0))
+    with pytest.raises(ValueError, match="a lower bound of \\+inf or an upper bound of -inf admits no input"):
+        OneStepAhead(model, u_bounds=(np.inf, np.inf))
+    with pytest.raises(ValueError, match=r"the lower bound must be a number or one entry per input \(1\), got shape \(3,\)"):
+        OneStepAhead(model, u_bounds=([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]))
     with pytest.raises(ValueError, match="rate_limit must be positive"):
         PredictiveControl(model, u_bounds=UB, rate_limit=0.0)
     with pytest.raises(ValueError, match="y_bounds"):

@@ -284,6 +284,12 @@ def test_bad_options():
         po.lgm(Phi, Y, 4, constraints="nonneg")
     with pytest.raises(TypeError, match="random_state"):
         po.lgm(Phi, Y, 4, random_state="seed")
+    with pytest.raises(ValueError, match=r"init_range must have low <= high, got \(1, 0\)"):
+        po.lhm(Phi, Y, 4, init_range=(1, 0))
+    with pytest.raises(ValueError, match="init_range\\[1\\] must be finite"):
+        po.lgm(Phi, Y, 4, init_range=(0, np.inf))
+    with pytest.raises(TypeError, match="init_range must be a pair"):
+        po.lgm(Phi, Y, 4, init_range=1.0)
     with pytest.raises(ValueError, match="unknown identification method"):
         po.get_method("lms")
 
