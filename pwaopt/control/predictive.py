@@ -290,6 +290,8 @@ class PredictiveControl:
                 f"are derived from them, got u_bounds={u_bounds!r}"
             )
         opts = dict(solver_options or {})
+        if mi_solver is not None and self.solver not in ("milp", "miqp"):
+            raise ValueError(f"mi_solver is for solver='milp' or 'miqp', not solver={self.solver!r}")
         if self.solver in ("milp", "miqp"):
             from pwaopt.control.mixed_integer import MI_SOLVERS, MixedIntegerBackend
 

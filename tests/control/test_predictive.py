@@ -227,6 +227,8 @@ def test_bad_settings(model):
         PredictiveControl(model, solver="milp", cost="quadratic", u_bounds=UB)
     with pytest.raises(ValueError, match="solver must be one of"):
         PredictiveControl(model, solver="gurobi", u_bounds=UB)
+    with pytest.raises(ValueError, match="mi_solver is for solver='milp' or 'miqp', not solver='enumerate'"):
+        PredictiveControl(model, solver="enumerate", mi_solver="cbc", u_bounds=UB)
     with pytest.raises(ValueError, match="horizon"):
         PredictiveControl(model, horizon=0, u_bounds=UB)
     with pytest.raises(TypeError, match="fitted pwaopt.PWARX"):
