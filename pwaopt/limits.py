@@ -13,14 +13,22 @@ limit                         guards                                      raise 
                                                                           ``pwaopt transition --max-sequences``
 :data:`MAX_MEMORY`            memory estimate of an LGM/LHM fit (bytes)   ``lgm(max_memory=)``,
                                                                           ``pwaopt identify --max-memory``
+:data:`MAX_HORIZON`           prediction horizon of predictive control    ``PredictiveControl(max_horizon=)``,
+                                                                          ``OracleNMPC(max_horizon=)``
 :data:`MAX_ABS_VALUE`         magnitude of a number in a data file        (fixed: rescale the data)
 :data:`DIVERGENCE_FACTOR`     the divergence rule's bound, as a multiple  ``closed_loop(divergence_bound=)``
                               of the data's largest magnitude
 ============================  ==========================================  ===============================
 """
 
-__all__ = ["BYTES_PER_STEP", "DIVERGENCE_FACTOR", "MAX_ABS_VALUE", "MAX_MEMORY", "MAX_SEQUENCES", "MAX_STEPS"]
+__all__ = ["BYTES_PER_STEP", "DIVERGENCE_FACTOR", "MAX_ABS_VALUE", "MAX_HORIZON", "MAX_MEMORY", "MAX_SEQUENCES",
+           "MAX_STEPS"]
 
+#: Longest prediction horizon of predictive control accepted by default.  The problem grows with H
+#: (the shooting NLP's variables and constraints, the MILP's binaries: N H, the enumeration's mode
+#: sequences); measured on a 4-mode nl2 model: H = 1000 built in 4.5 s (IPOPT) and 8.7 s (HiGHS MILP,
+#: whose first step took over 50 s), H = 10^6 did not build in 3 minutes.  The studies use H <= 10.
+MAX_HORIZON = 1000
 #: Longest closed-loop run (samples) accepted by default.
 MAX_STEPS = 10**6
 #: Approximate memory of one closed-loop sample, per input (bytes): the loop's

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from pwaopt._validation import check_int, check_limit
 from pwaopt.control._scores import FastScores
 from pwaopt.control.checks import check_model
 from pwaopt.exceptions import DataError
@@ -233,6 +234,14 @@ def objective(cost: str, q: float, lam: float, rho: float, y: np.ndarray, ref: n
     if cost == "1-norm":
         return float(q * np.abs(e).sum() + lam * np.abs(plan).sum() + rho * np.abs(du).sum())
     return float(q * e @ e + lam * np.sum(plan * plan) + rho * np.sum(du * du))
+
+
+def check_horizon(horizon: Any, max_horizon: Any) -> int:
+    """``horizon`` as an int in ``1 .. max_horizon`` (a SizeLimitError above, naming ``max_horizon=``)."""
+    horizon = check_int(horizon, "horizon", minimum=1)
+    check_limit(horizon, check_int(max_horizon, "max_horizon", minimum=1), f"horizon={horizon}",
+                "max_horizon= (the problem grows with the horizon: variables, binaries, mode sequences)")
+    return horizon
 
 
 def check_rate(rate_limit: Any, n_u: int) -> np.ndarray | None:

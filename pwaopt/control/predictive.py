@@ -74,10 +74,12 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt.limits import MAX_HORIZON
 from pwaopt.control._horizon import (
     HardModel,
     Solution,
     StepData,
+    check_horizon,
     check_preview,
     check_rate,
     check_y_bounds,
@@ -213,6 +215,9 @@ class PredictiveControl:
         (filtered by ``disturbance_gain``), held over the horizon.
     disturbance_gain : float, default 1.0
         ``a`` in ``d(t) = (1 - a) d(t-1) + a (y(t) - yhat(t|t-1))``, ``0 < a <= 1``.
+    max_horizon : int, default :data:`pwaopt.limits.MAX_HORIZON`
+        Largest ``horizon`` accepted (a SizeLimitError names it): the
+        problems grow with H.
 
     Raises
     ------
@@ -224,6 +229,8 @@ class PredictiveControl:
         On unknown choices, a cost the solver does not take, infinite input
         bounds for an exact solver, lower > upper bounds, non-positive rate
         limits.
+    SizeLimitError
+        If ``horizon`` exceeds ``max_horizon``.
     """
 
     def __init__(
@@ -251,11 +258,12 @@ class PredictiveControl:
         solver_options: dict[str, Any] | None = None,
         disturbance: str = "none",
         disturbance_gain: float = 1.0,
+        max_horizon: int = MAX_HORIZON,
     ) -> None:
         from pwaopt.pwarx import SmoothPWARX
 
         self.solver = check_choice(solver, "solver", PREDICTIVE_SOLVERS)
-        self.horizon = check_int(horizon, "horizon", minimum=1)
+        self.horizon = check_horizon(horizon, max_horizon)
         self.cost = self._check_cost(cost)
         self.q = check_real(q, "q", minimum=0.0)
         self.lam = check_real(lam, "lam", minimum=0.0)

@@ -53,12 +53,14 @@ from pwaopt.control._horizon import (
     HardModel,
     Solution,
     StepData,
+    check_horizon,
     check_preview,
     check_rate,
     check_y_bounds,
 )
 from pwaopt.control.checks import as_box
 from pwaopt.exceptions import DataError
+from pwaopt.limits import MAX_HORIZON
 from pwaopt.solvers.plugins import check_plugin, nlp_solver, solver_stats
 
 __all__ = ["NLP_SOLVERS", "OracleNMPC", "PWARXShooting", "ShootingNLP"]
@@ -355,13 +357,16 @@ class OracleNMPC:
         Starts per step, the best successful solve is kept: the shifted
         previous plan (from the second step), the hold of u(t-1), then
         u(t-1) held plus and minus a quarter of the input range.
+    max_horizon : int, default :data:`pwaopt.limits.MAX_HORIZON`
+        Largest ``horizon`` accepted (a SizeLimitError names it).
     """
 
     def __init__(self, plant: Any, horizon: int = 5, solver: str = "ipopt", *, q: float = 1.0, lam: float = 0.0,
                  rho: float = 0.0, u_bounds: Any = None, rate_limit: Any = None, y_bounds: Any = None,
                  preview: Any = None, time_limit: float | None = None, max_iter: int | None = None,
                  solver_options: dict[str, Any] | None = None, output: ca.Function | None = None,
-                 x0: Any = None, u_init: Any = 0.0, fallback: str = "shifted", n_starts: int = 3) -> None:
+                 x0: Any = None, u_init: Any = 0.0, fallback: str = "shifted", n_starts: int = 3,
+                 max_horizon: int = MAX_HORIZON) -> None:
 
         for attr in ("f", "h", "n_u", "n_x", "initial_state"):
             if not hasattr(plant, attr):
@@ -370,7 +375,7 @@ class OracleNMPC:
             raise ValueError(f"plant {plant.name!r} is randomly switched: its mode is not known to an oracle")
         self.plant = plant
         self.solver = check_choice(solver, "solver", tuple(NLP_SOLVERS))
-        self.horizon = H = check_int(horizon, "horizon", minimum=1)
+        self.horizon = H = check_horizon(horizon, max_horizon)
         self.fallback = check_choice(fallback, "fallback", ("shifted", "hold"))
         self.n_starts = check_int(n_starts, "n_starts", minimum=1)
         self.q = check_real(q, "q", minimum=0.0)

@@ -227,6 +227,11 @@ def test_bad_settings(model):
         PredictiveControl(model, solver="milp", cost="quadratic", u_bounds=UB)
     with pytest.raises(ValueError, match="solver must be one of"):
         PredictiveControl(model, solver="gurobi", u_bounds=UB)
+    from pwaopt.exceptions import SizeLimitError
+    with pytest.raises(SizeLimitError, match="horizon=1001.*max_horizon="):
+        PredictiveControl(model, horizon=1001, solver="ipopt", u_bounds=UB)
+    with pytest.raises(SizeLimitError, match="horizon=50.*max_horizon="):
+        OracleNMPC(po.models.get("nl2"), horizon=50, max_horizon=10)
     with pytest.raises(ValueError, match="mi_solver is for solver='milp' or 'miqp', not solver='enumerate'"):
         PredictiveControl(model, solver="enumerate", mi_solver="cbc", u_bounds=UB)
     with pytest.raises(ValueError, match="horizon"):
