@@ -25,6 +25,7 @@ def as_array(
     ndim: int | tuple[int, ...] | None = None,
     allow_nonfinite: bool = False,
     min_rows: int = 0,
+    max_abs: float | None = None,
 ) -> np.ndarray:
     """Return ``value`` as a new float64 array after checking it.
 
@@ -40,6 +41,9 @@ def as_array(
         Whether NaN and inf are allowed.
     min_rows : int, default 0
         Minimum length along axis 0.
+    max_abs : float, optional
+        Largest magnitude accepted (data records: :data:`pwaopt.limits.MAX_ABS_VALUE`,
+        beyond which the fits' squares and sums overflow).
 
     Returns
     -------
@@ -71,6 +75,9 @@ def as_array(
         raise DataError(f"{name} holds {bad} NaN or infinite value(s)")
     if arr.ndim and arr.shape[0] < min_rows:
         raise DataError(f"{name} needs at least {min_rows} rows, got {arr.shape[0]}")
+    if max_abs is not None and arr.size and float(np.max(np.abs(arr))) > max_abs:
+        raise DataError(f"{name} holds values beyond {max_abs:g} in magnitude (largest "
+                        f"{float(np.max(np.abs(arr))):.3g}): rescale the data")
     return arr
 
 
@@ -82,10 +89,8 @@ def as_signal(value: Any, name: str, *, allow_nonfinite: bool = False) -> np.nda
     (a DataError, as the CSV reader refuses such cells): the fits square and sum
     the data, which would overflow.
     """
-    arr = as_array(value, name, ndim=(1, 2), allow_nonfinite=allow_nonfinite)
-    if not allow_nonfinite and arr.size and float(np.max(np.abs(arr))) > MAX_ABS_VALUE:
-        raise DataError(f"{name} holds values beyond {MAX_ABS_VALUE:g} in magnitude (largest "
-                        f"{float(np.max(np.abs(arr))):.3g}): rescale the signal")
+    arr = as_array(value, name, ndim=(1, 2), allow_nonfinite=allow_nonfinite,
+                   max_abs=None if allow_nonfinite else MAX_ABS_VALUE)
     return arr.reshape(-1, 1) if arr.ndim == 1 else arr
 
 

@@ -39,6 +39,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from pwaopt._validation import as_array, check_int, check_real, check_same_length
+from pwaopt.limits import MAX_ABS_VALUE
 from pwaopt.exceptions import DataError, NotFittedError
 from pwaopt.identification.weights import log_e2, normalized_weights
 
@@ -175,8 +176,8 @@ class OnlineSwitchedLS(BaseEstimator):
             ``self``.
         """
         n_passes = check_int(n_passes, "n_passes", minimum=1)
-        Phi = as_array(Phi, "Phi", ndim=2)
-        Y = as_array(Y, "Y", ndim=1)
+        Phi = as_array(Phi, "Phi", ndim=2, max_abs=MAX_ABS_VALUE)
+        Y = as_array(Y, "Y", ndim=1, max_abs=MAX_ABS_VALUE)
         check_same_length(Phi=Phi, Y=Y)
         self._reset()
         for _ in range(n_passes):
@@ -205,12 +206,12 @@ class OnlineSwitchedLS(BaseEstimator):
             For non-finite values, mismatched shapes, or a regressor dimension
             that differs from earlier calls.
         """
-        phi = as_array(phi, "phi", ndim=(1, 2))
+        phi = as_array(phi, "phi", ndim=(1, 2), max_abs=MAX_ABS_VALUE)
         if phi.ndim == 1:
-            y = as_array(y, "y", ndim=0)
+            y = as_array(y, "y", ndim=0, max_abs=MAX_ABS_VALUE)
             Phi, Y = phi[None, :], y.reshape(1)
         else:
-            Y = as_array(y, "y", ndim=1)
+            Y = as_array(y, "y", ndim=1, max_abs=MAX_ABS_VALUE)
             check_same_length(phi=phi, y=Y)
             Phi = phi
         self._process(Phi, Y)
@@ -311,7 +312,7 @@ class OnlineSwitchedLS(BaseEstimator):
             Column m holds the predictions of model m.
         """
         self._check_fitted()
-        Phi = as_array(Phi, "Phi", ndim=2)
+        Phi = as_array(Phi, "Phi", ndim=2, max_abs=MAX_ABS_VALUE)
         if Phi.shape[1] != self.n_features_in_:
             raise DataError(
                 f"Phi must have {self.n_features_in_} columns, got shape {Phi.shape}"
@@ -321,6 +322,6 @@ class OnlineSwitchedLS(BaseEstimator):
     def errors(self, Phi: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """Identification errors ``e_m(t) = y(t+1) - phi(t)^T theta_m`` (2.10), shape (n, N)."""
         pred = self.predict(Phi)
-        Y = as_array(Y, "Y", ndim=1)
+        Y = as_array(Y, "Y", ndim=1, max_abs=MAX_ABS_VALUE)
         check_same_length(Phi=pred, Y=Y)
         return Y[:, None] - pred

@@ -56,7 +56,7 @@ from pwaopt.exceptions import (
 )
 from pwaopt.identification.base import METHOD_OPTIONS, SwitchedFit, register_method
 from pwaopt.identification.weights import inv_e2, log_e2, logsumexp
-from pwaopt.limits import MAX_MEMORY
+from pwaopt.limits import MAX_ABS_VALUE, MAX_MEMORY
 from pwaopt.progress import progress
 from pwaopt.solvers import (
     LinearConstraints,
@@ -493,8 +493,8 @@ def _fit(
     early = isinstance(Phi, np.ndarray) and Phi.ndim == 2 and np.issubdtype(Phi.dtype, np.number)
     if early:
         size_guards(*Phi.shape)
-    Phi = as_array(Phi, "Phi", ndim=2)
-    Y = as_array(Y, "Y", ndim=1)
+    Phi = as_array(Phi, "Phi", ndim=2, max_abs=MAX_ABS_VALUE)
+    Y = as_array(Y, "Y", ndim=1, max_abs=MAX_ABS_VALUE)
     T = check_same_length(Phi=Phi, Y=Y)
     d = Phi.shape[1]
     if not early:

@@ -190,3 +190,8 @@ def test_signals_beyond_the_largest_magnitude_and_complex_values_are_refused():
         po.PWARX(n_models=2, classifier="logistic", refinement="none").fit(u + 1j, u)
     with pytest.raises(DataError, match="must be real"):
         as_array([1.0, 2.0 + 0.5j], "theta")
+    # the switched least-squares fits' own data (they square and sum it: overflow, then a solver's error)
+    Phi = np.column_stack([u, np.ones_like(u)])
+    for fit in (lambda: po.lgm(Phi * 1e200, u, 2), lambda: po.OnlineSwitchedLS(2).fit(Phi, u * 1e200)):
+        with pytest.raises(DataError, match="holds values beyond 1e\\+100 in magnitude"):
+            fit()
