@@ -553,9 +553,10 @@ def _fresh_check(uE: np.ndarray, yE: np.ndarray, lin: tuple[int, int, bool], smo
             for name, m in models]
 
 
-def _missing(reason: str) -> StudyResult:
+def _missing(reason: str, row: str = "data not found") -> StudyResult:
+    """The study skipped: one row saying why (``row``: "data not found" or "data unusable") and the notes."""
     return StudyResult(
-        table=[{"model": "data not found", "na": "", "nb": "", "N": "", "val RMS (V)": float("nan")}],
+        table=[{"model": row, "na": "", "nb": "", "N": "", "val RMS (V)": float("nan")}],
         notes=[f"Cascaded Tanks data not available: {reason}",
                "Put cascaded_tanks.csv in ../shared/data, set PWAOPT_DATA, or pass --data DIR."],
     )
@@ -592,11 +593,11 @@ def run(ctx: StudyContext) -> StudyResult:
         return _missing(str(exc))
     except DataError as exc:
         logger.warning("tanks study: %s", exc)
-        return _missing(f"the file is unusable: {exc}")
+        return _missing(f"the file is unusable: {exc}", "data unusable")
     t_all = time.perf_counter()
     uE, yE, uV, yV = data.uEst, data.yEst, data.uVal, data.yVal
     if len(yE) != _FOLDS[0][3]:
-        return _missing(f"expected {_FOLDS[0][3]} estimation samples, the file has {len(yE)}")
+        return _missing(f"expected {_FOLDS[0][3]} estimation samples, the file has {len(yE)}", "data unusable")
     max_iter = _MAX_ITER[ctx.quick]
     notes = [
         (f"Data {data.path.name} (sha256 {data.sha256[:12]}..., checked), Ts = {data.ts:g} s, "

@@ -95,3 +95,7 @@ def test_tanks_study_without_data(tmp_path, monkeypatch):
     doc = studies.run_study("tanks", tmp_path / "out", quick=True, data_dir=empty)
     assert doc["table"][0]["model"] == "data not found"
     assert any("not available" in n for n in doc["notes"])
+    (empty / CASCADED_TANKS_FILE).write_text("uEst,uVal\n1,2\n")  # present but unusable: said so
+    doc = studies.run_study("tanks", tmp_path / "out2", quick=True, data_dir=empty)
+    assert doc["table"][0]["model"] == "data unusable"
+    assert any("the file is unusable" in n for n in doc["notes"])
