@@ -195,6 +195,7 @@ def quiet_stdout() -> Iterator[None]:
     later.
     """
     sys.stdout.flush()
+    _flush_c_stdio()  # what was buffered before the block belongs to the real output
     saved = os.dup(1)
     try:
         with open(os.devnull, "wb") as null:
@@ -203,16 +204,18 @@ def quiet_stdout() -> Iterator[None]:
         with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
             yield
     finally:
-        _flush_c_stdio()
-        os.dup2(saved, 1)
-        os.close(saved)
+        try:
+            _flush_c_stdio()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _flush_c_stdio() -> None:
     """``fflush(NULL)`` of the C library, where it can be found (no-op otherwise)."""
     try:
         ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):  # no C library handle on this platform
+    except Exception:  # no C library handle on this platform (OSError, AttributeError, TypeError on Windows)
         pass
 
 
