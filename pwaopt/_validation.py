@@ -53,17 +53,23 @@ def as_array(
     Raises
     ------
     DataError
-        If the value is not numeric (complex numbers included: their imaginary
-        part would be dropped), has the wrong number of dimensions, holds
+        If the value is not numeric (complex numbers with a non-zero imaginary
+        part included: it would be dropped), has the wrong number of dimensions, holds
         non-finite values or has too few rows.
     """
     if isinstance(value, (str, bytes)):
         raise DataError(f"{name} must be numeric, got a {type(value).__name__}")
-    if np.iscomplexobj(value):
-        raise DataError(f"{name} must be real, got complex values")
     try:
-        arr = np.array(value, dtype=np.float64, copy=True)
-    except (TypeError, ValueError) as exc:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise DataError(f"{name} must be a numeric array: {exc}") from None
+    if raw.dtype.kind == "c":
+        if np.any(np.imag(raw) != 0):
+            raise DataError(f"{name} must be real, got complex values")
+        raw = np.real(raw)  # a zero imaginary part loses nothing
+    try:
+        arr = np.array(raw, dtype=np.float64, copy=True)
+    except (TypeError, ValueError) as exc:  # non-numeric objects
         raise DataError(f"{name} must be a numeric array: {exc}") from None
     if ndim is not None:
         allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
@@ -75,9 +81,11 @@ def as_array(
         raise DataError(f"{name} holds {bad} NaN or infinite value(s)")
     if arr.ndim and arr.shape[0] < min_rows:
         raise DataError(f"{name} needs at least {min_rows} rows, got {arr.shape[0]}")
-    if max_abs is not None and arr.size and float(np.max(np.abs(arr))) > max_abs:
-        raise DataError(f"{name} holds values beyond {max_abs:g} in magnitude (largest "
-                        f"{float(np.max(np.abs(arr))):.3g}): rescale the data")
+    if max_abs is not None:
+        finite = np.abs(arr[np.isfinite(arr)])  # NaN and inf are the allow_nonfinite rule's
+        if finite.size and float(finite.max()) > max_abs:
+            raise DataError(f"{name} holds values beyond {max_abs:g} in magnitude (largest "
+                            f"{float(finite.max()):.3g}): rescale the data")
     return arr
 
 

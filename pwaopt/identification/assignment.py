@@ -19,6 +19,7 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_same_length
 from pwaopt.exceptions import DataError
+from pwaopt.limits import MAX_ABS_VALUE
 from pwaopt.identification.base import SwitchedFit
 from pwaopt.solvers import solve_gram, weighted_gram
 
@@ -62,11 +63,13 @@ def check_switched_data(
     TypeError, ValueError
         For a non-integer or non-positive ``n_models``.
     DataError
-        On NaN/inf, wrong dimensions, mismatched lengths or too few samples.
+        On NaN/inf, values beyond :data:`pwaopt.limits.MAX_ABS_VALUE` in magnitude
+        (the methods square and sum the data), wrong dimensions, mismatched lengths
+        or too few samples.
     """
     n_models = check_int(n_models, "n_models", minimum=1)
-    Phi = as_array(Phi, "Phi", ndim=2)
-    Y = as_array(Y, "Y", ndim=1)
+    Phi = as_array(Phi, "Phi", ndim=2, max_abs=MAX_ABS_VALUE)
+    Y = as_array(Y, "Y", ndim=1, max_abs=MAX_ABS_VALUE)
     T = check_same_length(Phi=Phi, Y=Y)
     d = Phi.shape[1]
     if d < 1:

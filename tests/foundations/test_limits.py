@@ -192,6 +192,19 @@ def test_signals_beyond_the_largest_magnitude_and_complex_values_are_refused():
         as_array([1.0, 2.0 + 0.5j], "theta")
     # the switched least-squares fits' own data (they square and sum it: overflow, then a solver's error)
     Phi = np.column_stack([u, np.ones_like(u)])
-    for fit in (lambda: po.lgm(Phi * 1e200, u, 2), lambda: po.OnlineSwitchedLS(2).fit(Phi, u * 1e200)):
+    fits = [lambda: po.lgm(Phi * 1e200, u, 2), lambda: po.OnlineSwitchedLS(2).fit(Phi, u * 1e200)]
+    fits += [lambda m=m: po.identification.get_method(m)(Phi * 1e200, u, 2, random_state=0)
+             for m in ("bayesian", "hmm-em", "k-linreg", "clustering", "algebraic")]
+    for fit in fits:
         with pytest.raises(DataError, match="holds values beyond 1e\\+100 in magnitude"):
             fit()
+
+
+def test_ragged_data_zero_imaginary_parts_and_allowed_infinities():
+    with pytest.raises(DataError, match="^u must be a numeric array"):  # numpy's own ValueError before
+        as_array([[1.0, 2.0], [3.0]], "u")
+    np.testing.assert_array_equal(as_array(np.array([1 + 0j, 2 + 0j]), "u"), [1.0, 2.0])  # nothing to drop
+    # inf is allow_nonfinite's to judge, not the magnitude rule's
+    np.testing.assert_array_equal(as_array([np.inf, 5.0], "u", allow_nonfinite=True, max_abs=1e100), [np.inf, 5.0])
+    with pytest.raises(DataError, match="beyond 1e\\+100"):
+        as_array([np.nan, 1e200], "u", allow_nonfinite=True, max_abs=1e100)
