@@ -15,6 +15,7 @@ fitted :class:`pwaopt.PWARX` once and simulates, scores and bounds plans;
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +31,7 @@ __all__ = [
     "Solution",
     "StepData",
     "check_preview",
+    "horizon_reference",
     "check_rate",
     "check_y_bounds",
     "interval_affine",
@@ -276,3 +278,35 @@ def check_preview(preview: Any) -> np.ndarray:
     if not np.all(np.isfinite(r)):
         raise DataError("preview holds NaN or inf")
     return r.copy()
+
+
+def horizon_reference(r_next: Any, horizon: int, t: int, preview: np.ndarray | None) -> np.ndarray:
+    """The references r(t+1..t+H) of a predictive controller's step ``t``.
+
+    Without a preview: ``r_next`` (a number or the first values of the
+    horizon), its last value held to fill H.  With a preview (the run's whole
+    reference, :func:`check_preview`): its samples t+1..t+H (the last one held
+    beyond its end), after checking that ``r_next`` is ``preview[t+1]``, so a
+    preview out of step with the run, or shorter than it, is refused.
+    """
+    if isinstance(r_next, numbers.Real):
+        r = np.array([float(r_next)])
+    else:
+        r = np.asarray(r_next, dtype=float).reshape(-1)
+        if r.size < 1:
+            raise DataError("r_next must hold at least r(t+1)")
+    if not np.all(np.isfinite(r)):
+        raise DataError(f"r_next must be finite, got {r_next!r}")
+    if preview is None:
+        return r[:horizon].copy() if r.size >= horizon else np.concatenate((r, np.full(horizon - r.size, r[-1])))
+    idx = np.minimum(t + 1 + np.arange(horizon), preview.size - 1)
+    out = preview[idx]
+    if abs(out[0] - r[0]) > 1e-9 * max(1.0, abs(r[0])):
+        if t + 1 >= preview.size:  # past the preview's end (closed_loop's last step repeats r(T-1))
+            raise DataError(f"the preview holds {preview.size} samples but the run needs r({t + 1}) "
+                            f"= {r[0]!r}: give the run's whole reference as preview")
+        raise DataError(
+            f"r_next={r[0]!r} does not match preview[{int(idx[0])}]={out[0]!r}: the preview is out of "
+            "step with the run (call reset() before a new run; closed_loop does)"
+        )
+    return out

@@ -66,7 +66,6 @@ incumbent: ``feasible`` stays True, ``optimal`` is False and ``gap`` > 0.
 from __future__ import annotations
 
 import logging
-import numbers
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -83,6 +82,7 @@ from pwaopt.control._horizon import (
     check_preview,
     check_rate,
     check_y_bounds,
+    horizon_reference,
     objective,
 )
 from pwaopt.control.checks import as_box, check_histories
@@ -382,31 +382,7 @@ class PredictiveControl:
         return check_histories(y_history, u_history, max(self.na, 1), self.nb, self.n_u)
 
     def _reference(self, r_next: Any) -> np.ndarray:
-        H = self.horizon
-        if isinstance(r_next, numbers.Real):
-            r = np.array([float(r_next)])
-        else:
-            r = np.asarray(r_next, dtype=float).reshape(-1)
-            if r.size < 1:
-                raise DataError("r_next must hold at least r(t+1)")
-        if not np.all(np.isfinite(r)):
-            raise DataError(f"r_next must be finite, got {r_next!r}")
-        if self._preview is not None:
-            ref = self._preview
-            idx = np.minimum(self._t + 1 + np.arange(H), ref.size - 1)
-            out = ref[idx]
-            if abs(out[0] - r[0]) > 1e-9 * max(1.0, abs(r[0])):
-                if self._t + 1 >= ref.size:  # past the preview's end (closed_loop's last step repeats r(T-1))
-                    raise DataError(f"the preview holds {ref.size} samples but the run needs r({self._t + 1}) "
-                                    f"= {r[0]!r}: give the run's whole reference as preview")
-                raise DataError(
-                    f"r_next={r[0]!r} does not match preview[{int(idx[0])}]={out[0]!r}: the preview is out of "
-                    "step with the run (call reset() before a new run; closed_loop does)"
-                )
-            return out
-        if r.size >= H:
-            return r[:H].copy()
-        return np.concatenate((r, np.full(H - r.size, r[-1])))
+        return horizon_reference(r_next, self.horizon, self._t, self._preview)
 
     def step(self, y_history: Any, u_history: Any, r_next: Any) -> Any:
         """Compute u(t).

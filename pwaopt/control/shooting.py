@@ -41,7 +41,6 @@ constraints and horizon.
 from __future__ import annotations
 
 import logging
-import numbers
 import time
 from typing import Any
 
@@ -57,6 +56,7 @@ from pwaopt.control._horizon import (
     check_preview,
     check_rate,
     check_y_bounds,
+    horizon_reference,
 )
 from pwaopt.control.checks import as_box
 from pwaopt.exceptions import DataError
@@ -495,11 +495,4 @@ class OracleNMPC:
         return float(info.u[0]) if self.n_u == 1 else info.u.copy()
 
     def _reference(self, r_next: Any) -> np.ndarray:
-        H = self.horizon
-        r = np.array([float(r_next)]) if isinstance(r_next, numbers.Real) else np.asarray(r_next, dtype=float).reshape(-1)
-        if r.size < 1 or not np.all(np.isfinite(r)):
-            raise DataError(f"r_next must be finite, got {r_next!r}")
-        if self._preview is not None:
-            idx = np.minimum(self._t + 1 + np.arange(H), self._preview.size - 1)
-            return self._preview[idx]
-        return r[:H].copy() if r.size >= H else np.concatenate((r, np.full(H - r.size, r[-1])))
+        return horizon_reference(r_next, self.horizon, self._t, self._preview)

@@ -283,6 +283,18 @@ def test_step_input_checks(model):
         closed_loop(po.models.get("nl2"), short, ref)
 
 
+
+def test_oracle_checks_its_preview_as_the_model_based_controller_does():
+    plant = po.models.get("nl3")
+    ref = np.linspace(0.1, 0.5, 15)
+    oracle = OracleNMPC(plant, horizon=2, solver="sqp", u_bounds=(-2, 2), preview=ref)
+    with pytest.raises(DataError, match="does not match"):  # it held the preview silently before
+        oracle.step(np.zeros(2), np.zeros(1), 0.7)
+    short = OracleNMPC(plant, horizon=2, solver="sqp", u_bounds=(-2, 2), preview=ref[:5])
+    with pytest.raises(DataError, match="the preview holds 5 samples but the run needs r\\(5\\)"):
+        closed_loop(plant, short, ref)
+
+
 def test_disturbance_estimate_is_the_last_one_step_error(model):
     ctrl = PredictiveControl(model, horizon=2, u_bounds=UB, disturbance="constant")
     y, u = np.array([0.1, 0.4, 0.3]), np.array([0.2, -0.1])
