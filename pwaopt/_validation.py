@@ -131,7 +131,9 @@ def check_int(value: Any, name: str, *, minimum: int | None = None) -> int:
 def check_real(
     value: Any, name: str, *, minimum: float | None = None, strict: bool = False
 ) -> float:
-    """Return ``value`` as a finite ``float`` after checking its lower bound."""
+    """Return ``value`` as a finite ``float`` after checking its lower bound (a 0-d real array counts as its value)."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
     value = float(value)

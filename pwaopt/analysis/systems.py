@@ -190,7 +190,10 @@ def model_system(model: Any, u: float | Any = 0.0) -> PWASystem:
     theta, classifier, na, nb, regressor, n_u = check_model(model)
     if na < 1:
         raise ValueError("model_system needs na >= 1 (the outputs are the state)")
-    u0 = np.broadcast_to(as_array(u, "u", ndim=(0, 1)), (n_u,)).copy()
+    u_arr = as_array(u, "u", ndim=(0, 1))
+    if u_arr.size not in (1, n_u):
+        raise DataError(f"u must be a number or hold the model's {n_u} input(s), got shape {u_arr.shape}")
+    u0 = np.broadcast_to(u_arr.reshape(-1), (n_u,)).copy()
     n_x = na + nb * n_u
     cidx = np.arange(n_x) if regressor == "standard" else np.concatenate((np.arange(na), np.arange(na + n_u, n_x)))
     A_list, a_list, G_list, g_list, modes = [], [], [], [], []

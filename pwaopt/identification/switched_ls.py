@@ -374,7 +374,7 @@ INIT_KINDS = ("uniform", "subsets")
 
 def _check_init_range(value: Any) -> tuple[float, float]:
     """``init_range`` as a pair of finite floats ``lo <= hi``, or a TypeError/ValueError naming it."""
-    if not isinstance(value, (tuple, list)) or len(value) != 2:
+    if not isinstance(value, (tuple, list, np.ndarray)) or np.shape(value) != (2,):
         raise TypeError(f"init_range must be a pair (low, high), got {value!r}")
     lo, hi = (check_real(v, f"init_range[{k}]") for k, v in enumerate(value))
     if lo > hi:

@@ -168,3 +168,14 @@ def test_model_system_refuses_a_non_finite_input():
                                 np.zeros(2)), 1, 1, "modified")
     with pytest.raises(po.exceptions.DataError, match="u holds 1 NaN"):
         model_system(model, u=np.nan)
+    with pytest.raises(po.exceptions.DataError, match="u must be a number or hold the model's 1 input"):
+        model_system(model, u=[0.0, 1.0])  # numpy's broadcast error before
+    assert model_system(model, u=np.array([0.0])).A.shape == model_system(model, u=0.0).A.shape
+
+
+def test_a_zero_dimensional_array_is_a_number():
+    model = po.PWARX.from_parts(np.array([[0.5, 0.1, 0.0], [0.4, 0.2, 0.1]]), (np.array([[-1.0], [1.0]]),
+                                np.zeros(2)), 1, 1, "modified")
+    a = closed_loop_system(model, reference=np.array(0.5))  # a TypeError before
+    b = closed_loop_system(model, reference=0.5)
+    np.testing.assert_array_equal(a.a, b.a)
