@@ -14,7 +14,8 @@ limit                         guards                                      raise 
 :data:`MAX_MEMORY`            memory estimate of an LGM/LHM fit (bytes)   ``lgm(max_memory=)``,
                                                                           ``pwaopt identify --max-memory``
 :data:`MAX_HORIZON`           prediction horizon of predictive control    ``PredictiveControl(max_horizon=)``,
-                                                                          ``OracleNMPC(max_horizon=)``
+                                                                          ``OracleNMPC(max_horizon=)``,
+                                                                          ``pwaopt control --max-horizon``
 :data:`MAX_ABS_VALUE`         magnitude of a number in a data file        (fixed: rescale the data)
 :data:`DIVERGENCE_FACTOR`     the divergence rule's bound, as a multiple  ``closed_loop(divergence_bound=)``
                               of the data's largest magnitude

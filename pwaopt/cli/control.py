@@ -34,6 +34,9 @@ def _check_options(args: argparse.Namespace) -> None:
             raise ValueError(f"--solver {args.solver} is a predictive solver: give --horizon H, or use one of "
                              f"{', '.join(ONE_STEP_SOLVERS)} for Method IV")
     else:
+        if args.horizon > args.max_horizon:
+            raise ValueError(f"--horizon {args.horizon} exceeds the limit {args.max_horizon} (the problem grows "
+                             "with the horizon): raise it with --max-horizon H")
         if args.solver in ("exact", "qp"):
             raise ValueError(f"--solver {args.solver} is Method IV's; with --horizon use enumerate, milp, miqp, "
                              "ipopt, fatrop or sqp")
@@ -76,7 +79,8 @@ def _controllers(args: argparse.Namespace, methods: list[str], model: Any, plant
 
     solver = args.solver or PREDICTIVE_DEFAULT
     kw = {"lam": args.lam, "rho": args.rho, "u_bounds": u_bounds, "rate_limit": args.rate_limit,
-          "y_bounds": None if args.y_bounds is None else tuple(args.y_bounds), "preview": reference}
+          "y_bounds": None if args.y_bounds is None else tuple(args.y_bounds), "preview": reference,
+          "max_horizon": args.max_horizon}
     out = [(f"H{args.horizon}", f"H = {args.horizon} ({solver})",
             PredictiveControl(model, horizon=args.horizon, solver=solver, time_limit=args.time_limit, **kw))]
     if args.oracle:

@@ -90,7 +90,7 @@ def _add_figure_options(p: argparse.ArgumentParser, default: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     from pwaopt import __version__
-    from pwaopt.limits import BYTES_PER_STEP, MAX_MEMORY, MAX_SEQUENCES, MAX_STEPS
+    from pwaopt.limits import BYTES_PER_STEP, MAX_HORIZON, MAX_MEMORY, MAX_SEQUENCES, MAX_STEPS
     from pwaopt.signals import NAMED_REFERENCES
 
     common = _common()
@@ -270,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     ctl.add_argument("--horizon", type=POSITIVE_INT, default=None, metavar="H",
                      help="predictive control over H steps (pwaopt.control.PredictiveControl) instead of the "
                      "one-step methods; the reference is previewed")
+    ctl.add_argument("--max-horizon", type=POSITIVE_INT, default=MAX_HORIZON, metavar="H",
+                     help=f"longest horizon accepted (default: {MAX_HORIZON}; the problem grows with the horizon)")
     ctl.add_argument("--rate-limit", type=float_type(0.0, strict=True), default=None, metavar="DU",
                      help="maximum |u(t) - u(t-1)| (both kinds of controller)")
     ctl.add_argument("--y-bounds", type=float_type(), nargs=2, default=None, metavar=("LO", "HI"),
