@@ -140,7 +140,9 @@ def test_quick_study(name, tmp_path):
     for v in doc["verdicts"]:
         assert v["outcome"] in OUTCOMES and v["seeds"] >= 1 and v["sentence"], f"{name}: malformed verdict {v}"
         assert (v["holds"] is None) == (v["outcome"] == "tie"), f"{name}: verdict {v['name']!r} outcome vs holds"
-    if doc["table"][0].get("model") in ("data not found", "data unusable"):  # tanks without usable data
+    # tanks: a clean clone has no ../shared/data (skip); a file that is there but unusable is a failure
+    assert doc["table"][0].get("model") != "data unusable", f"{name}: {doc['notes'][0]}"
+    if doc["table"][0].get("model") == "data not found":
         pytest.skip(f"{name}: {doc['notes'][0]}")
     computed = {v["name"]: v["outcome"] for v in doc["verdicts"] if not v["timing"]}
     assert name in QUICK_VERDICTS, f"{name}: its quick verdicts {computed} are not pinned in QUICK_VERDICTS"
