@@ -295,11 +295,19 @@ def check_limit(value: float, limit: float, what: str, how_to_raise: str, *, uni
     from pwaopt.exceptions import SizeLimitError
 
     if value > limit:
-        show = format_bytes if unit == "bytes" else (lambda v: f"{v:,.0f}")
+        show = format_bytes if unit == "bytes" else _format_count
         raise SizeLimitError(
             f"{what}: {show(value)} exceeds the limit of {show(limit)}; raise it with {how_to_raise} "
             "if the machine has the time and memory for it"
         )
+
+
+def _format_count(value: float) -> str:
+    """A size with thousands separators; in powers of ten beyond 1e15 (an int of N**p can pass any float)."""
+    if isinstance(value, numbers.Integral):
+        digits = str(abs(int(value)))
+        return f"{int(value):,}" if len(digits) <= 15 else f"{digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+    return f"{value:,.0f}" if abs(value) < 1e15 else f"{value:.3g}"
 
 
 # --------------------------------------------------------------------------- divergence

@@ -37,8 +37,10 @@ MAX_STEPS = 10**6
 #: timing, reference).
 BYTES_PER_STEP = 120
 #: Most switching sequences (transition models) derived in one call by
-#: default; each takes about 1-5 ms (measured for N = 2..10, p = 4..8), so
-#: this is minutes of work.
+#: default; each takes about 1-5 ms for p = 4..8, so this is minutes of work
+#: there, but a model's time grows with p (about 7 ms at p = 12, 26 ms at
+#: p = 16, 90 ms at p = 24; measured 2026-12-22): 2**16 sequences pass the
+#: limit and take about half an hour.
 MAX_SEQUENCES = 10**5
 #: Default limit (bytes) of the memory estimate of an LGM/LHM fit.
 MAX_MEMORY = 4e9

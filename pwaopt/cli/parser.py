@@ -308,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--symbolic", action="store_true",
                     help="entries may be names (strings such as \"a1\"): coefficients become expressions in them")
     tr.add_argument("--max-sequences", type=POSITIVE_INT, default=MAX_SEQUENCES, metavar="N",
-                    help=f"largest number N^p of models derived (default: {MAX_SEQUENCES}; about 1-5 ms each)")
+                    help=f"largest number N^p of models derived (default: {MAX_SEQUENCES}; about 1-5 ms each for p <= 8, more for larger p)")
     tr.add_argument("-o", "--output", type=Path, default=None, metavar="OUT.json",
                     help="file to write (default: SPEC-transition.json beside SPEC)")
 

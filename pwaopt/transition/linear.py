@@ -45,6 +45,7 @@ The same derivation code runs on CasADi ``DM`` (numeric coefficients) and
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -53,12 +54,13 @@ import casadi as ca
 import numpy as np
 
 from pwaopt._validation import as_array, check_int, check_limit, check_real
-from pwaopt.exceptions import DataError, UnobservableError
+from pwaopt.exceptions import DataError, RankWarning, UnobservableError
 from pwaopt.limits import MAX_SEQUENCES
 from pwaopt.transition.model import Matrix, TransitionModel, is_casadi
 
 __all__ = [
     "DEFAULT_TOL",
+    "ILL_CONDITIONED",
     "observability_matrix",
     "parse_system",
     "symbolic_observable_canonical",
@@ -67,6 +69,10 @@ __all__ = [
 
 #: Default relative tolerance of the rank test of Assumption 5.1.
 DEFAULT_TOL = 1e-10
+#: Above the rank test but below this smallest/largest singular value ratio, a sequence's
+#: observability matrix is ill-conditioned: its model is derived with a RankWarning (the
+#: coefficients' relative errors grow like machine epsilon / ratio, here beyond about 1e-8).
+ILL_CONDITIONED = 1e-8
 
 
 # ---------------------------------------------------------------------------
@@ -328,21 +334,41 @@ def _check_observable(sys: _System, seq: tuple[int, ...], O: Any, tol: float) ->
         rel = float(s[p - 1] / s[0]) if s.size >= p and s[0] > 0 else 0.0
         smin_rel = max(smin_rel, rel)
         ok = ok or rel > tol
+    where = " (at random values of its symbols)" if not isinstance(O, ca.DM) else ""
     if not ok:
-        where = " (at random values of its symbols)" if not isinstance(O, ca.DM) else ""
         raise UnobservableError(
             f"switching sequence {seq} violates uniform observability (Assumption 5.1): its "
-            f"{O.shape[0]} x {p} observability matrix (5.33) does not have full column rank "
-            f"{p}{where}; smallest/largest singular value = {smin_rel:.3g} <= tol = {tol:g}"
+            f"{O.shape[0]} x {p} observability matrix (5.33) is rank deficient or too ill-conditioned for "
+            f"rank {p}{where}; smallest/largest singular value = {smin_rel:.3g} <= tol = {tol:g}"
+        )
+    if smin_rel < ILL_CONDITIONED:
+        warnings.warn(
+            f"switching sequence {seq}: its observability matrix (5.33) is ill-conditioned{where} "
+            f"(smallest/largest singular value {smin_rel:.3g}): its transition model's coefficients may "
+            f"be large and carry relative errors of about {np.finfo(float).eps / smin_rel:.1g}",
+            RankWarning, stacklevel=4,
         )
 
 
-def _derive(sys: _System, seq: tuple[int, ...], tol: float) -> TransitionModel:
+def _check_all_observable(sys: _System, length: int, tol: float) -> None:
+    """Assumption 5.1 for every switching sequence of ``length``, before any model is derived.
+
+    The observability matrix (5.33) depends on the first p - 1 modes (p with
+    one C per subsystem): each such prefix is checked once, with the rest of
+    the sequence at mode 0, so the first violating sequence in the models'
+    lexicographic order is the one named.
+    """
+    n_prefix = sys.n_states if sys.per_mode_output else sys.n_states - 1
+    for prefix in itertools.product(range(sys.n_modes), repeat=max(n_prefix, 0)):
+        seq = prefix + (0,) * (length - len(prefix))
+        _check_observable(sys, seq, _observability(sys, seq, _products(sys, seq)), tol)
+
+
+def _derive(sys: _System, seq: tuple[int, ...]) -> TransitionModel:
     """The input-output model (5.39) of one switching sequence."""
     p, r = sys.n_states, sys.n_outputs
     phis = _products(sys, seq)
-    O = _observability(sys, seq, phis)
-    _check_observable(sys, seq, O, tol)
+    O = _observability(sys, seq, phis)  # observable: checked by _check_all_observable
     # y(t+p) = C A_{s[p-1]}...A_{s[0]} xi(t) + sum_j G[p][j] u(t+j)       (5.36)
     # xi(t) = O^+ (Y - sum_j G[.][j] u(t+j))                             (5.37)
     K = ca.mtimes(ca.mtimes(sys.C_at(seq, p), phis[p]), _left_inverse(O))  # r x (p r)
@@ -392,8 +418,11 @@ def transition_models(
         casadi symbols need ``symbolic=True``.
     tol : float, default 1e-10
         A sequence whose observability matrix (5.33) has
-        ``sigma_min / sigma_max <= tol`` violates Assumption 5.1. Symbolic
-        matrices are tested at random values of their symbols (generic rank).
+        ``sigma_min / sigma_max <= tol`` violates Assumption 5.1; one above it
+        but below :data:`ILL_CONDITIONED` (1e-8) is derived with a
+        :class:`~pwaopt.exceptions.RankWarning`. Every sequence is checked
+        before any model is derived. Symbolic matrices are tested at random
+        values of their symbols (generic rank).
     max_sequences : int, default MAX_SEQUENCES (10**5)
         Largest number of models derived; ``N**p`` (``N**(p+1)`` with one C
         per subsystem) above it is refused before any is derived.
@@ -437,10 +466,8 @@ def transition_models(
     check_limit(sys.n_modes**length, max_sequences,
                 f"{sys.n_modes} modes and switching sequences of length {length} give {sys.n_modes}**{length} "
                 "transition models", "max_sequences (pwaopt transition --max-sequences)")
-    return {
-        seq: _derive(sys, seq, tol)
-        for seq in itertools.product(range(sys.n_modes), repeat=length)
-    }
+    _check_all_observable(sys, length, tol)
+    return {seq: _derive(sys, seq) for seq in itertools.product(range(sys.n_modes), repeat=length)}
 
 
 def observability_matrix(As: Any, C: Any, sequence: Sequence[int]) -> np.ndarray:
@@ -466,9 +493,12 @@ def observability_matrix(As: Any, C: Any, sequence: Sequence[int]) -> np.ndarray
     Bs = [np.zeros((n, 1)) for _ in A_list]
     sys = parse_system(A_list, Bs, C, False)
     seq = tuple(check_int(s, "sequence entry", minimum=0) for s in sequence)
-    if len(seq) < max(n - 1, 0) or any(s >= sys.n_modes for s in seq):
+    need = n if sys.per_mode_output else max(n - 1, 0)  # C_{sigma(t+p-1)} is in the last block row
+    if len(seq) < need or any(s >= sys.n_modes for s in seq):
+        what = "p" if sys.per_mode_output else "p-1"
         raise DataError(
-            f"sequence must hold at least p-1={n - 1} modes in 0..{sys.n_modes - 1}, got {seq}"
+            f"sequence must hold at least {what}={need} modes in 0..{sys.n_modes - 1}"
+            f"{' (one C per subsystem)' if sys.per_mode_output else ''}, got {seq}"
         )
     seq = seq + (0,) * (n + 1 - len(seq))
     return np.array(_observability(sys, seq, _products(sys, seq)), dtype=float)

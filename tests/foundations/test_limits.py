@@ -78,6 +78,8 @@ def test_check_limit_names_value_limit_and_option():
     with pytest.raises(SizeLimitError, match=r"x: 1,001 exceeds the limit of 1,000; raise it with --opt"):
         check_limit(1001, 1000, "x", "--opt")
     check_limit(1000, 1000, "x", "--opt")
+    with pytest.raises(SizeLimitError, match=r"x: 3.59e\+308 exceeds the limit of 100,000"):  # N**p past any float
+        check_limit(2**1025, 10**5, "x", "--opt")  # an OverflowError traceback before
 
 
 # --------------------------------------------------------------------------- steps and sequences

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pwaopt.exceptions import DataError, UnobservableError
+from pwaopt.exceptions import DataError, RankWarning, UnobservableError
 from pwaopt.regressors import arx_regressors
 from pwaopt.transition import (
     TransitionModel,
@@ -310,6 +310,35 @@ def test_sequence_that_loses_observability_only_when_switching():
     assert np.linalg.matrix_rank(observability_matrix([A0, A1], C, (0, 1))) == 2
     with pytest.raises(UnobservableError, match=r"\(0, 1, 0\)"):
         transition_models([A0, A1], Bs, C)
+
+
+def test_a_late_unobservable_sequence_is_refused_before_any_model_is_derived(monkeypatch):
+    from pwaopt.transition import linear
+
+    def derive(*args):  # before: every sequence before the violating one was derived first
+        raise AssertionError("a model was derived before the observability check of every sequence")
+
+    monkeypatch.setattr(linear, "_derive", derive)
+    As = [np.diag([0.9, 0.5, 0.3]), np.diag([0.8, 0.4, 0.4])]  # mode 1 repeats an eigenvalue: unobservable
+    with pytest.raises(UnobservableError, match=r"\(1, 1, 0\)"):
+        transition_models(As, [np.ones((3, 1))] * 2, np.ones((1, 3)))
+
+
+def test_an_ill_conditioned_sequence_warns():
+    A0, A1 = np.diag([0.9, 0.5]), np.array([[0.8, 0.1], [0.0, 0.4]])
+    with pytest.warns(RankWarning, match="ill-conditioned"):
+        tm = transition_models([A0, A1], [np.ones((2, 1))] * 2, np.array([[1.0, 1e-9]]))
+    assert len(tm) == 4
+    with pytest.raises(UnobservableError, match="rank deficient or too ill-conditioned"):
+        transition_models([A0, A1], [np.ones((2, 1))] * 2, np.array([[1.0, 1e-11]]))
+
+
+def test_observability_matrix_with_one_c_per_mode_needs_p_modes():
+    A = [np.diag([0.5, 0.2]), np.diag([0.3, 0.1])]
+    Cs = [np.array([[1.0, 1.0]]), np.array([[1.0, -1.0]])]
+    with pytest.raises(DataError, match="at least p=2 modes"):  # the last block row's C was mode 0's
+        observability_matrix(A, Cs, (1,))
+    np.testing.assert_allclose(observability_matrix(A, Cs, (1, 0)), np.vstack([Cs[1], Cs[0] @ A[1]]))
 
 
 def test_symbolic_unobservable_is_rejected():
