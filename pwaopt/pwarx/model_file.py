@@ -373,6 +373,22 @@ def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
         )
 
 
+def _classifier_options(model: PWARX) -> dict[str, Any] | None:
+    """``classifier_options`` as saved: a classifier object's own settings under them.
+
+    A model built with ``classifier=<object>`` is saved under the object's kind, so
+    the object's hyperparameters (all but ``random_state`` and ``n_classes``, which
+    the PWARX sets) go into the options, or a refit after loading would use the
+    kind's defaults.
+    """
+    opts = dict(model.classifier_options or {})
+    if isinstance(model.classifier, _classifiers.Classifier):
+        own = {k: v for k, v in model.classifier.get_params(deep=False).items()
+               if k not in ("random_state", "n_classes")}
+        opts = {**own, **opts}
+    return opts or None
+
+
 def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
     """The JSON document of :meth:`PWARX.save` (with its ``sha256`` checksum) of a fitted model."""
     method = as_method(model.method, model.method_options)  # a method object: its name and options
@@ -384,7 +400,7 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
         "classifier": model.classifier_.kind,
         "regressor": str(model.regressor),
         "method_options": options_to_json(method.options, "method_options"),
-        "classifier_options": options_to_json(model.classifier_options, "classifier_options"),
+        "classifier_options": options_to_json(_classifier_options(model), "classifier_options"),
         "random_state": json_seed(model.random_state),
     }
     if model.output_limits is not None:  # written only when set: files without limits stay readable by

@@ -92,6 +92,19 @@ def test_method_object_is_recorded_by_name_and_options(files, fitted):
                                            "method_options": {"n_init": 2}, "classifier_options": {}}
 
 
+def test_classifier_object_settings_survive_a_refit_after_loading(tmp_path):
+    u = po.signals.uniform(300, -2.0, 2.0, random_state=0)
+    y = po.models.get("nl2").simulate(u)
+    m = PWARX(n_models=2, classifier=po.classifiers.get("svm", C=7.0), classifier_options={"tol": 1e-4},
+              refinement="none", random_state=0).fit(u, y)
+    m.save(tmp_path / "m.json")
+    back = PWARX.load(tmp_path / "m.json")
+    assert back.classifier == "svm" and back.classifier_options["C"] == 7.0  # the kind's default (1.0) before
+    assert back.classifier_options["tol"] == 1e-4  # the PWARX's own options win over the object's
+    refit = PWARX(**back.get_params(deep=False)).fit(u, y)
+    np.testing.assert_array_equal(refit.predict(u, y), m.predict(u, y))
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.floats(-1e6, 1e6, allow_nan=False, width=64), min_size=6, max_size=6),
        st.floats(1e-3, 1e3))
