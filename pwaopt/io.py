@@ -60,6 +60,8 @@ __all__ = [
 
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 _NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
+#: A CSV line end (RFC 4180's CRLF, and LF or a lone CR).
+_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 def parse_number(text: str, where: str, *, max_abs: float | None = None) -> float:
@@ -296,7 +298,8 @@ def parse_csv(text: str, path: str | os.PathLike[str], *, min_rows: int = 1) -> 
         ``min_rows`` data rows.
     """
     p = Path(path)
-    numbered = [(k + 1, ln) for k, ln in enumerate(text.splitlines())
+    # the line ends of CSV (str.splitlines also splits at \f, \x85, \u2028, ..., which CSV readers keep)
+    numbered = [(k + 1, ln) for k, ln in enumerate(_LINE_END.split(text))
                 if ln.strip() and not ln.lstrip().startswith("#")]
     if not numbered:
         raise DataError(f"{p} is empty: expected a header row and data rows")
@@ -427,6 +430,8 @@ def read_json(
         raise error(f"{p} is not valid JSON ({what}): {exc.msg} at line {exc.lineno} column {exc.colno}") from None
     except ValueError as exc:
         raise error(f"{p}: the {what} {exc}") from None
+    except RecursionError:
+        raise error(f"{p}: the {what} is nested too deeply to be read") from None
     if keys:
         if not isinstance(doc, dict):
             raise error(f"{p}: a {what} must be a JSON object with keys {list(keys)}, got {type(doc).__name__}")

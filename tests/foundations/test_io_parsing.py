@@ -100,6 +100,14 @@ def test_line_numbers_count_comment_and_blank_lines(tmp_path):
         table.column("u")
 
 
+def test_only_csv_line_ends_split_rows(tmp_path):
+    # \u2028 and \f are not line ends in CSV: str.splitlines made 3 rows (and wrong line numbers) of these 2
+    with pytest.raises(DataError, match="line 2 has 3 cells"):
+        read_csv(write(tmp_path, "u,y\n1,2\u20283,4\n5,6\n"))
+    table = read_csv(write(tmp_path, "u,y\r\n1,2\r\n\r\n3,4\r5,6\n", "crlf.csv"))
+    assert table.rows == [["1", "2"], ["3", "4"], ["5", "6"]] and table.lines == [2, 4, 5]
+
+
 def test_a_row_with_a_cell_too_many_is_refused_and_trailing_empty_cells_are_not(tmp_path):
     with pytest.raises(DataError, match="line 4 has 3 cells, the header names 2 columns: a cell too many"):
         read_csv(write(tmp_path, "u,y\n1,2\n# c\n3,4,5\n"))

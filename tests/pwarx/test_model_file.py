@@ -235,3 +235,10 @@ def test_read_json_of_data_files_keeps_its_contract(tmp_path):
         read_json(path)
     with pytest.raises(DataError, match="is a folder"):
         read_json(tmp_path)
+
+
+def test_a_deeply_nested_file_is_refused_naming_it(tmp_path):
+    path = tmp_path / "deep.json"
+    path.write_text("[" * 200_000)  # json's RecursionError went up as a traceback
+    with pytest.raises(ModelFileError, match="deep.json: the model file is nested too deeply"):
+        load_model(path)
