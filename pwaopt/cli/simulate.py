@@ -52,13 +52,14 @@ def cmd_simulate_predict(args: argparse.Namespace) -> int:
         else:
             y_model = model.predict(rec.u, y)
             label, kind = "y_predicted", "one-step"
-        cols: dict[str, Any] = {"t": np.arange(len(y_model))}
         U = np.asarray(rec.u).reshape(len(y_model), -1)
-        for j, c in enumerate(rec.u_cols):
-            cols[c or f"u{j}"] = U[:, j]
+        u_names = [c or f"u{j}" for j, c in enumerate(rec.u_cols)]
+        taken = set(u_names)  # the inputs keep their names; the columns named here step aside
+        cols: dict[str, Any] = {_free("t", taken): np.arange(len(y_model))}
+        cols.update(zip(u_names, U.T))
         if y is not None:
-            cols["y"] = y
-        cols[label] = y_model
+            cols[_free("y", taken)] = y
+        cols[_free(label, taken)] = y_model
         title = f"{args.command} of {args.model.name} on {rec.label}"
         if y is not None:
             fit, rms, _ = fit_rms(y[n0:], y_model[n0:])
@@ -71,3 +72,11 @@ def cmd_simulate_predict(args: argparse.Namespace) -> int:
             outputs.stage_figure("--figure", fig)
         print("wrote " + ", ".join(str(p) for p in outputs.commit()))
         return 0
+
+
+def _free(name: str, taken: set[str]) -> str:
+    """``name``, with underscores appended until it is not in ``taken`` (which then holds it)."""
+    while name in taken:
+        name += "_"
+    taken.add(name)
+    return name

@@ -140,6 +140,26 @@ def test_simulate_without_output_column(capsys, session, tmp_path):
     assert set(read_rows(tmp_path / "u_only-simulate.csv")[0]) == {"t", "u", "y_simulated"}
 
 
+def test_input_columns_keep_their_names_and_the_written_columns_step_aside(capsys, session, tmp_path):
+    t = np.arange(40)
+    u, y = np.sin(t / 3), np.cos(t / 5)
+    (tmp_path / "clash.csv").write_text("t,y\n" + "\n".join(f"{a},{b}" for a, b in zip(u, y)) + "\n")
+    code, out, err = run(capsys, "simulate", session / "model.json", tmp_path / "clash.csv", "--u", "t", "--y", "y",
+                         "-o", tmp_path / "s.csv")
+    assert code == 0, err
+    rows = read_rows(tmp_path / "s.csv")  # the time index overwrote the input column 't' before
+    assert list(rows[0]) == ["t_", "t", "y", "y_simulated"]
+    np.testing.assert_allclose([float(r["t"]) for r in rows], u, rtol=1e-12)
+    (tmp_path / "clash2.csv").write_text("y,out\n" + "\n".join(f"{a},{b}" for a, b in zip(u, y)) + "\n")
+    code, out, err = run(capsys, "predict", session / "model.json", tmp_path / "clash2.csv", "--u", "y", "--y", "out",
+                         "-o", tmp_path / "p.csv")
+    assert code == 0, err
+    rows = read_rows(tmp_path / "p.csv")  # the measured output overwrote the input column 'y' before
+    assert list(rows[0]) == ["t", "y", "y_", "y_predicted"]
+    np.testing.assert_allclose([float(r["y"]) for r in rows], u, rtol=1e-12)
+    np.testing.assert_allclose([float(r["y_"]) for r in rows], y, rtol=1e-12)
+
+
 def test_control_tracks_reference(capsys, session, tmp_path):
     code, out, err = run(capsys, "control", session / "model.json", "--plant", "nl2", "--reference", "4.21",
                          "--method", "IV", "--solver", "exact", "--steps", "80", "-o", tmp_path / "cl.csv")
