@@ -38,6 +38,7 @@ from __future__ import annotations
 import io
 import os
 import secrets
+import shutil
 import stat
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -78,10 +79,18 @@ def check_path_type(path: Any, name: str = "path") -> Path:
 
 
 def figure_formats() -> dict[str, str]:
-    """File suffixes (without the dot) matplotlib can write, with their descriptions."""
+    """File suffixes (without the dot) matplotlib can write here, with their descriptions.
+
+    ``pgf`` only where its TeX engine (``rcParams["pgf.texsystem"]``, xelatex by
+    default) is installed: without it matplotlib fails only when it draws, after the work.
+    """
+    import matplotlib
     from matplotlib.backend_bases import FigureCanvasBase
 
-    return dict(FigureCanvasBase.get_supported_filetypes())
+    formats = dict(FigureCanvasBase.get_supported_filetypes())
+    if shutil.which(matplotlib.rcParams["pgf.texsystem"]) is None:
+        formats.pop("pgf", None)
+    return formats
 
 
 def _nearest_folder(path: Path) -> Path:

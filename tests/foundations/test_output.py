@@ -71,6 +71,22 @@ def test_figure_suffix_is_checked():
         check_output(ok, "--figure", figure=True)
 
 
+
+def test_pgf_is_a_figure_format_only_where_its_tex_engine_is(monkeypatch):
+    import shutil
+
+    import matplotlib
+
+    from pwaopt import output
+
+    engine = matplotlib.rcParams["pgf.texsystem"]
+    monkeypatch.setattr(shutil, "which", lambda name: None)  # no TeX: matplotlib failed after the work
+    with pytest.raises(OutputPathError, match="'.pgf' is not a figure format"):
+        check_output("f.pgf", "--figure", figure=True)
+    monkeypatch.setattr(shutil, "which", lambda name: f"/usr/bin/{name}" if name == engine else None)
+    assert "pgf" in output.figure_formats()
+
+
 def test_a_failing_probe_is_reported(tmp_path, monkeypatch):
     real_open = os.open
 
