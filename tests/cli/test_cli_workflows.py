@@ -140,24 +140,23 @@ def test_simulate_without_output_column(capsys, session, tmp_path):
     assert set(read_rows(tmp_path / "u_only-simulate.csv")[0]) == {"t", "u", "y_simulated"}
 
 
-def test_input_columns_keep_their_names_and_the_written_columns_step_aside(capsys, session, tmp_path):
+@pytest.mark.parametrize(
+    ("command", "u_col", "y_col", "header", "u_out", "y_out"),
+    [("simulate", "t", "y", ["t_", "t", "y", "y_simulated"], "t", "y"),  # the time index overwrote input 't'
+     ("predict", "y", "out", ["t", "y", "y_", "y_predicted"], "y", "y_")],  # the measured y overwrote input 'y'
+)
+def test_input_columns_keep_their_names_and_the_written_columns_step_aside(capsys, session, tmp_path, command,
+                                                                          u_col, y_col, header, u_out, y_out):
     t = np.arange(40)
     u, y = np.sin(t / 3), np.cos(t / 5)
-    (tmp_path / "clash.csv").write_text("t,y\n" + "\n".join(f"{a},{b}" for a, b in zip(u, y)) + "\n")
-    code, out, err = run(capsys, "simulate", session / "model.json", tmp_path / "clash.csv", "--u", "t", "--y", "y",
-                         "-o", tmp_path / "s.csv")
+    (tmp_path / "clash.csv").write_text(f"{u_col},{y_col}\n" + "\n".join(f"{a},{b}" for a, b in zip(u, y)) + "\n")
+    code, out, err = run(capsys, command, session / "model.json", tmp_path / "clash.csv", "--u", u_col, "--y", y_col,
+                         "-o", tmp_path / "out.csv")
     assert code == 0, err
-    rows = read_rows(tmp_path / "s.csv")  # the time index overwrote the input column 't' before
-    assert list(rows[0]) == ["t_", "t", "y", "y_simulated"]
-    np.testing.assert_allclose([float(r["t"]) for r in rows], u, rtol=1e-12)
-    (tmp_path / "clash2.csv").write_text("y,out\n" + "\n".join(f"{a},{b}" for a, b in zip(u, y)) + "\n")
-    code, out, err = run(capsys, "predict", session / "model.json", tmp_path / "clash2.csv", "--u", "y", "--y", "out",
-                         "-o", tmp_path / "p.csv")
-    assert code == 0, err
-    rows = read_rows(tmp_path / "p.csv")  # the measured output overwrote the input column 'y' before
-    assert list(rows[0]) == ["t", "y", "y_", "y_predicted"]
-    np.testing.assert_allclose([float(r["y"]) for r in rows], u, rtol=1e-12)
-    np.testing.assert_allclose([float(r["y_"]) for r in rows], y, rtol=1e-12)
+    rows = read_rows(tmp_path / "out.csv")
+    assert list(rows[0]) == header
+    np.testing.assert_allclose([float(r[u_out]) for r in rows], u, rtol=1e-12)
+    np.testing.assert_allclose([float(r[y_out]) for r in rows], y, rtol=1e-12)
 
 
 def test_control_tracks_reference(capsys, session, tmp_path):
