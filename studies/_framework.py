@@ -36,7 +36,7 @@ from pwaopt.studies._verdicts import Verdict, check, combine, compare, jsonable,
 from pwaopt.studies.report import markdown_table
 
 from pwaopt._registry import Registry
-from pwaopt.output import check_output_folder, write_bytes, write_text
+from pwaopt.output import OutputSet, check_output_folder
 
 __all__ = [
     "BACKENDS",
@@ -248,15 +248,31 @@ def execute_study(
     return StudyOutput(doc=doc, markdown="\n".join(md), figures=figures)
 
 
+def _documents(name: str, out: Path | str) -> dict[str, Path]:
+    """The two documents a study writes, by label (checked before it runs, :func:`check_targets`)."""
+    return {f"{name}.json": Path(out) / f"{name}.json", f"{name}.md": Path(out) / f"{name}.md"}
+
+
+def check_targets(study_names: Sequence[str], out: Path | str) -> None:
+    """Refuse, before any study runs, an ``out`` folder or a document target that cannot be written."""
+    check_output_folder(out, "out")
+    for n in study_names:
+        OutputSet(_documents(n, out))  # checks each target (e.g. an existing folder or read-only file)
+
+
 def write_study(output: StudyOutput, out: Path | str) -> dict[str, Any]:
-    """Write ``out/NAME.json``, ``out/NAME.md`` and the figures of ``output``; return the document."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write ``out/NAME.json``, ``out/NAME.md`` and the figures of ``output`` as one set; return the document.
+
+    Every file is staged first and renamed into place only when all are written, so a
+    failure leaves the earlier files of the study as they were (no new JSON beside an old MD).
+    """
     name = output.doc["study"]
-    for fname, png in output.figures.items():
-        write_bytes(out / fname, png)
-    write_text(out / f"{name}.json", json.dumps(output.doc, indent=1) + "\n")
-    write_text(out / f"{name}.md", output.markdown)
+    targets = {**{f: Path(out) / f for f in output.figures}, **_documents(name, out)}
+    with OutputSet(targets) as files:
+        for fname, png in output.figures.items():
+            files.stage_bytes(fname, png)
+        files.stage_text(f"{name}.json", json.dumps(output.doc, indent=1) + "\n")
+        files.stage_text(f"{name}.md", output.markdown)
     return output.doc
 
 
@@ -292,14 +308,12 @@ def run_study(
     OutputPathError
         Before the study runs, if ``out`` cannot be a folder of new files.
     """
-    check_output_folder(out, "out")
+    check_targets([name], out)
     output = execute_study(name, quick=quick, seed=seed, jobs=jobs, data_dir=data_dir, backend=backend,
                            scheduler=scheduler)
     return write_study(output, out)
 
 
-#: Errors a study may raise that :func:`run_studies` records instead of stopping the batch.
-_STUDY_ERRORS = (ArithmeticError, LookupError, RuntimeError, TypeError, ValueError, OSError)
 
 
 def _execute_recording(task: tuple[str, bool, int, str | None]) -> StudyOutput:
@@ -308,7 +322,7 @@ def _execute_recording(task: tuple[str, bool, int, str | None]) -> StudyOutput:
     start = time.perf_counter()
     try:
         return execute_study(name, quick=quick, seed=seed, jobs=1, data_dir=data_dir)
-    except _STUDY_ERRORS as exc:
+    except Exception as exc:  # any error of one study is recorded in its document; the batch goes on
         title = _REGISTRY.get(name).title if name in _REGISTRY else ""
         doc = {"study": name, "title": title, "table": [], "reference": [], "figures": [],
                "seconds": time.perf_counter() - start, "notes": [], "verdicts": [], "quick": quick, "seed": seed,
@@ -344,16 +358,20 @@ def run_studies(
     """
     study_names = names() if study_names is None else list(dict.fromkeys(study_names))
     for n in study_names:
-        get(n)  # unknown names and a bad output folder fail before anything runs
-    check_output_folder(out, "out")
+        get(n)  # unknown names and a bad output folder or target fail before anything runs
+    check_targets(study_names, out)
     tasks = [(n, quick, seed, None if data_dir is None else str(data_dir)) for n in study_names]
     # longest first (by the seconds of an earlier run in ``out``, unknown ones first): better balance
     previous = {n: _previous_seconds(Path(out) / f"{n}.json", quick) for n in study_names}
     order = sorted(range(len(tasks)), key=lambda i: -previous[tasks[i][0]])
-    outputs = parallel_map(_execute_recording, [tasks[i] for i in order], jobs=jobs, backend=backend,
-                           scheduler=scheduler, desc="studies")
-    by_name = {o.doc["study"]: o for o in outputs}
-    return [write_study(by_name[n], out) for n in study_names]
+    docs: dict[str, dict[str, Any]] = {}
+
+    def keep(output: StudyOutput) -> None:  # each study is written as it finishes: an interrupt keeps them
+        docs[output.doc["study"]] = write_study(output, out)
+
+    parallel_map(_execute_recording, [tasks[i] for i in order], jobs=jobs, backend=backend, scheduler=scheduler,
+                 desc="studies", on_result=keep)
+    return [docs[n] for n in study_names]
 
 
 def _previous_seconds(path: Path, quick: bool) -> float:

@@ -80,25 +80,37 @@ def parallel_map(
     backend: str = "loky",
     scheduler: str | None = None,
     desc: str = "cases",
+    on_result: Callable[[Any], None] | None = None,
 ) -> list[Any]:
-    """``[func(c) for c in cases]``, in parallel as :meth:`StudyContext.map` describes."""
+    """``[func(c) for c in cases]``, in parallel as :meth:`StudyContext.map` describes.
+
+    ``on_result``, if given, is called in this process with each result as soon as it is
+    back (in the order of completion on Dask, of ``cases`` otherwise), so a caller can keep
+    what finished even if a later case is interrupted.
+    """
     cases = list(cases)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    keep = on_result or (lambda result: None)
     if backend == "dask" and cases:
         from dask.distributed import as_completed
 
         client = dask_client(scheduler, jobs)
         futures = client.map(func, cases, pure=False)
-        for _ in progress(as_completed(futures), desc, total=len(futures), unit="case"):
-            pass
+        for future in progress(as_completed(futures), desc, total=len(futures), unit="case"):
+            keep(future.result())
         return client.gather(futures)
     if jobs <= 1 or len(cases) <= 1:
-        return [func(c) for c in progress(cases, desc, unit="case")]
-    from joblib import Parallel, delayed
+        results = (func(c) for c in cases)
+    else:
+        from joblib import Parallel, delayed
 
-    out = Parallel(n_jobs=jobs, return_as="generator")(delayed(func)(c) for c in cases)
-    return list(progress(out, desc, total=len(cases), unit="case"))
+        results = Parallel(n_jobs=jobs, return_as="generator")(delayed(func)(c) for c in cases)
+    out = []
+    for result in progress(results, desc, total=len(cases), unit="case"):
+        keep(result)
+        out.append(result)
+    return out
 
 
 _DASK_CLIENTS: dict[str, Any] = {}

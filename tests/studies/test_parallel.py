@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from pwaopt import progress
+from pwaopt.exceptions import OutputPathError
 from pwaopt.studies import _framework as fw
 from pwaopt.studies import _parallel
 from pwaopt.studies.table_2_1 import _single_start
@@ -65,6 +66,34 @@ def test_failing_study_is_recorded_not_raised(tmp_path):
         fw._REGISTRY.remove("zz-broken")
     assert docs[0]["error"] == "ValueError: no data for this study" and docs[0]["table"] == []
     assert "failed" in (tmp_path / "zz-broken.md").read_text()
+
+
+def test_a_batch_keeps_what_finished_before_an_interrupt_and_records_any_error(tmp_path):
+    def asserting(ctx):
+        raise AssertionError("an internal check")  # not one of the error kinds recorded before: it ended the batch
+
+    def interrupted(ctx):
+        raise KeyboardInterrupt
+
+    fw.study("zz-assert", "A study whose own check fails")(asserting)
+    fw.study("zz-interrupted", "A study interrupted")(interrupted)
+    try:
+        docs = fw.run_studies(["table-2-1", "zz-assert"], tmp_path / "a", quick=True)
+        assert docs[1]["error"] == "AssertionError: an internal check" and "table" in docs[0]
+        with pytest.raises(KeyboardInterrupt):  # in turn: table-2-1 runs first, then the interrupt
+            fw.run_studies(["table-2-1", "zz-interrupted"], tmp_path / "b", quick=True, jobs=1)
+    finally:
+        fw._REGISTRY.remove("zz-assert")
+        fw._REGISTRY.remove("zz-interrupted")
+    assert (tmp_path / "b" / "table-2-1.json").exists() and (tmp_path / "b" / "table-2-1.md").exists()
+    assert not (tmp_path / "b" / "zz-interrupted.json").exists()
+
+
+def test_a_document_target_that_cannot_be_written_fails_before_running(tmp_path):
+    (tmp_path / "table-2-1.md").mkdir()  # the study ran, then its JSON and PNG were written beside no MD
+    with pytest.raises(OutputPathError, match="table-2-1.md .* is a folder"):
+        fw.run_study("table-2-1", tmp_path, quick=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table-2-1.md"]
 
 
 def test_unknown_study_fails_before_running(tmp_path):
