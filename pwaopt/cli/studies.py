@@ -23,6 +23,9 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise ValueError("give a study name, or --list to see them")
     if args.scheduler and args.backend != "dask":
         raise ValueError("--scheduler needs --backend dask")
+    if args.data is not None and not args.data.is_dir():  # an explicit --data that is not there says so now
+        what = "is not a folder" if args.data.exists() else "does not exist"
+        raise ValueError(f"--data {args.data} {what}: give the folder holding cascaded_tanks.csv")
     if args.backend == "dask" and importlib.util.find_spec("distributed") is None:
         raise ValueError("the dask backend needs dask[distributed]: pip install 'pwaopt[dask]' (or 'dask[distributed]')")
     names = list(args.name)

@@ -302,6 +302,8 @@ def test_identify_bad_csv(capsys, tmp_path, name):
         (("transition", "{d}/names.json"), "add --symbolic"),
         (("transition", "{d}/nan.json"), "non-finite constant NaN"),
         (("study", "no-such-study"), "unknown study"),
+        (("study", "tanks", "--quick", "--data", "{d}/nowhere"), "does not exist: give the folder holding"),
+        (("study", "tanks", "--quick", "--data", "{d}/nl2.csv"), "is not a folder"),
         (("study", "all", "table-2-1"), "give it alone"),
         (("report", "{d}/nowhere"), "no such folder"),
     ],
