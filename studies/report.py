@@ -281,11 +281,36 @@ def load_documents(folder: str | os.PathLike[str], names: Sequence[str] | None =
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise DataError(f"{p} is not a valid study document: {exc}") from None
         if not isinstance(doc, dict) or any(k not in doc for k in _REQUIRED):
-            if names is None:
+            if names is None and not (isinstance(doc, dict) and "study" in doc):
                 continue  # another JSON file in the folder (e.g. a model)
             raise DataError(f"{p} is not a study document: it needs the keys {list(_REQUIRED)}")
+        _check_document(doc, p)
         docs.append(doc)
     return docs
+
+
+def _check_document(doc: dict[str, Any], path: Path) -> None:
+    """The types the report relies on, a :class:`DataError` naming the file and the field otherwise.
+
+    Figure names must be plain file names of the folder: the HTML report embeds the files they name.
+    """
+    def need(ok: bool, what: str) -> None:
+        if not ok:
+            raise DataError(f"{path} is not a valid study document: {what}")
+
+    def rows(key: str) -> bool:
+        return isinstance(doc.get(key), list) and all(isinstance(r, dict) for r in doc[key])
+
+    need(isinstance(doc["study"], str) and isinstance(doc["title"], str), "'study' and 'title' must be strings")
+    need(rows("table") and rows("reference"), "'table' and 'reference' must be lists of rows (objects)")
+    need("verdicts" not in doc or rows("verdicts"), "'verdicts' must be a list of objects")
+    need(isinstance(doc.get("notes", []), list) and all(isinstance(n, str) for n in doc.get("notes", [])),
+         "'notes' must be a list of strings")
+    figures = doc["figures"]
+    need(isinstance(figures, list) and all(isinstance(f, str) and f and Path(f).name == f and f not in (".", "..")
+                                           for f in figures), "'figures' must be file names in its folder")
+    need(isinstance(doc["seconds"], (int, float)) and not isinstance(doc["seconds"], bool),
+         "'seconds' must be a number")
 
 
 # --------------------------------------------------------------------------- markdown

@@ -110,6 +110,29 @@ def test_load_documents_errors(tmp_path):
         load_documents(tmp_path, ["other"])
 
 
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [({"table": [1, 2]}, "'table' and 'reference' must be lists of rows"),  # each a traceback before
+     ({"table": {"a": 1}}, "'table' and 'reference' must be lists of rows"),
+     ({"verdicts": ["x"]}, "'verdicts' must be a list of objects"),
+     ({"study": 5}, "'study' and 'title' must be strings"),
+     ({"figures": ["/etc/hostname"]}, "'figures' must be file names in its folder"),  # was embedded in the HTML
+     ({"figures": ["../f.png"]}, "'figures' must be file names in its folder"),
+     ({"seconds": "1"}, "'seconds' must be a number")],
+)
+def test_a_document_of_the_wrong_shape_is_refused_naming_the_field(tmp_path, change, message):
+    (tmp_path / "s.json").write_text(json.dumps({**doc("s", table=[{"v": 1.0}]), **change}))
+    with pytest.raises(DataError, match=f"s.json is not a valid study document: {re.escape(message)}"):
+        load_documents(tmp_path)
+
+
+def test_a_damaged_study_document_is_not_skipped_as_another_file(tmp_path):
+    (tmp_path / "s.json").write_text('{"study": "s", "title": "t"}')  # it vanished from the report before
+    with pytest.raises(DataError, match="is not a study document: it needs the keys"):
+        load_documents(tmp_path)
+
+
 def test_compare_is_strict_and_honours_declared_keys():
     # the quick run lacks N=8: no match rather than a wrong one
     rows, diffs = compare(doc(table=[{"method": "IV", "N": 2, "s": 0.1}], reference=[{"method": "IV", "N": 8, "s": 120.0}],
