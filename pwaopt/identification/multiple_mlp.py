@@ -47,7 +47,8 @@ from typing import Any, Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from pwaopt._validation import as_array, check_choice, check_int, check_real
+from pwaopt._validation import as_array, as_generator, check_choice, check_int, check_real
+from pwaopt.limits import MAX_ABS_VALUE
 from pwaopt.exceptions import ConvergenceWarning, DataError, NotFittedError
 from pwaopt.identification._mlp_kernels import (
     forward,
@@ -270,7 +271,7 @@ class MultipleMLP(BaseEstimator):
         return int(self.n_networks), hidden
 
     def _check_X(self, X: Any) -> np.ndarray:
-        X = as_array(X, "X", ndim=2)
+        X = as_array(X, "X", ndim=2, max_abs=MAX_ABS_VALUE)
         if X.shape[1] != self.n_features_in_:
             raise DataError(
                 f"X must have {self.n_features_in_} columns (features), got shape {X.shape}"
@@ -278,7 +279,7 @@ class MultipleMLP(BaseEstimator):
         return X
 
     def _check_y(self, y: Any, n: int) -> np.ndarray:
-        y = as_array(y, "y", ndim=(1, 2))
+        y = as_array(y, "y", ndim=(1, 2), max_abs=MAX_ABS_VALUE)
         if y.ndim == 2:
             if y.shape[1] != 1:
                 raise DataError(f"y must have shape ({n},) or ({n}, 1), got {y.shape}")
@@ -324,7 +325,8 @@ class MultipleMLP(BaseEstimator):
         """
         t_start = time.perf_counter()
         n_networks, hidden = self._check_params()
-        X = as_array(X, "X", ndim=2)
+        rng = as_generator(self.random_state)  # a bad random_state is named before any work
+        X = as_array(X, "X", ndim=2, max_abs=MAX_ABS_VALUE)
         n, n_features = X.shape
         min_samples = max(2, n_networks)
         if n < min_samples:
@@ -346,7 +348,6 @@ class MultipleMLP(BaseEstimator):
         Xs = (X - x_mean) / x_scale
         ys = (y - y_mean) / y_scale
 
-        rng = np.random.default_rng(self.random_state)
         sizes = (n_features, *hidden, 1)
         epochs = int(self.epochs)
         rates = float(self.learning_rate) * np.ones(epochs)

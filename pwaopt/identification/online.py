@@ -236,7 +236,7 @@ class OnlineSwitchedLS(BaseEstimator):
         if self.theta0 is None:
             theta = _random_init(self.random_state, (n_models, d))
         else:
-            theta = as_array(self.theta0, "theta0", ndim=2)
+            theta = as_array(self.theta0, "theta0", ndim=2, max_abs=MAX_ABS_VALUE)
             if theta.shape != (n_models, d):
                 raise DataError(
                     f"theta0 must have shape ({n_models}, {d}) for n_models={n_models} and "

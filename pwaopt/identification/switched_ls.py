@@ -13,7 +13,10 @@ Fixing all models but one turns either cost into a weighted least-squares
 problem (2.11)-(2.14), so each sweep updates model ``m = 1..N`` in turn by
 weighted least squares, using the already-updated models ``1..m-1``
 (2.23)-(2.34) and (2.43)-(2.53).  For LGM each update minimises the cost
-exactly over ``theta_m``, so the cost never increases (2.35)-(2.36).
+exactly over ``theta_m``, so the cost never increases (2.35)-(2.36), in exact
+arithmetic: in floating point up to the rounding of the updates, which a
+noiseless record with many models can make visible (weights near 1e25, a
+1e-12 change of one model's parameters moving the cost).
 
 Numerics: the LGM weight ``prod_{j != m} e_j^2`` under- or
 overflows for N >= 8, so it is formed in the log domain and scaled per
@@ -515,7 +518,7 @@ def _fit(
     )
     rng = as_generator(random_state)
     if theta0 is not None:
-        theta0 = as_array(theta0, "theta0", ndim=2)
+        theta0 = as_array(theta0, "theta0", ndim=2, max_abs=MAX_ABS_VALUE)
         if theta0.shape != (n_models, d):
             raise DataError(f"theta0 must have shape ({n_models}, {d}), got {theta0.shape}")
         starts = [theta0]
@@ -531,8 +534,7 @@ def _fit(
     for i, r in enumerate(runs):
         logger.debug("%s start %d: log cost %.6g after %d sweeps", method, i, r[1][-1], r[3])
     start_costs = [r[1][-1] for r in runs]
-    theta, hist, thetas, n_iter, conv, _ = runs[_best_start(method, start_costs, Y, n_models, log_sw)]
-    skips = sum(r[5] for r in runs)
+    theta, hist, thetas, n_iter, conv, skips = runs[_best_start(method, start_costs, Y, n_models, log_sw)]
     log_cost = hist[-1]
     if skips:
         warnings.warn(
@@ -664,7 +666,8 @@ lgm = _make_method(
     """Least geometric mean squares (section 2.4.1): minimise (2.8) by sweeps of (2.31)-(2.34).
 
     Each model update is the exact minimiser of the cost over that model's
-    parameters, so the cost never increases across a sweep (2.36).
+    parameters, so the cost never increases across a sweep (2.36), up to
+    rounding (see the module notes).
 """,
 )
 lhm = _make_method(

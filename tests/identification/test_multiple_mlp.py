@@ -471,3 +471,13 @@ def test_jit_leaves_no_temporary_files_and_matches_the_virtual_machine(tmp_path,
     vm = MultipleMLP(n_networks=2, epochs=3, jit=False, random_state=0).fit(X, y)
     np.testing.assert_allclose(jit.predict(X), vm.predict(X), rtol=1e-10, atol=1e-12)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_magnitudes_beyond_the_limit_and_a_bad_random_state_are_named(small_data):
+    X, y = small_data
+    with pytest.raises(DataError, match="X holds values beyond 1e\\+100"):  # every input standardised to 0 before
+        MultipleMLP(epochs=2).fit(X * 1e200, y)
+    with pytest.raises(DataError, match="y holds values beyond 1e\\+100"):  # inf predictions before
+        MultipleMLP(epochs=2).fit(X, y * 1e200)
+    with pytest.raises(TypeError, match="random_state must be None, an int or a numpy Generator, got str"):
+        MultipleMLP(epochs=2, random_state="a").fit(X, y)

@@ -292,6 +292,8 @@ def test_bad_options():
         po.lgm(Phi, Y, 4, init_range=1.0)
     with pytest.raises(TypeError, match="init_range must be a pair"):
         po.lgm(Phi, Y, 4, init_range=np.array([[0.0, 1.0]]))
+    with pytest.raises(DataError, match="theta0 holds values beyond 1e\\+100"):  # 'omega must be ...' from the solver
+        po.lhm(Phi, Y, 4, theta0=np.full((4, Phi.shape[1]), 1e200))
     a = po.lhm(Phi, Y, 4, init_range=np.array([-1.0, 1.0]), random_state=0)  # an array pair, as rng.uniform took it
     np.testing.assert_array_equal(a.theta, po.lhm(Phi, Y, 4, init_range=(-1.0, 1.0), random_state=0).theta)
     with pytest.raises(ValueError, match="unknown identification method"):
