@@ -181,6 +181,8 @@ def check(
         raise ValueError(f"sense must be '<=', '>=' or '==', got {sense!r}")
     if not tolerance >= 0:
         raise ValueError(f"tolerance must be non-negative, got {tolerance!r}")
+    if not math.isfinite(bound):  # a claim against NaN gave a tie
+        raise ValueError(f"verdict {name!r}: bound must be a finite number, got {bound!r}")
     arr = _values(values, f"verdict {name!r}")
     value, sp = float(np.mean(arr)), _spread(arr, spread)  # NaN if a run failed
     margin = max(tolerance, sp)

@@ -238,6 +238,8 @@ def test_verdict_bad_input():
         fw.check("v", "c", [1.0], bound=0.0, sense="<", tolerance=0.0, how="h")
     with pytest.raises(ValueError, match="tolerance must be non-negative"):
         fw.check("v", "c", [1.0], bound=0.0, sense="<=", tolerance=-1.0, how="h")
+    with pytest.raises(ValueError, match="bound must be a finite number, got nan"):  # a tie before
+        fw.check("v", "c", [1.0], bound=float("nan"), sense="<=", tolerance=0.0, how="h")
     with pytest.raises(ValueError, match="spread must be one of std, sem"):
         fw.check("v", "c", [1.0, 2.0], bound=0.0, sense="<=", tolerance=0.0, how="h", spread="iqr")
     with pytest.raises(ValueError, match="needs at least one value"):
