@@ -118,7 +118,10 @@ def sigma_eps2(y: Any, y_hat: Any, labels: Any) -> float:
     ``1/N sum_i SSR_Fi / |F_i|`` where ``F_i`` holds the samples classified to
     model ``i`` and ``SSR_Fi`` is the sum of their squared one-step residuals.
     Models to which no sample is classified are left out of the mean (the
-    thesis does not say; an empty ``F_i`` makes its term undefined).
+    thesis does not say; an empty ``F_i`` makes its term undefined).  Samples
+    where ``y`` or ``y_hat`` is NaN (e.g. the first outputs of a one-step
+    prediction, which have no regressor) are left out, as :func:`fit_percent`
+    leaves them out.
 
     Parameters
     ----------
@@ -133,5 +136,9 @@ def sigma_eps2(y: Any, y_hat: Any, labels: Any) -> float:
     lab = np.asarray(labels)
     if lab.shape != a.shape or a.ndim != 1:
         raise DataError(f"y, y_hat and labels must be 1-D of one length, got {a.shape} and {lab.shape}")
+    ok = np.isfinite(a) & np.isfinite(b)  # as fit_percent: no residual where no prediction exists
+    a, b, lab = a[ok], b[ok], lab[ok]
+    if a.size == 0:
+        raise DataError("y and y_hat have no sample where both are finite")
     terms = [np.mean((a[lab == k] - b[lab == k]) ** 2) for k in np.unique(lab)]
     return float(np.mean(terms))

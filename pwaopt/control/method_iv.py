@@ -13,7 +13,8 @@ solver      search
 ==========  ================================================================
 ``exact``   :class:`ExactSearch`, one input: the global optimum over the union
             of intervals where the classifier picks s (closed form for linear
-            scores, bracketed roots refined by Brent's method otherwise)
+            scores, bracketed roots refined by Brent's method otherwise: there
+            global up to the grid, a region narrower than its spacing is missed)
 ``ipopt``   :class:`IpoptSearch`: one CasADi ``nlpsol`` per mode, built once,
             warm-started from the mode's previous solution, several starts
 ``qp``      :class:`QPSearch`, linear classifier: the polyhedral region makes
@@ -121,6 +122,12 @@ class ExactSearch(MethodIVSearch):
     of the score margin along u are bracketed on a grid of ``n_grid`` points
     and refined by Brent's method (:mod:`pwaopt.solvers.exact1d`).  The scalar
     quadratic (4.11) is then minimised over those intervals in closed form.
+    For MLP/RBF scores the optimum is global up to the grid: a mode's region
+    narrower than the grid spacing (search range / (n_grid - 1)) can be missed
+    (a region of width 0.01 in a range of 6 at the default 257 points); raise
+    ``n_grid`` where regions are that thin.  At lambda = 0 several modes can
+    reach cost 0; the search then keeps the lowest computed cost, so rounding
+    decides between them (the other solvers keep their search order).
     """
 
     def __init__(self, law: SwitchedLaw, search_range: tuple[np.ndarray, np.ndarray], prune: bool,

@@ -49,6 +49,10 @@ def test_sigma_eps2_eq_3_20():
     assert po.sigma_eps2(y, y_hat, labels) == pytest.approx((1 / 2 + 4 / 3) / 2)
     with pytest.raises(DataError):
         po.sigma_eps2(y, y_hat, labels[:3])
+    # predict's leading NaN (no regressor) is left out, as fit_percent leaves it out (it gave NaN)
+    assert po.sigma_eps2(np.r_[9.0, y], np.r_[np.nan, y_hat], np.r_[0, labels]) == pytest.approx((1 / 2 + 4 / 3) / 2)
+    with pytest.raises(DataError, match="no sample where both are finite"):
+        po.sigma_eps2(y, np.full(5, np.nan), labels)
 
 
 def test_match_models_and_max_error():
