@@ -31,6 +31,7 @@ from pwaopt.pwarx.predictability import lyapunov_exponent, predictability_horizo
 from pwaopt.pwarx.refine import RefineResult, refine, simulation_cost
 from pwaopt.pwarx.selection import PARTITION_GRID, OrderSelection, select_order
 from pwaopt.pwarx.smooth import SmoothPWARX
+from pwaopt.pwarx import hard as hard  # po.pwarx.hard.refine_hard, as the messages and docs name it
 
 __all__ = [
     "DEFAULT_CLASSIFIER",

@@ -457,9 +457,14 @@ def refine_hard(
         moved = False
         for attempt in range(mode_retries + 1):
             new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
-            step = new - current.theta_.ravel()
+            # halved in the reflection coefficients with a margin: the stable AR parts are a box there,
+            # not a convex set in theta (na >= 3), so halving in theta could leave the margin
+            to_q, to_p = (lambda th: th, lambda q: q) if stab is None else (stab.to_q, stab.to_p)
+            q_now = to_q(current.theta_.ravel())
+            step = to_q(new) - q_now
             for h in range(HALVINGS + 1):
-                cand = _with_theta(current, current.theta_.ravel() + step / 2**h)
+                theta = new if h == 0 else np.asarray(to_p(q_now + step / 2**h), dtype=float).ravel()
+                cand = _with_theta(current, theta)
                 Jc = costs(cand)
                 if acceptable(Jc, J):
                     current, J, moved = cand, Jc, True

@@ -94,7 +94,7 @@ from pwaopt._validation import (
     check_int,
     check_real,
 )
-from pwaopt.exceptions import ConvergenceWarning, DataError
+from pwaopt.exceptions import ConvergenceWarning, DataError, SolverError
 from pwaopt.progress import progress
 from pwaopt.pwarx.estimator import DEFAULT_CLASSIFIER, PWARX, SCORE_KINDS
 from pwaopt.pwarx.layout import regressor_layout
@@ -260,7 +260,7 @@ def _run_case(case: dict[str, Any]) -> dict[str, Any]:
         if len(per_split) > 1:
             row["splits"] = per_split
         row["error"] = None
-    except (ValueError, np.linalg.LinAlgError) as exc:  # DataError, RankDeficientError, ...
+    except (ValueError, np.linalg.LinAlgError, SolverError) as exc:  # DataError, RankDeficientError, a failed LP, ...
         row.setdefault("n_params", None)
         row.update(dict.fromkeys(_SCORE_KEYS, np.nan), error=f"{type(exc).__name__}: {where}{exc}")
     row["seconds"] = time.perf_counter() - start

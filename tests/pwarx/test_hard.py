@@ -114,3 +114,24 @@ def test_bad_input_rejected(record):
         anneal(start, u, y, temperatures=(0.1, 0.3))
     with pytest.raises(TypeError, match="temperatures"):
         anneal(start, u, y, temperature=0.1)
+
+
+def test_step_halving_keeps_the_stability_margin():
+    """The halved steps are taken in the reflection coefficients: the stable set is not convex in theta."""
+    rng = np.random.default_rng(0)
+    T = 300
+    u, y = rng.uniform(-1, 1, T), np.zeros(T)
+    for t in range(4, T - 1):
+        y[t + 1] = (1.6 * y[t] - 0.9 * y[t - 1] + 0.2 * y[t - 2] + 0.3 * u[t] if y[t] > 0
+                    else -0.6 * y[t] - 0.5 * y[t - 1] - 0.2 * y[t - 2] + 0.5 * u[t] - 0.1)
+    y += 0.02 * rng.standard_normal(T)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m0 = po.PWARX(n_models=2, na=4, nb=1, classifier="logistic", random_state=0).fit(u, y)
+        res = refine_hard(m0, u, y, stable_margin=0.6, max_iter=30, rounds=4)
+    assert res.rejections["training"] > 0  # steps were halved (a radius of 0.4221 > 0.4 ended the run before)
+    assert max(spectral_radius(th[:4]) for th in res.model.theta_) <= 0.4 + 1e-6
+
+
+def test_the_module_the_messages_name_is_reachable_from_the_package():
+    assert po.pwarx.hard.refine_hard is refine_hard  # an AttributeError after 'import pwaopt' before

@@ -9,7 +9,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 import pwaopt as po
-from pwaopt.exceptions import DataError
+from pwaopt.exceptions import DataError, SolverError
 from pwaopt.pwarx import PWARX
 from pwaopt.pwarx.selection import OrderSelection, select_order
 
@@ -291,3 +291,18 @@ def test_both_ends_failure_names_its_split(data, monkeypatch):
     two = next(r for r in res.table if r["n_models"] == 2)
     assert two["error"] == "DataError: split 2 of 2 (scored on its first samples): no luck"
     assert np.isnan(two["fit_product"]) and res.best["n_models"] == 1
+
+
+def test_a_solver_failure_of_one_candidate_is_recorded(data, monkeypatch):
+    _, u, y, _, _ = data
+    real = PWARX.fit
+
+    def lp_fails(self, uu, yy):
+        if self.n_models == 2:  # e.g. a HiGHS LP of the partition failing: it ended the whole sweep before
+            raise SolverError("HiGHS: the LP failed")
+        return real(self, uu, yy)
+
+    monkeypatch.setattr(PWARX, "fit", lp_fails)
+    res = select_order(u, y, n_models=(1, 2), na=1, nb=2, classifier="logistic", random_state=0)
+    two = next(r for r in res.table if r["n_models"] == 2)
+    assert two["error"] == "SolverError: HiGHS: the LP failed" and res.best["n_models"] == 1
