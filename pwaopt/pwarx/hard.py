@@ -457,13 +457,15 @@ def refine_hard(
         moved = False
         for attempt in range(mode_retries + 1):
             new = _round(current, U, Y, sigma, current.theta_.ravel(), reg, max_iter, stab)
-            # halved in the reflection coefficients with a margin: the stable AR parts are a box there,
+            # with a margin, halved in the reflection coefficients: the stable AR parts are a box there,
             # not a convex set in theta (na >= 3), so halving in theta could leave the margin
-            to_q, to_p = (lambda th: th, lambda q: q) if stab is None else (stab.to_q, stab.to_p)
-            q_now = to_q(current.theta_.ravel())
-            step = to_q(new) - q_now
+            now = current.theta_.ravel() if stab is None else stab.to_q(current.theta_.ravel())
+            step = new - now if stab is None else stab.to_q(new) - now
             for h in range(HALVINGS + 1):
-                theta = new if h == 0 else np.asarray(to_p(q_now + step / 2**h), dtype=float).ravel()
+                if stab is None:
+                    theta = now + step / 2**h
+                else:
+                    theta = new if h == 0 else np.asarray(stab.to_p(now + step / 2**h), dtype=float).ravel()
                 cand = _with_theta(current, theta)
                 Jc = costs(cand)
                 if acceptable(Jc, J):
