@@ -23,7 +23,9 @@ class Monitor(ca.Callback):
     ``score(x)`` returns ``(training cost, held-out cost)`` of the iterate ``x``;
     the best admissible iterate (training cost not above ``train_limit``) is kept.
     Returns 1 (IPOPT stops, ``User_Requested_Stop``) after ``patience``
-    iterations without a held-out improvement.
+    iterations without a held-out improvement; the start (IPOPT's iteration
+    0, the first call) is scored but not counted as one, so ``patience = P``
+    lets IPOPT take at least P steps.
     """
 
     def __init__(self, n_x: int, n_g: int, score: Any, train_limit: float, val_start: float,
@@ -73,7 +75,7 @@ class Monitor(ca.Callback):
         if train <= self.train_limit and val < self.best_val:
             self.best_val, self.best_x, self.best_iter = val, x.copy(), len(self.history) - 1
             self.since_best = 0
-        else:
+        elif len(self.history) > 1:
             self.since_best += 1
         if self.patience is not None and self.since_best >= self.patience:
             self.stopped = True
