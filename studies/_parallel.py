@@ -97,9 +97,12 @@ def parallel_map(
 
         client = dask_client(scheduler, jobs)
         futures = client.map(func, cases, pure=False)
+        position = {future.key: k for k, future in enumerate(futures)}
+        done: list[Any] = [None] * len(futures)
         for future in progress(as_completed(futures), desc, total=len(futures), unit="case"):
-            keep(future.result())
-        return client.gather(futures)
+            done[position[future.key]] = result = future.result()  # fetched once, kept in case order
+            keep(result)
+        return done
     if jobs <= 1 or len(cases) <= 1:
         results = (func(c) for c in cases)
     else:
