@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from pwaopt.exceptions import DataError
-from pwaopt.output import write_text
+from pwaopt.output import OutputSet
 
 __all__ = [
     "compare",
@@ -467,6 +467,8 @@ def write_report(
     ]
     md_path = folder / "index.md"
     html_path = folder / "index.html"
-    write_text(md_path, _markdown(docs, header))
-    write_text(html_path, _html(docs, folder, header))
+    markdown, page = _markdown(docs, header), _html(docs, folder, header)
+    with OutputSet({"index.md": md_path, "index.html": html_path}) as files:  # both or neither
+        files.stage_text("index.md", markdown)
+        files.stage_text("index.html", page)
     return md_path, html_path

@@ -97,6 +97,17 @@ def test_missing_figure_is_reported(tmp_path):
     assert "missing figure gone.png" in (tmp_path / "index.html").read_text()
 
 
+def test_report_is_written_as_a_set(tmp_path):
+    from pwaopt.exceptions import OutputPathError
+
+    (tmp_path / "index.md").write_text("old report\n")
+    (tmp_path / "index.html").mkdir()  # the HTML target cannot be written
+    with pytest.raises(OutputPathError, match="index.html"):
+        write_report(tmp_path, [doc("x", table=[{"v": 1.0}])])
+    assert (tmp_path / "index.md").read_text() == "old report\n"  # no new markdown beside no HTML
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["index.html", "index.md"]  # nothing staged left
+
+
 def test_load_documents_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such folder"):
         load_documents(tmp_path / "nowhere")
