@@ -173,11 +173,15 @@ def plot_outputs(
 
 
 def mean_std(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and (population) standard deviation, ignoring nothing (inf propagates)."""
+    """Mean and sample standard deviation (``ddof=1``, as every other std over seeds in the studies).
+
+    Ignores nothing: a non-finite value gives a NaN std (and propagates into
+    the mean); a single value has a NaN std (no spread can be estimated).
+    """
     arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if not np.all(np.isfinite(arr)) or arr.size < 2:
         return float(np.mean(arr)) if arr.size else float("nan"), float("nan")
-    return float(arr.mean()), float(arr.std())
+    return float(arr.mean()), float(arr.std(ddof=1))
 
 
 # ------------------------------------------------------------------ nonlinear systems 1-3

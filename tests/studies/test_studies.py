@@ -273,3 +273,13 @@ def test_verdicts_reach_the_document_and_page(tmp_path):
     doc = studies.run_study("fig-5-1", tmp_path, quick=True, seed=0)
     assert [v["name"] for v in doc["verdicts"]] == list(QUICK_VERDICTS["fig-5-1"])
     assert "## Verdicts" in (tmp_path / "fig-5-1.md").read_text()
+
+
+def test_chapter3_mean_std_is_the_sample_std():
+    from pwaopt.studies._chapter3 import mean_std
+
+    assert mean_std([1.0, 2.0, 3.0]) == (2.0, 1.0)  # ddof = 1, as the verdicts' spread
+    m, s = mean_std([4.0])
+    assert m == 4.0 and np.isnan(s)
+    m, s = mean_std([1.0, np.inf])
+    assert m == np.inf and np.isnan(s)
