@@ -256,10 +256,20 @@ def _remove(path: Path) -> None:
         pass
 
 
+#: Longest file name, in bytes, of the common file systems (ext4, XFS, APFS, NTFS's 255 UTF-16 units).
+_NAME_MAX: int = 255
+
+
 def _temporary(folder: Path, name: str) -> tuple[int, Path]:
-    """A new, empty, exclusively created file ``.NAME.XXXXXXXX.tmp`` in ``folder``: (descriptor, path)."""
+    """A new, empty, exclusively created file ``.NAME.XXXXXXXX.tmp`` in ``folder``: (descriptor, path).
+
+    ``NAME`` is shortened (whole characters, UTF-8 bytes counted) so that the
+    temporary name fits in ``_NAME_MAX`` bytes whenever the target's does.
+    """
+    room = _NAME_MAX - len(".") - len(".12345678.tmp")
+    stem = name.encode("utf-8", "surrogateescape")[:room].decode("utf-8", "ignore")
     for _ in range(100):
-        candidate = folder / f".{name}.{secrets.token_hex(4)}.tmp"
+        candidate = folder / f".{stem}.{secrets.token_hex(4)}.tmp"
         try:
             return os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), candidate
         except FileExistsError:

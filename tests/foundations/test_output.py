@@ -230,3 +230,10 @@ def test_temporary_names_do_not_collide(tmp_path):
     for _ in range(20):
         write_text(tmp_path / "m.json", uuid.uuid4().hex)
     assert [p.name for p in tmp_path.iterdir()] == ["m.json"]
+
+
+@pytest.mark.parametrize("name", ["m" * 250 + ".json", "é" * 122 + ".csv"])  # 255 and 248 bytes
+def test_a_long_target_name_still_gets_a_temporary_file(tmp_path, name):
+    write_text(tmp_path / name, "x")
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+    assert (tmp_path / name).read_text() == "x"
