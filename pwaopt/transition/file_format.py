@@ -289,8 +289,11 @@ def transition_models_from_dict(doc: Mapping[str, Any], *, where: str = "") -> d
     ------
     ModelFileError
         If ``doc`` is not a models file of :data:`FORMAT_VERSION`, is
-        symbolic (its expressions are text, not read back), or a model is
-        malformed.
+        symbolic (its expressions are text, not read back), its header's
+        ``n_modes``, ``order``, ``n_inputs`` or ``n_outputs`` is not a
+        positive integer, or a model is malformed or disagrees with the
+        header (sizes, a mode ``>= n_modes``) or with the first model's
+        sequence length.
     """
     pre = f"{where}: " if where else ""
     if not isinstance(doc, Mapping) or doc.get("format") != FILE_FORMAT:
@@ -304,18 +307,49 @@ def transition_models_from_dict(doc: Mapping[str, Any], *, where: str = "") -> d
     entries = doc.get("models")
     if not isinstance(entries, list) or not entries:
         raise ModelFileError(f"{pre}'models' must be a non-empty list")
+    header = _header(doc, pre)
+    length = 0  # of every sequence: the first model's (p, or p + 1 with per-mode C, module linear)
     out: dict[tuple[int, ...], TransitionModel] = {}
     for k, entry in enumerate(entries):
         try:
-            seq = tuple(entry["sequence"])
-            tm = TransitionModel(seq, [np.array(a, dtype=float) for a in entry["alpha"]],
+            tm = TransitionModel(tuple(entry["sequence"]), [np.array(a, dtype=float) for a in entry["alpha"]],
                                  [np.array(b, dtype=float) for b in entry["beta"]])
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(f"{pre}models[{k}] is malformed: {exc}") from None
-        if seq in out:
-            raise ModelFileError(f"{pre}models[{k}] repeats the sequence {list(seq)}")
-        out[seq] = tm
+        length = length or len(tm.sequence)
+        _check_against_header(tm, header, length, f"{pre}models[{k}]")
+        if tm.sequence in out:
+            raise ModelFileError(f"{pre}models[{k}] repeats the sequence {list(tm.sequence)}")
+        out[tm.sequence] = tm
     return out
+
+
+#: The header keys of a models file that every model must agree with.
+_HEADER_KEYS = ("n_modes", "order", "n_inputs", "n_outputs")
+
+
+def _header(doc: Mapping[str, Any], pre: str) -> dict[str, int]:
+    """The header's sizes (positive ints), or a ModelFileError naming the first bad one."""
+    sizes = {}
+    for key in _HEADER_KEYS:
+        value = doc.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ModelFileError(f"{pre}{key!r} must be a positive integer, got {value!r}")
+        sizes[key] = value
+    return sizes
+
+
+def _check_against_header(tm: TransitionModel, header: Mapping[str, int], length: int, where: str) -> None:
+    """A ModelFileError if ``tm``'s sizes or modes disagree with the file's header, or its sequence is not ``length`` long."""
+    for key in ("order", "n_inputs", "n_outputs"):
+        if getattr(tm, key) != header[key]:
+            raise ModelFileError(f"{where} has {key} {getattr(tm, key)} but the file's {key!r} is {header[key]}")
+    if len(tm.sequence) != length:
+        raise ModelFileError(f"{where}: its sequence {list(tm.sequence)} must have {length} modes, as the first "
+                             f"model's (order {header['order']}, plus one with per-mode output matrices)")
+    if max(tm.sequence) >= header["n_modes"]:
+        raise ModelFileError(f"{where}: its sequence {list(tm.sequence)} names a mode beyond the file's "
+                             f"n_modes {header['n_modes']} (modes are numbered from 0)")
 
 
 def read_transition_models(path: str | os.PathLike[str]) -> dict[tuple[int, ...], TransitionModel]:
