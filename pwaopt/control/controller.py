@@ -31,7 +31,10 @@ those that cannot beat the best feasible cost found (branch and bound).
 Method IV searches u(t) within ``search_range`` (default: ``u_bounds`` if
 given, else the classifier's training mean of u(t) plus or minus
 :data:`SEARCH_WIDTH` standard deviations, where the classifier is not
-extrapolating), intersected with the bounds and the rate limit.
+extrapolating), intersected with the bounds and the rate limit.  A classifier
+given as affine scores ``(W, b)`` to ``PWARX.from_parts`` has no training
+statistics (mean 0, scale 1), so Method IV then needs ``search_range`` or
+finite ``u_bounds``.
 
 When Methods III or IV find no admissible mode, the ``fallback`` rule picks
 one and the law (4.10) for it is applied; the step is flagged
@@ -296,6 +299,11 @@ class OneStepAhead:
             sl = slice(self.na, self.na + self.n_u)
             mean = np.asarray(classifier.mean_, dtype=float)[sl]
             scale = np.asarray(classifier.scale_, dtype=float)[sl]
+            if self.method == "IV" and not np.any(mean) and np.all(scale == 1.0):
+                raise ValueError(
+                    "Method IV needs a search range of u(t): this model's classifier has no training statistics "
+                    "(affine (W, b) scores of PWARX.from_parts) to centre the default range on; give "
+                    "search_range or finite u_bounds")
             lo, hi = mean - SEARCH_WIDTH * scale, mean + SEARCH_WIDTH * scale
             lo = np.where(np.isfinite(self._u_lo), np.maximum(lo, self._u_lo), lo)
             hi = np.where(np.isfinite(self._u_hi), np.minimum(hi, self._u_hi), hi)

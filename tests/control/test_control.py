@@ -471,3 +471,15 @@ def test_step_returns_float_and_reset(mlp_model):
     ctrl.reset()
     assert ctrl.last_step is None and not ctrl.search.warm
     assert "IV" in repr(ctrl)
+
+
+def test_method_iv_on_affine_scores_needs_a_search_range():
+    # (W, b) scores carry no training statistics: no default range of u(t) to search
+    W = np.array([[1.0, 0.0, 0.5, 0.0], [-1.0, 0.0, -0.5, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    model = make_model(THETA3, (W, np.zeros(3)), 2, 2, "standard")
+    with pytest.raises(ValueError, match="no training statistics.*give search_range or finite u_bounds"):
+        OneStepAhead(model, method="IV")
+    for kw in ({"search_range": (-3.0, 3.0)}, {"u_bounds": (-3.0, 3.0)}):
+        ctrl = OneStepAhead(model, method="IV", **kw)
+        np.testing.assert_array_equal(np.ravel(ctrl.search.search_range), [-3.0, 3.0])
+    OneStepAhead(model, method="III")  # the other methods search nothing
