@@ -56,6 +56,7 @@ from pwaopt.identification.assignment import (
 from pwaopt.identification.base import SwitchedFit, register_method
 
 __all__ = [
+    "HDC_SOLVERS",
     "MAX_EMBEDDED_ENTRIES",
     "algebraic",
     "hdc_coefficients",
@@ -70,7 +71,8 @@ __all__ = [
 #: Override per call with ``max_entries``.
 MAX_EMBEDDED_ENTRIES: int = 20_000_000
 
-_KNOWN_OPTIONS = ("solver", "delta", "max_entries")
+#: Solvers of :func:`hdc_coefficients`.
+HDC_SOLVERS: tuple[str, ...] = ("fixed", "svd")
 
 
 def n_monomials(n_vars: int, degree: int) -> int:
@@ -218,6 +220,7 @@ def hdc_coefficients(L: np.ndarray, *, solver: str = "fixed") -> np.ndarray:
         If the data do not determine c (the null space of L is more than one-
         dimensional, or the SVD solution has ``c_0 = 0``).
     """
+    check_choice(solver, "solver", HDC_SOLVERS)
     M = L.shape[1]
     if solver == "fixed":
         A = L[:, 1:]
@@ -233,10 +236,14 @@ def hdc_coefficients(L: np.ndarray, *, solver: str = "fixed") -> np.ndarray:
                 "polynomial; use more, or more exciting, data"
             )
         return np.concatenate([[1.0], sol / norms])
-    _, s, vt = np.linalg.svd(L, full_matrices=False)
-    if L.shape[0] >= M and s.size >= 2 and s[-2] <= s[0] * M * np.finfo(float).eps:
+    # with T = M - 1 rows the thin SVD has only T right singular vectors, none of them the null vector:
+    # zero rows (which leave the singular vectors as they are) make it M x M without a T x T U
+    padded = np.vstack([L, np.zeros((max(M - L.shape[0], 0), M))])
+    _, s, vt = np.linalg.svd(padded, full_matrices=False)
+    rank = int(np.count_nonzero(s > s[0] * M * np.finfo(float).eps)) if s.size else 0
+    if rank < M - 1:
         raise RankDeficientError(
-            "the embedded data matrix has a null space of dimension > 1: the data do "
+            f"the embedded data matrix has a null space of dimension {M - rank} > 1: the data do "
             "not determine the hybrid decoupling polynomial"
         )
     c = vt[-1]
@@ -254,8 +261,10 @@ def algebraic(
     Y: np.ndarray,
     n_models: int,
     *,
+    solver: str = "fixed",
+    delta: float = 1e-6,
+    max_entries: int = MAX_EMBEDDED_ENTRIES,
     random_state: object = None,
-    **options: object,
 ) -> SwitchedFit:
     """Identify N linear models with the algebraic HDC method of [77] (section 2.4.5).
 
@@ -267,16 +276,15 @@ def algebraic(
         Targets y(t+1).
     n_models : int
         Number of modes N (the degree of the hybrid decoupling polynomial).
+    solver : {"fixed", "svd"}, default "fixed"
+        How the hybrid parameters are estimated, see :func:`hdc_coefficients`.
+    delta : float, default 1e-6
+        Regularising constant of the point-selection heuristic, relative to
+        the (scaled, order-one) data.
+    max_entries : int, default :data:`MAX_EMBEDDED_ENTRIES`
+        Largest allowed size ``T * M`` of the embedded data matrix.
     random_state : None, int or Generator, optional
         Accepted for the common method signature; the method is deterministic.
-    **options
-        ``solver`` : {"fixed", "svd"}, default "fixed"
-            How the hybrid parameters are estimated, see :func:`hdc_coefficients`.
-        ``delta`` : float, default 1e-6
-            Regularising constant of the point-selection heuristic, relative to
-            the (scaled, order-one) data.
-        ``max_entries`` : int, default :data:`MAX_EMBEDDED_ENTRIES`
-            Largest allowed size ``T * M`` of the embedded data matrix.
 
     Returns
     -------
@@ -306,17 +314,9 @@ def algebraic(
     """
     del random_state  # deterministic
     start = time.perf_counter()
-    unknown = sorted(set(options) - set(_KNOWN_OPTIONS))
-    if unknown:
-        raise TypeError(
-            f"algebraic() got unknown option(s) {', '.join(unknown)}; "
-            f"known: {', '.join(_KNOWN_OPTIONS)}"
-        )
-    solver = check_choice(options.get("solver", "fixed"), "solver", ("fixed", "svd"))
-    delta = check_real(options.get("delta", 1e-6), "delta", minimum=0.0, strict=True)
-    max_entries = check_int(
-        options.get("max_entries", MAX_EMBEDDED_ENTRIES), "max_entries", minimum=1
-    )
+    solver = check_choice(solver, "solver", HDC_SOLVERS)
+    delta = check_real(delta, "delta", minimum=0.0, strict=True)
+    max_entries = check_int(max_entries, "max_entries", minimum=1)
     # the sample count is checked below against the hybrid parameters, not per model
     Phi, Y, n_models = check_switched_data(Phi, Y, n_models, method="algebraic", min_per_model=0)
     T, d = Phi.shape

@@ -11,6 +11,7 @@ from pwaopt.exceptions import DataError
 from pwaopt.identification.algebraic import (
     MAX_EMBEDDED_ENTRIES,
     algebraic,
+    hdc_coefficients,
     monomial_exponents,
     n_monomials,
     veronese,
@@ -172,7 +173,32 @@ def test_wrong_shapes_and_options(simulate_254) -> None:
         algebraic(Phi[:, 0], Y, 2)
     with pytest.raises(DataError, match="Y must be 1-D"):
         algebraic(Phi, Y[:, None], 2)
-    with pytest.raises(TypeError, match="unknown option"):
+    with pytest.raises(TypeError, match="unexpected keyword argument 'n_init'"):
         algebraic(Phi, Y, 2, n_init=3)
     with pytest.raises(ValueError, match="solver"):
         algebraic(Phi, Y, 2, solver="qr")
+
+
+@pytest.mark.parametrize("solver", ["fixed", "svd"])
+def test_fewest_samples_recover_noiseless_modes(solver) -> None:
+    # T = M - 1 = 5 samples (M = 6 monomials for N = 2, d = 2): the null vector of L is exact
+    rng = np.random.default_rng(3)
+    truth = np.array([[0.5, 1.0], [-0.4, 2.0]])
+    Phi = rng.uniform(-1, 1, (5, 2))
+    Y = np.einsum("ij,ij->i", Phi, truth[[1, 0, 0, 0, 1]])
+    fit = algebraic(Phi, Y, 2, solver=solver)
+    np.testing.assert_allclose(fit.theta[np.argsort(fit.theta[:, 0])], truth[[1, 0]], atol=1e-9)
+
+
+def test_hdc_coefficients_refuses_an_unknown_solver() -> None:
+    with pytest.raises(ValueError, match="solver"):
+        hdc_coefficients(np.eye(3), solver="bogus")
+
+
+def test_method_object_checks_algebraic_options_when_built() -> None:
+    from pwaopt.identification import Method
+
+    with pytest.raises(TypeError, match="unknown option.*'n_init'.*its options: solver, delta, max_entries"):
+        Method("algebraic", n_init=3)
+    with pytest.raises(TypeError, match="unknown option"):
+        Method("k-linreg", n_init=5).set_params(name="algebraic")
