@@ -274,6 +274,13 @@ def hmm_viterbi(
     -------
     ndarray of int, shape (T,)
         ``argmax_{s(0..T-1)} P(s | data)``, modes numbered from 0.
+
+    Raises
+    ------
+    DataError
+        On NaN/inf or mismatched shapes, a non-positive variance, or a
+        ``transition`` / ``initial`` that is not a probability distribution
+        (negative entries, or a row or the vector not summing to 1 within 1e-9).
     """
     theta = as_array(theta, "theta", ndim=2)
     Phi, Y, _ = check_switched_data(Phi, Y, 1, method="hmm_viterbi", min_per_model=1)
@@ -290,6 +297,10 @@ def hmm_viterbi(
         )
     if np.any(sigma2 <= 0):
         raise DataError("sigma2 must be positive")
+    for name, P in (("transition", A), ("initial", p0)):
+        if np.any(P < 0) or not np.allclose(P.sum(axis=-1), 1.0, rtol=0.0, atol=1e-9):
+            raise DataError(f"{name} must hold probabilities (non-negative, "
+                            f"{'each row summing' if P.ndim == 2 else 'summing'} to 1)")
     with np.errstate(divide="ignore"):
         return _viterbi(hmm_log_emissions(Phi, Y, theta, sigma2), A, p0)
 
@@ -397,7 +408,7 @@ def fit_hmm(
     var_floor = check_real(var_floor, "var_floor", minimum=0.0, strict=True)
     init = check_choice(init, "init", ("samples", "normal"))
     vy = float(np.var(Y))
-    floor = var_floor * (vy if vy > 0 else 1.0)
+    floor = max(var_floor * (vy if vy > 0 else 1.0), np.finfo(float).tiny)  # tiny data: no zero variance
     rng = as_generator(random_state)
     runs = [
         _em_start(Phi, Y, random_parameters(Phi, Y, n_models, init, rng), floor, max_iter, tol)

@@ -251,6 +251,27 @@ def test_hmm_viterbi_and_transitions():
     assert np.all(np.diff(fit.log_likelihood_history) > -1e-6 * abs(fit.log_likelihood))
 
 
+def test_hmm_viterbi_refuses_what_is_no_probability():
+    Phi, Y, truth = pwa1_data(T=20)
+    A, p0 = np.full((2, 2), 0.5), np.full(2, 0.5)
+    for A_bad, p0_bad, name in ((A, [-1.0, 2.0], "initial"), (A, [0.7, 0.7], "initial"),
+                                ([[-0.5, 1.5], [0.5, 0.5]], p0, "transition"), ([[0.5, 0.4], [0.5, 0.5]], p0, "transition")):
+        with pytest.raises(DataError, match=f"^{name} must hold probabilities"):
+            hmm_viterbi(Phi, Y, truth, [0.01, 0.01], A_bad, p0_bad)
+    hmm_viterbi(Phi, Y, truth, [0.01, 0.01], [[1.0, 0.0], [0.0, 1.0]], [1.0, 0.0])  # zeros are probabilities
+
+
+def test_hmm_em_on_tiny_data_keeps_a_positive_variance():
+    Phi, Y, truth = pwa1_data(T=100)
+    s = 1e-160  # var(Y) is subnormal: the relative floor underflowed to a zero variance (LinAlgError)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = fit_hmm(Phi * s, Y * s, 2, random_state=0, n_init=1)
+    assert np.all(fit.sigma2 > 0) and np.all(np.isfinite(fit.theta))
+
+
 def test_clustering_features_pure_sets():
     """Pure local data sets of noiseless data have zero local SSR and the true local parameters."""
     Phi, Y, truth = pwa1_data()
