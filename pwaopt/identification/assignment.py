@@ -106,8 +106,9 @@ def assignment_cost(Phi: Any, Y: Any, theta: Any, norm: str = "l2") -> float:
     Y = as_array(Y, "Y", ndim=1)
     theta = as_array(theta, "theta", ndim=2)
     check_same_length(Phi=Phi, Y=Y)
-    if theta.shape[1] != Phi.shape[1]:
-        raise DataError(f"theta must have {Phi.shape[1]} columns, got shape {theta.shape}")
+    if theta.shape[1] != Phi.shape[1] or theta.shape[0] < 1:
+        raise DataError(f"theta must have at least one model (row) and {Phi.shape[1]} columns, got shape "
+                        f"{theta.shape}")
     return checked_assignment_cost(Phi, Y, theta, norm)
 
 

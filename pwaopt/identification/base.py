@@ -60,8 +60,8 @@ class SwitchedFit:
 
     def __post_init__(self) -> None:
         theta = np.asarray(self.theta, dtype=float)
-        if theta.ndim != 2:
-            raise DataError(f"theta must be 2-D (n_models, d), got shape {theta.shape}")
+        if theta.ndim != 2 or theta.shape[0] < 1:
+            raise DataError(f"theta must be 2-D (n_models, d) with at least one model, got shape {theta.shape}")
         hist = np.asarray(self.cost_history, dtype=float).ravel()
         if self.theta_history is not None:
             th = np.asarray(self.theta_history, dtype=float)

@@ -83,7 +83,7 @@ def projection_update(
 def _random_init(random_state: Any, shape: tuple[int, int]) -> np.ndarray:
     if isinstance(random_state, np.random.RandomState):
         return random_state.random_sample(shape)
-    if random_state is not None and not isinstance(
+    if isinstance(random_state, bool) or random_state is not None and not isinstance(
         random_state, (numbers.Integral, np.random.Generator, np.random.SeedSequence)
     ):
         raise TypeError(
@@ -273,7 +273,15 @@ class OnlineSwitchedLS(BaseEstimator):
                 "first sample; call fit to start afresh"
             )
         theta = self.theta_.copy()
-        record = self.record_history and hasattr(self, "_buffer")
+        record = bool(self.record_history)
+        if record and not hasattr(self, "_buffer"):
+            raise DataError(
+                f"record_history was off for the first {self.n_seen_} samples, so history_ cannot hold "
+                "every sample: call fit to start afresh with a history"
+            )
+        if not record:  # a history that stopped would no longer match n_seen_
+            for name in ("history_", "_buffer"):
+                self.__dict__.pop(name, None)
         if record:
             need = self.n_seen_ + n + 1
             if need > self._buffer.shape[0]:

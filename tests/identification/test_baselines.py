@@ -289,3 +289,13 @@ def test_data_order_is_permutation():
     for order in ("time", "random", "nearest"):
         p = data_order(Phi, order, rng)
         np.testing.assert_array_equal(np.sort(p), np.arange(50))
+
+
+def test_zero_models_are_refused():
+    Phi, Y = np.ones((5, 2)), np.ones(5)
+    with pytest.raises(DataError, match="at least one model"):
+        assignment_cost(Phi, Y, np.zeros((0, 2)))
+    with pytest.raises(DataError, match="at least one model"):
+        SwitchedFit(np.zeros((0, 2)), 0.0, [0.0], 0, True, "x")
+    with pytest.raises(DataError, match="and 2 columns, got shape \(1, 3\)"):
+        assignment_cost(Phi, Y, np.zeros((1, 3)))

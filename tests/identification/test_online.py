@@ -119,6 +119,18 @@ def test_theta0_and_no_history(simulate_254) -> None:
     assert est.get_params()["n_models"] == 4
 
 
+def test_history_follows_record_history_changes(simulate_254) -> None:
+    Phi, Y, _ = simulate_254(20, seed=0)
+    est = OnlineSwitchedLS(2, random_state=0).fit(Phi[:10], Y[:10])
+    est.set_params(record_history=False).partial_fit(Phi[10:15], Y[10:15])
+    assert not hasattr(est, "history_")  # it would have stopped at sample 10 of 15
+    with pytest.raises(DataError, match="record_history was off for the first 15 samples.*call fit"):
+        est.set_params(record_history=True).partial_fit(Phi[15:], Y[15:])
+    assert est.n_seen_ == 15  # nothing processed by the refused call
+    est.fit(Phi, Y)
+    assert est.history_.shape == (21, 2, Phi.shape[1])
+
+
 def test_not_fitted() -> None:
     est = OnlineSwitchedLS(2)
     with pytest.raises(NotFittedError):
@@ -151,3 +163,5 @@ def test_bad_input() -> None:
         OnlineSwitchedLS(1).fit(np.ones((4, 2)), np.ones(4), n_passes=0)
     with pytest.raises(TypeError, match="random_state"):
         OnlineSwitchedLS(1, random_state="x").fit(np.ones((4, 2)), np.ones(4))
+    with pytest.raises(TypeError, match="random_state.*got bool"):
+        OnlineSwitchedLS(1, random_state=True).fit(np.ones((4, 2)), np.ones(4))
