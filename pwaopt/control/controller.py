@@ -266,7 +266,11 @@ class OneStepAhead:
         if rate_limit is None:
             self._rate = None
         else:
-            rate = np.broadcast_to(np.asarray(rate_limit, dtype=float), (n_u,)).copy()
+            rate = np.asarray(rate_limit, dtype=float)
+            if rate.size not in (1, n_u) or rate.ndim > 1:
+                raise ValueError(f"rate_limit must be a number or one entry per input ({n_u}), got shape "
+                                 f"{rate.shape}")
+            rate = np.broadcast_to(rate.reshape(-1), (n_u,)).copy()
             if not np.all(rate > 0) or np.any(np.isnan(rate)):
                 raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
             self._rate = rate
@@ -350,7 +354,10 @@ class OneStepAhead:
         Raises
         ------
         DataError
-            On NaN/inf, wrong shapes or too short histories.
+            On wrong shapes or too short histories, or NaN/inf in ``r_next``,
+            the last ``na + 1`` outputs or the last ``max(nb, 1)`` inputs given
+            (x(t), the x(t-1) of Method I, and u(t-1) of the rate limit and
+            the fallback).
         """
         y, u = self._parse(y_history, u_history)
         if isinstance(r_next, numbers.Real):
@@ -364,10 +371,12 @@ class OneStepAhead:
         y_lags = y[: -na - 1 : -1] if na else y[:0]
         u_lags = u[-1 : -nb : -1].reshape(-1)
         x_mod = np.concatenate((y_lags, u_lags))
-        if not (np.isfinite(r) and np.isfinite(x_mod).all()):
+        # what any method, rate limit or fallback may read: x(t) and x(t-1) (Method I), u(t-1)
+        read = np.concatenate((y[-na - 1 :], u[-max(nb, 1) :].reshape(-1)))
+        if not (np.isfinite(r) and np.isfinite(read).all()):
             raise DataError(
-                "y_history, u_history and r_next must be finite where used; got NaN or inf "
-                f"(r_next={r})"
+                f"r_next, the last {na + 1} outputs of y_history and the last {max(nb, 1)} inputs of u_history "
+                f"must be finite; got NaN or inf (r_next={r})"
             )
         u_prev = u[-1] if u.shape[0] else None
         info = self._solve(x_mod, r, u_prev, y, u)

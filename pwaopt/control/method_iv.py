@@ -236,7 +236,8 @@ class IpoptSearch(MethodIVSearch):
         for s in range(law.n_modes):
             u = ca.SX.sym("u", n_u)
             p = ca.SX.sym("p", n_mod + 1)
-            x = ca.vertcat(p[:na], u, p[na:n_mod])
+            # entry by entry: an SX slice p[:0] of a 1 x 1 p is 1 x 0, not 0 x 1, and would widen x
+            x = ca.vertcat(*[p[i] for i in range(na)], u, *[p[i] for i in range(na, n_mod)])
             r = p[n_mod]
             yhat = ca.dot(ca.DM(law.theta[s, :-1]), x) + float(law.theta[s, -1])
             f = (yhat - r) ** 2 + law.lam * ca.sumsqr(u)

@@ -104,7 +104,12 @@ class PID:
         ``u_history`` is not used.  Without preview, r(t) is the ``r_next``
         of the previous call (the first call uses its own ``r_next``).
         """
-        y = float(np.asarray(y_history, dtype=float).reshape(-1)[-1])
+        ys = np.asarray(y_history, dtype=float).reshape(-1)
+        if ys.size == 0:
+            from pwaopt.exceptions import DataError
+
+            raise DataError("y_history needs at least 1 output (y(t)), got 0")
+        y = float(ys[-1])
         r_next = float(r_next)
         if not (math.isfinite(y) and math.isfinite(r_next)):
             from pwaopt.exceptions import DataError
@@ -189,6 +194,14 @@ def tune_pid(
             return float(np.var(err))
 
     x_start = np.asarray(start, dtype=float)
+    # bad inputs (reference, x0, u_init, start) fail here, not as penalised candidates of the search;
+    # a start whose loop diverges or fails numerically is only a poor start
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DivergenceWarning)
+        try:
+            closed_loop(plant, make(x_start), ref, x0=x0, u_init=u_init)
+        except (ArithmeticError, RuntimeError):
+            pass
     simplex = np.vstack([x_start] + [x_start + np.eye(3)[k] * max(0.2, abs(x_start[k])) for k in range(3)])
     opt = minimize(
         objective,

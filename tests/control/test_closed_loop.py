@@ -158,6 +158,18 @@ def test_pid_bounds_and_tuning():
     assert var == pytest.approx(tuned.tuned_variance_, rel=1e-9)
     with pytest.raises(DataError):
         PID(0.1).step([np.nan], [], 1.0)
+    with pytest.raises(DataError, match="y_history needs at least 1 output"):
+        PID(0.1).step([], [], 1.0)
+
+
+@pytest.mark.parametrize(("ref", "kw", "message"), [
+    (np.r_[np.ones(19), np.nan], {}, "reference"),
+    (np.ones((20, 2)), {}, "reference must have shape"),
+    (np.ones(20), {"u_init": np.nan}, "u_init"),
+])
+def test_tune_pid_refuses_bad_inputs_instead_of_returning_its_start(ref, kw, message):
+    with pytest.raises(DataError, match=message):
+        tune_pid(LinearArx(), ref, maxiter=5, **kw)
 
 
 # --------------------------------------------------------------------------- tracking measures

@@ -483,3 +483,38 @@ def test_method_iv_on_affine_scores_needs_a_search_range():
         ctrl = OneStepAhead(model, method="IV", **kw)
         np.testing.assert_array_equal(np.ravel(ctrl.search.search_range), [-3.0, 3.0])
     OneStepAhead(model, method="III")  # the other methods search nothing
+
+
+def test_every_history_entry_a_step_reads_must_be_finite():
+    # nb = 1: x(t) holds no input, yet the rate limit reads u(t-1)
+    th = np.array([[0.5, -0.2, 1.0, 0.0], [0.2, 0.1, 2.0, 0.5]])
+    m1 = make_model(th, (np.array([[0.0, 0, 0], [1.0, 0, 1]]), np.zeros(2)), 2, 1, "standard")
+    ctrl = OneStepAhead(m1, "II", u_bounds=(-5, 5), rate_limit=0.5)
+    for bad in (np.nan, np.inf):
+        with pytest.raises(DataError, match="last 1 inputs of u_history must be finite"):
+            ctrl.step([0.3, 0.1], [bad], 1.0)
+    # Method I reads x(t-1): y(t-na) and u(t-nb) beyond x(t)
+    TH = np.array([[0.5, -0.2, 1.0, 0.8, 0.0], [0.2, 0.1, 2.0, 0.4, 0.5]])
+    m = make_model(TH, (np.array([[0.0, 0, 0, 0], [1.0, 0, 1, 0]]), np.zeros(2)), 2, 2, "standard")
+    ctrl = OneStepAhead(m, "I")
+    ctrl.step([0.0, 0.3, 0.1], [0.0, 0.2], 1.0)
+    with pytest.raises(DataError, match="last 3 outputs of y_history"):
+        ctrl.step([np.nan, 0.3, 0.1], [0.0, 0.2], 1.0)
+    with pytest.raises(DataError, match="last 2 inputs of u_history"):
+        ctrl.step([0.0, 0.3, 0.1], [np.nan, 0.2], 1.0)
+    ctrl.step([np.nan, 0.0, 0.3, 0.1], [np.nan, 0.0, 0.2], 1.0)  # older entries are not read
+
+
+def test_rate_limit_of_the_wrong_length_is_named():
+    TH = np.array([[0.5, -0.2, 1.0, 0.8, 0.0], [0.2, 0.1, 2.0, 0.4, 0.5]])
+    m = make_model(TH, (np.array([[0.0, 0, 0, 0], [1.0, 0, 1, 0]]), np.zeros(2)), 2, 2, "standard")
+    with pytest.raises(ValueError, match=r"rate_limit must be a number or one entry per input \(1\)"):
+        OneStepAhead(m, "II", rate_limit=[0.1, 0.2])
+
+
+@pytest.mark.parametrize("solver", ["exact", "qp", "ipopt"])
+def test_method_iv_without_output_lags(solver):
+    # na = 0, nb = 1: x(t) = [u(t)]; every solver builds and steps
+    m0 = make_model(np.array([[1.0, 0.1], [2.0, 0.0]]), (np.array([[0.0], [1.0]]), np.zeros(2)), 0, 1, "standard")
+    u = OneStepAhead(m0, "IV", solver, u_bounds=(-5, 5)).step([], [], 1.0)
+    assert u == pytest.approx(0.5, abs=1e-6)  # mode 1 (u > 0): 2 u = 1
