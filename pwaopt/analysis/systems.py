@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import as_array, check_real
+from pwaopt._validation import as_array, check_int, check_real
 from pwaopt.control.checks import check_model
 from pwaopt.exceptions import DataError
 
@@ -92,8 +92,13 @@ class PWASystem:
         object.__setattr__(self, "a", a)
         object.__setattr__(self, "G", G)
         object.__setattr__(self, "g", g)
-        object.__setattr__(self, "mode", np.asarray(self.mode, dtype=int).reshape(n_cells))
-        object.__setattr__(self, "equilibrium", np.asarray(self.equilibrium, dtype=float).reshape(n))
+        mode, eq = np.asarray(self.mode), np.asarray(self.equilibrium, dtype=float)
+        if mode.size != n_cells or not np.issubdtype(mode.dtype, np.integer):
+            raise DataError(f"mode must hold one integer mode per cell ({n_cells}), got {mode!r}")
+        if eq.size != n or not np.all(np.isfinite(eq)):
+            raise DataError(f"equilibrium must be a finite vector of {n} entries, got {eq!r}")
+        object.__setattr__(self, "mode", mode.astype(int).reshape(n_cells))
+        object.__setattr__(self, "equilibrium", eq.reshape(n))
 
     @property
     def n_states(self) -> int:
@@ -119,8 +124,20 @@ class PWASystem:
         return self.A[i] @ z + self.a[i], i
 
     def simulate(self, z0: Any, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """Trajectory ``(Z, cells)``: Z of shape (n_steps + 1, n) from ``z0`` (shifted coordinates)."""
-        z = np.asarray(z0, dtype=float).reshape(self.n_states)
+        """Trajectory ``(Z, cells)``: Z of shape (n_steps + 1, n) from ``z0`` (shifted coordinates).
+
+        Raises
+        ------
+        DataError
+            If ``z0`` is not a finite vector of ``n`` entries.
+        TypeError, ValueError
+            If ``n_steps`` is not an integer >= 0.
+        """
+        n_steps = check_int(n_steps, "n_steps", minimum=0)
+        z = np.asarray(z0, dtype=float)
+        if z.size != self.n_states or not np.all(np.isfinite(z)):
+            raise DataError(f"z0 must be a finite vector of {self.n_states} entries, got {z0!r}")
+        z = z.reshape(self.n_states)
         Z = np.empty((n_steps + 1, self.n_states))
         cells = np.empty(n_steps + 1, dtype=int)
         Z[0] = z

@@ -32,7 +32,6 @@ __all__ = [
     "StepData",
     "check_preview",
     "horizon_reference",
-    "check_rate",
     "check_y_bounds",
     "interval_affine",
     "objective",
@@ -244,15 +243,6 @@ def check_horizon(horizon: Any, max_horizon: Any) -> int:
     check_limit(horizon, check_int(max_horizon, "max_horizon", minimum=1), f"horizon={horizon}",
                 "max_horizon= (the problem grows with the horizon: variables, binaries, mode sequences)")
     return horizon
-
-
-def check_rate(rate_limit: Any, n_u: int) -> np.ndarray | None:
-    if rate_limit is None:
-        return None
-    rate = np.broadcast_to(np.asarray(rate_limit, dtype=float), (n_u,)).copy()
-    if np.any(np.isnan(rate)) or not np.all(rate > 0):
-        raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
-    return rate
 
 
 def check_y_bounds(y_bounds: Any) -> tuple[float, float] | None:

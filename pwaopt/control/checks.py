@@ -14,7 +14,7 @@ import numpy as np
 from pwaopt._validation import check_int
 from pwaopt.exceptions import DataError, NotFittedError
 
-__all__ = ["as_box", "check_histories", "check_model"]
+__all__ = ["as_box", "check_histories", "check_model", "check_rate"]
 
 
 def check_model(model: Any) -> tuple[np.ndarray, Any, int, int, str, int]:
@@ -172,3 +172,22 @@ def check_histories(y_history: Any, u_history: Any, n_y: int, nb: int, n_u: int)
     if u.shape[0] < nb - 1:
         raise DataError(f"u_history needs at least nb-1={nb - 1} inputs (..., u(t-1)), got {u.shape[0]}")
     return y, u
+
+
+def check_rate(rate_limit: Any, n_u: int) -> np.ndarray | None:
+    """``rate_limit`` as ``n_u`` positive bounds on ``|u(t) - u(t-1)|`` (a number for every input), or None.
+
+    Raises
+    ------
+    ValueError
+        If it has neither one entry nor ``n_u``, or an entry is not positive (NaN included).
+    """
+    if rate_limit is None:
+        return None
+    rate = np.asarray(rate_limit, dtype=float)
+    if rate.size not in (1, n_u) or rate.ndim > 1:
+        raise ValueError(f"rate_limit must be a number or one entry per input ({n_u}), got shape {rate.shape}")
+    rate = np.broadcast_to(rate.reshape(-1), (n_u,)).copy()
+    if np.any(np.isnan(rate)) or not np.all(rate > 0):
+        raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
+    return rate

@@ -70,7 +70,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import check_choice, check_int, check_real
-from pwaopt.control.checks import as_box, check_histories, check_model
+from pwaopt.control.checks import as_box, check_histories, check_model, check_rate
 from pwaopt.control.laws import admissible_box
 from pwaopt.control.method_iv import (
     COST_TOL,
@@ -263,17 +263,7 @@ class OneStepAhead:
         else:
             self._u_lo, self._u_hi = as_box(u_bounds, n_u, "u_bounds")
         self.u_bounds = None if u_bounds is None else (self._u_lo.copy(), self._u_hi.copy())
-        if rate_limit is None:
-            self._rate = None
-        else:
-            rate = np.asarray(rate_limit, dtype=float)
-            if rate.size not in (1, n_u) or rate.ndim > 1:
-                raise ValueError(f"rate_limit must be a number or one entry per input ({n_u}), got shape "
-                                 f"{rate.shape}")
-            rate = np.broadcast_to(rate.reshape(-1), (n_u,)).copy()
-            if not np.all(rate > 0) or np.any(np.isnan(rate)):
-                raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
-            self._rate = rate
+        self._rate = check_rate(rate_limit, n_u)
         self.rate_limit = None if self._rate is None else self._rate.copy()
         search = self._search_range(search_range, classifier)
         if self.method == "IV" and not (np.all(np.isfinite(search[0])) and np.all(np.isfinite(search[1]))):

@@ -200,9 +200,10 @@ class EnumerateBackend:
             inc = best["cost"]
             return inc - COST_TOL * max(1.0, abs(inc)) if np.isfinite(inc) else np.inf
 
-        def recurse(k: int, prefix: list[int]) -> None:
+        def recurse(k: int, prefix: list[int], node_lb: float) -> None:
             if deadline is not None and time.perf_counter() > deadline:
-                stats["timeout"] = True
+                stats["timeout"] = True  # this node stays open: its bound bounds everything below it
+                stats["open_lb"] = min(stats["open_lb"], node_lb)
                 return
             Xc, Xk = x_form(k)
             children = []
@@ -230,9 +231,9 @@ class EnumerateBackend:
                 reg_A[k, :mrow] = rA
                 reg_b[k, :mrow] = rb
                 Hacc[k + 1], gacc[k + 1], cacc[k + 1] = Hn, gn, cn
-                recurse(k + 1, prefix + [p])
+                recurse(k + 1, prefix + [p], lb)
 
-        recurse(0, [])
+        recurse(0, [], -np.inf)
         if best["u"] is None:
             status = "time limit, no feasible sequence found" if stats["timeout"] else "infeasible"
             return Solution(np.zeros((H, n_u)), np.inf, False, False, np.inf, status, stats["n"])

@@ -72,7 +72,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.limits import MAX_HORIZON
 from pwaopt.control._horizon import (
     HardModel,
@@ -80,12 +80,11 @@ from pwaopt.control._horizon import (
     StepData,
     check_horizon,
     check_preview,
-    check_rate,
     check_y_bounds,
     horizon_reference,
     objective,
 )
-from pwaopt.control.checks import as_box, check_histories
+from pwaopt.control.checks import as_box, check_histories, check_rate
 from pwaopt.control.controller import DEFAULT_MARGIN, OneStepAhead
 from pwaopt.control.laws import admissible_box
 from pwaopt.exceptions import DataError
@@ -334,9 +333,9 @@ class PredictiveControl:
                 rho=self.rho, u_bounds=(self._u_lo, self._u_hi), rate=self._rate, y_bounds=self.y_bounds,
                 margin=self.margin, time_limit=self.time_limit, max_iter=self.max_iter, options=opts)
         self._fallback_ctrl = self._build_fallback(hard)
-        self._smooth_fn = None
-        if self.smooth_model is not None and self.solver in _NLP:
-            self._smooth_fn = self.smooth_model.to_casadi()
+        #: Whether the solver's model is the smooth one (NLP solvers, smooth gating), else the hard model.
+        self._smooth_predictions = self.smooth_model is not None and self.solver in _NLP and self.gating == "smooth"
+        self._smooth_fn = self.smooth_model.to_casadi() if self._smooth_predictions else None
         self.history_length = max(self.na + 1, self.nb, 2)
         self.reset()
 
@@ -431,6 +430,9 @@ class PredictiveControl:
         if y.shape[0] < na + 1 or u.shape[0] < nb:
             return self._d
         x = np.concatenate((y[::-1][1: na + 1], u[::-1][:nb].reshape(-1)))
+        if not np.all(np.isfinite(x)):  # d would stay NaN for every later step
+            raise DataError(f"the disturbance estimate reads y(t-1..t-{na}) and u(t-1..t-{nb}): y_history and "
+                            "u_history must be finite there; got NaN or inf")
         if self._smooth_fn is not None:
             pred = float(self._smooth_fn(x)[0])
         else:
@@ -465,7 +467,7 @@ class PredictiveControl:
             ok = bool(np.all(sol.u_plan >= ulo - BOUND_TOL) and np.all(sol.u_plan <= uhi + BOUND_TOL))
             if not ok:
                 sol.status += " (input outside the admissible box)"
-        if ok and self.y_bounds is not None and self.smooth_model is None:
+        if ok and self.y_bounds is not None and not self._smooth_predictions:
             yp, _ = self.hm.simulate(data, sol.u_plan)
             tol = BOUND_TOL * (1.0 + np.max(np.abs(yp)))
             if np.any(yp < self.y_bounds[0] - tol) or np.any(yp > self.y_bounds[1] + tol):
@@ -474,7 +476,7 @@ class PredictiveControl:
         if ok:
             plan = np.clip(sol.u_plan, ulo, uhi)
             plan_y, plan_modes = self._predict(data, plan)
-            if sol.modes is not None and self.smooth_model is None:
+            if sol.modes is not None and not self._smooth_predictions:
                 plan_modes = np.asarray(sol.modes, dtype=int)
             self._plan = plan
             self._plan_pieces = getattr(sol, "pieces", None)
@@ -492,14 +494,14 @@ class PredictiveControl:
                               self.fallback)
 
     def _predict(self, data: StepData, plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self.smooth_model is not None and self.solver in _NLP:
+        if self._smooth_predictions:
             return self._backend.predict(data, plan)
         return self.hm.simulate(data, plan)
 
     def _fallback_input(self, data: StepData, y: np.ndarray, u: np.ndarray) -> np.ndarray:
         lo, hi = admissible_box(data.u_prev, self._u_lo, self._u_hi, self._rate)
-        if self.fallback == "shifted" and self._plan is not None:
-            return np.clip(self._plan[1], lo, hi)
+        if self.fallback == "shifted" and self._plan is not None:  # a one-step plan repeats its last input
+            return np.clip(self._plan[min(1, self._plan.shape[0] - 1)], lo, hi)
         if self.fallback == "hold" and data.u_prev is not None:
             return np.clip(data.u_prev, lo, hi)
         if self.fallback == "hold":
@@ -518,10 +520,15 @@ class PredictiveControl:
         Lets one compare the plans of different solvers on the same problem.
         """
         y, u = self._parse(y_history, u_history)
-        ref = np.asarray(reference, dtype=float).reshape(-1)
+        ref = as_array(reference, "reference", ndim=(0, 1)).reshape(-1)
+        if ref.size < 1:
+            raise DataError("reference needs at least 1 value, got 0")
         if ref.size < self.horizon:
             ref = np.concatenate((ref, np.full(self.horizon - ref.size, ref[-1])))
-        pl = np.asarray(plan, dtype=float).reshape(self.horizon, self.n_u)
+        pl = as_array(plan, "plan", ndim=(1, 2))
+        if pl.size != self.horizon * self.n_u:
+            raise DataError(f"plan must hold H x n_u = {self.horizon} x {self.n_u} inputs, got shape {pl.shape}")
+        pl = pl.reshape(self.horizon, self.n_u)
         data = StepData(y[::-1][: self.na].copy(),
                         u[::-1][: self.nb - 1].copy() if self.nb > 1 else np.zeros((0, self.n_u)),
                         u[-1].copy() if u.shape[0] else None, ref[: self.horizon], self._d)

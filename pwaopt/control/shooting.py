@@ -47,18 +47,17 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import check_choice, check_int, check_real
+from pwaopt._validation import as_array, check_choice, check_int, check_real
 from pwaopt.control._horizon import (
     HardModel,
     Solution,
     StepData,
     check_horizon,
     check_preview,
-    check_rate,
     check_y_bounds,
     horizon_reference,
 )
-from pwaopt.control.checks import as_box
+from pwaopt.control.checks import as_box, check_histories, check_rate
 from pwaopt.exceptions import DataError
 from pwaopt.limits import MAX_HORIZON
 from pwaopt.solvers.plugins import check_plugin, nlp_solver, solver_stats
@@ -321,6 +320,17 @@ class PWARXShooting:
         return Solution(u_plan, f, ok, False, np.inf, status, it, modes)
 
 
+def _sized(value: Any, name: str, n: int, what: str, *, scalar_ok: bool = False) -> np.ndarray:
+    """``value`` as a finite vector of ``n`` entries (a number repeated if ``scalar_ok``), or a DataError naming it."""
+    arr = as_array(value, name, ndim=(0, 1)).reshape(-1)
+    if scalar_ok and arr.size == 1:
+        arr = np.repeat(arr, n)
+    if arr.shape != (n,):
+        raise DataError(f"{name} must have one entry per {what} ({n}){' or be a number' if scalar_ok else ''}, "
+                        f"got shape {np.shape(value)}")
+    return arr
+
+
 class OracleNMPC:
     """Nonlinear MPC on the true plant, with full state knowledge: the upper bound of model-based control.
 
@@ -391,9 +401,8 @@ class OracleNMPC:
         self.y_bounds = check_y_bounds(y_bounds)
         self._preview = None if preview is None else check_preview(preview)
         self._arx = hasattr(plant, "state_na") and getattr(plant, "state_nb", None) is not None
-        self._x0 = plant.initial_state() if x0 is None else np.asarray(x0, dtype=float).reshape(n_x)
-        u0 = np.asarray(u_init, dtype=float).reshape(-1)
-        self._u_init = np.repeat(u0, n_u) if u0.size == 1 else u0.reshape(n_u)
+        self._x0 = plant.initial_state() if x0 is None else _sized(x0, "x0", n_x, "state")
+        self._u_init = _sized(u_init, "u_init", n_u, "input", scalar_ok=True)
         x = ca.SX.sym("x", n_x)
         u = ca.SX.sym("u", n_u)
         pk = ca.SX(0, 1)
@@ -436,11 +445,9 @@ class OracleNMPC:
         """Compute u(t) (see :meth:`pwaopt.control.PredictiveControl.step`)."""
         from pwaopt.control.predictive import PredictiveStep
 
-        y = np.asarray(y_history, dtype=float).reshape(-1)
-        u = np.asarray(u_history, dtype=float)
-        u = u.reshape(-1, self.n_u) if u.size else np.zeros((0, self.n_u))
-        if y.size < 1 or not np.all(np.isfinite(y)) or not np.all(np.isfinite(u)):
-            raise DataError("y_history needs at least y(t); histories must be finite")
+        y, u = check_histories(y_history, u_history, 1, 1, self.n_u)
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(u))):
+            raise DataError("y_history and u_history must be finite")
         ref = self._reference(r_next)
         x = self._state(y, u)
         u_prev = u[-1].copy() if u.shape[0] else None
@@ -480,7 +487,8 @@ class OracleNMPC:
                                   np.inf, status, seconds, iters, None)
         else:
             shifted = self.fallback == "shifted" and self._plan is not None
-            u0 = np.clip(self._plan[1], lo, hi) if shifted else np.clip(hold, lo, hi)
+            nxt = self._plan[min(1, self._plan.shape[0] - 1)] if shifted else hold  # H = 1: its only input
+            u0 = np.clip(nxt, lo, hi)
             self._plan = None
             plan = np.tile(u0, (H, 1))
             states = self.nlp.simulate(x, plan, np.zeros((H, 1)))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import pwaopt as po
+from pwaopt.exceptions import DataError
 from pwaopt.analysis import (
     PWASystem,
     closed_loop_system,
@@ -179,3 +180,23 @@ def test_a_zero_dimensional_array_is_a_number():
     a = closed_loop_system(model, reference=np.array(0.5))  # a TypeError before
     b = closed_loop_system(model, reference=0.5)
     np.testing.assert_array_equal(a.a, b.a)
+
+
+def test_pwa_system_refuses_bad_modes_equilibria_and_runs():
+    A, a = np.stack((np.eye(2) * 0.5, np.eye(2) * 0.4)), np.zeros((2, 2))
+    G, g = (np.array([[1.0, 0.0]]), np.array([[-1.0, 0.0]])), (np.zeros(1), np.zeros(1))
+    with pytest.raises(DataError, match=r"mode must hold one integer mode per cell \(2\)"):
+        PWASystem(A, a, G, g, [0, 1, 2], np.zeros(2))
+    with pytest.raises(DataError, match="mode must hold one integer"):
+        PWASystem(A, a, G, g, [0.5, 1.0], np.zeros(2))
+    with pytest.raises(DataError, match="equilibrium must be a finite vector of 2"):
+        PWASystem(A, a, G, g, [0, 1], [np.nan, 0.0])
+    with pytest.raises(DataError, match="equilibrium must be a finite vector of 2"):
+        PWASystem(A, a, G, g, [0, 1], np.zeros(3))
+    sys_ = PWASystem(A, a, G, g, [0, 1], np.zeros(2))
+    with pytest.raises(ValueError, match="n_steps"):
+        sys_.simulate(np.zeros(2), -1)
+    with pytest.raises(DataError, match="z0 must be a finite vector of 2"):
+        sys_.simulate([np.nan, 0.0], 3)
+    Z, cells = sys_.simulate([1.0, 0.0], 0)
+    assert Z.shape == (1, 2) and cells.tolist() == [1]  # z_1 >= 0: cell 1

@@ -327,3 +327,100 @@ def test_multi_piece_regions_margin_zero_is_method_iv():
         if b.feasible and b.optimal:
             r = np.full(2, ref[min(t + 1, 14)])  # no preview: r(t+1) held over the horizon
             assert e2.plan_cost(y, uu, b.plan_u, r) == pytest.approx(e2.plan_cost(y, uu, a.plan_u, r), abs=1e-6)
+
+
+def test_time_out_lower_bound_never_exceeds_the_optimum(monkeypatch):
+    import pwaopt.control.enumeration as en
+
+    # three modes chosen by u(t) alone; the optimum lies under a child the deadline can leave unvisited
+    theta = np.array([[2.0, 0.1, 1.0], [2.0, 0.1, 0.5], [2.0, 0.1, 0.268]])
+    W, b = np.array([[0.0, -1.0], [0.0, 0.0], [0.0, 1.0]]), np.array([-1 / 3, 0.0, -1 / 3])
+    mod = po.PWARX.from_parts(theta, (W, b), 1, 1, "standard")
+    y, u, r = [0.0], [], [1.0, 1.3]
+    exact = PredictiveControl(mod, horizon=2, solver="enumerate", u_bounds=(-1, 1))
+    exact.step(y, u, r)
+    optimum = exact.last_step.cost
+
+    class Clock:  # every reading advances one tick: the deadline falls after a fixed number of readings
+        ticks = 0.0
+
+        def perf_counter(self):
+            self.ticks += 1.0
+            return self.ticks
+
+    timed_out = 0
+    for limit in np.arange(1.5, 40.0, 1.0):
+        ctrl = PredictiveControl(mod, horizon=2, solver="enumerate", u_bounds=(-1, 1), time_limit=float(limit))
+        monkeypatch.setattr(en, "time", Clock())
+        ctrl.step(y, u, r)
+        monkeypatch.undo()
+        s = ctrl.last_step
+        if s.feasible and not s.optimal and np.isfinite(s.gap):
+            timed_out += 1
+            assert s.cost * (1.0 - s.gap) <= optimum * (1.0 + 1e-9), limit
+    assert timed_out > 0
+
+
+def _two_mode_model():
+    theta = np.array([[0.5, 0.1, 1.0, 0.4, 0.1], [0.8, -0.2, 1.2, 0.3, -0.1]])
+    return po.PWARX.from_parts(theta, (np.array([[-1.0, 0, 0, 0], [1.0, 0, 0, 0]]), np.zeros(2)), 2, 2, "standard")
+
+
+def test_shifted_fallback_of_a_one_step_plan_repeats_it():
+    c = PredictiveControl(_two_mode_model(), horizon=1, solver="enumerate", u_bounds=(-1, 1), rate_limit=0.1,
+                          fallback="shifted")
+    first = c.step([0.0, 0.1], [0.0], 0.5)
+    assert c.last_step.feasible
+    c.step([0.0, 0.1, 0.2], [0.0, 5.0], 0.5)  # u(t-1) out of reach of the bounds: fallback
+    assert not c.last_step.feasible and c.last_step.fallback == "shifted"
+    assert np.isfinite(first) and -1.0 <= c.last_step.u[0] <= 1.0  # the bounds win over the unreachable rate box
+
+
+def test_oracle_shifted_fallback_of_a_one_step_plan():
+    c = OracleNMPC(po.models.get("nl2"), horizon=1, u_bounds=(-1, 1), rate_limit=0.1, fallback="shifted", n_starts=1)
+    c.step([0.0, 0.1], [0.0], 0.5)
+    out = c.step([0.0, 0.1, 0.2], [0.0, 5.0], 0.5)
+    assert np.isfinite(out) and not c.last_step.feasible
+
+
+def test_smooth_model_with_hard_gating_predicts_on_the_hard_model():
+    from pwaopt.pwarx import SmoothPWARX
+
+    m = _two_mode_model()
+    c = PredictiveControl(SmoothPWARX.from_pwarx(m, temperature=1.0), horizon=3, solver="ipopt", gating="hard",
+                          u_bounds=(-1, 1))
+    out = c.step([0.0, 0.1], [0.0], 0.5)
+    s = c.last_step
+    assert np.isfinite(out) and s.feasible
+    hard = PredictiveControl(m, horizon=3, solver="enumerate", u_bounds=(-1, 1))
+    assert s.cost == pytest.approx(hard.plan_cost([0.0, 0.1], [0.0], s.plan_u, 0.5), rel=1e-9)
+
+
+def test_disturbance_estimate_refuses_a_nan_it_would_keep():
+    c = PredictiveControl(_two_mode_model(), horizon=2, u_bounds=(-1, 1), disturbance="constant",
+                          disturbance_gain=0.5)
+    with pytest.raises(DataError, match="disturbance estimate reads"):
+        c.step([np.nan, 0.0, 0.1], [0.0, 0.2], 0.5)
+    c.step([0.0, 0.1, 0.2], [0.2, 0.3], 0.5)
+    assert np.isfinite(c._d) and c.last_step.feasible
+
+
+def test_plan_cost_and_oracle_input_checks():
+    c = PredictiveControl(_two_mode_model(), horizon=2, u_bounds=(-1, 1))
+    with pytest.raises(DataError, match="reference needs at least 1"):
+        c.plan_cost([0, 0.1], [0.0], [[0.1], [0.2]], [])
+    with pytest.raises(DataError, match="reference"):
+        c.plan_cost([0, 0.1], [0.0], [[0.1], [0.2]], np.nan)
+    with pytest.raises(DataError, match="plan"):
+        c.plan_cost([0, 0.1], [0.0], [[np.nan], [0.2]], 0.5)
+    with pytest.raises(DataError, match=r"plan must hold H x n_u = 2 x 1"):
+        c.plan_cost([0, 0.1], [0.0], [0.1, 0.2, 0.3], 0.5)
+    with pytest.raises(ValueError, match=r"rate_limit must be a number or one entry per input \(1\)"):
+        PredictiveControl(_two_mode_model(), horizon=2, u_bounds=(-1, 1), rate_limit=[0.1, 0.2])
+    plant = po.models.get("nl2")
+    with pytest.raises(DataError, match="u_history must have shape"):
+        OracleNMPC(plant, horizon=2, n_starts=1).step([0.0, 0.1], np.array([[0.0, 1.0, 2.0]]), 0.5)
+    with pytest.raises(DataError, match="u_init"):
+        OracleNMPC(plant, horizon=2, n_starts=1, u_init=np.nan)
+    with pytest.raises(DataError, match=r"x0 must have one entry per state \(3\)"):
+        OracleNMPC(plant, horizon=2, n_starts=1, x0=np.zeros(4))
