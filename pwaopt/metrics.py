@@ -24,27 +24,40 @@ def _pair(y: Any, y_hat: Any, names: tuple[str, str] = ("y", "y_hat")) -> tuple[
     b = as_array(y_hat, names[1], ndim=(1, 2), allow_nonfinite=True)
     if a.shape != b.shape:
         raise DataError(f"{names[0]} and {names[1]} must have the same shape, got {a.shape} and {b.shape}")
+    if np.any(np.isinf(a)):
+        raise DataError(f"{names[0]} holds an infinite value (NaN marks a missing sample)")
     return a, b
+
+
+def _present(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The samples where neither signal is NaN (missing); an infinite prediction stays, as the error it is."""
+    ok = ~(np.isnan(a) | np.isnan(b))
+    if not np.any(ok):
+        raise DataError("y and y_hat share no sample that is not NaN")
+    return ok
 
 
 def fit_percent(y: Any, y_hat: Any) -> float | np.ndarray:
     """Fit (3.27): ``100 (1 - ||y_hat - y|| / ||y - mean(y)||)`` in percent.
 
     Samples where either signal is NaN (e.g. where no regressor exists for a
-    one-step prediction) are left out.  For 2-D input one Fit per column is
+    one-step prediction) are left out; an infinite ``y_hat`` (a prediction
+    that diverged) gives ``-inf``.  A NaN cannot say why it is there: the
+    NaN tail of a free run that diverged (``PWARX.simulate``) would be left
+    out too, so score free runs with ``PWARX.score(..., kind="simulation")``,
+    which gives ``-inf`` for them.  For 2-D input one Fit per column is
     returned.
 
     Raises
     ------
     DataError
-        If the shapes differ, no finite sample remains, or ``y`` is constant.
+        If the shapes differ, ``y`` holds an infinite value, no sample
+        remains, or ``y`` is constant.
     """
     a, b = _pair(y, y_hat)
     if a.ndim == 2:
         return np.array([fit_percent(a[:, j], b[:, j]) for j in range(a.shape[1])])
-    ok = np.isfinite(a) & np.isfinite(b)
-    if not np.any(ok):
-        raise DataError("y and y_hat share no finite sample")
+    ok = _present(a, b)
     a, b = a[ok], b[ok]
     den = np.linalg.norm(a - a.mean())
     if den == 0.0:
@@ -53,11 +66,9 @@ def fit_percent(y: Any, y_hat: Any) -> float | np.ndarray:
 
 
 def rmse(y: Any, y_hat: Any) -> float:
-    """Root-mean-square error over the samples where both signals are finite."""
+    """Root-mean-square error over the samples where neither signal is NaN (inf for a diverged ``y_hat``)."""
     a, b = _pair(y, y_hat)
-    ok = np.isfinite(a) & np.isfinite(b)
-    if not np.any(ok):
-        raise DataError("y and y_hat share no finite sample")
+    ok = _present(a, b)
     return float(np.sqrt(np.mean((a[ok] - b[ok]) ** 2)))
 
 
@@ -121,7 +132,7 @@ def sigma_eps2(y: Any, y_hat: Any, labels: Any) -> float:
     thesis does not say; an empty ``F_i`` makes its term undefined).  Samples
     where ``y`` or ``y_hat`` is NaN (e.g. the first outputs of a one-step
     prediction, which have no regressor) are left out, as :func:`fit_percent`
-    leaves them out.
+    leaves them out; an infinite ``y_hat`` gives ``inf``.
 
     Parameters
     ----------
@@ -136,9 +147,7 @@ def sigma_eps2(y: Any, y_hat: Any, labels: Any) -> float:
     lab = np.asarray(labels)
     if lab.shape != a.shape or a.ndim != 1:
         raise DataError(f"y, y_hat and labels must be 1-D of one length, got {a.shape} and {lab.shape}")
-    ok = np.isfinite(a) & np.isfinite(b)  # as fit_percent: no residual where no prediction exists
+    ok = _present(a, b)  # as fit_percent: no residual where no prediction exists
     a, b, lab = a[ok], b[ok], lab[ok]
-    if a.size == 0:
-        raise DataError("y and y_hat have no sample where both are finite")
     terms = [np.mean((a[lab == k] - b[lab == k]) ** 2) for k in np.unique(lab)]
     return float(np.mean(terms))

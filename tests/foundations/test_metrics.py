@@ -27,8 +27,21 @@ def test_fit_percent_skips_nan_and_handles_columns():
         po.fit_percent(np.ones(3), np.ones(3))
     with pytest.raises(DataError, match="same shape"):
         po.fit_percent(np.ones(3), np.ones(4))
-    with pytest.raises(DataError, match="no finite"):
+    with pytest.raises(DataError, match="no sample that is not NaN"):
         po.fit_percent(np.ones(2), np.full(2, np.nan))
+
+
+def test_a_diverged_prediction_scores_as_the_error_it_is():
+    y = np.sin(np.arange(50.0))
+    y_hat = y.copy()
+    y_hat[10:] = np.inf  # 40 of 50 samples diverged: not "left out" as missing ones are
+    assert po.fit_percent(y, y_hat) == -np.inf
+    assert po.rmse(y, y_hat) == np.inf
+    assert po.sigma_eps2(y, y_hat, np.zeros(50, int)) == np.inf
+    y_hat[:10] = np.nan  # NaN marks missing samples, and only those are dropped
+    assert po.fit_percent(y, y_hat) == -np.inf
+    with pytest.raises(DataError, match="y holds an infinite value"):
+        po.fit_percent(np.r_[y[:-1], np.inf], y)
 
 
 def test_delta_theta_eq_3_19():
@@ -51,7 +64,7 @@ def test_sigma_eps2_eq_3_20():
         po.sigma_eps2(y, y_hat, labels[:3])
     # predict's leading NaN (no regressor) is left out, as fit_percent leaves it out (it gave NaN)
     assert po.sigma_eps2(np.r_[9.0, y], np.r_[np.nan, y_hat], np.r_[0, labels]) == pytest.approx((1 / 2 + 4 / 3) / 2)
-    with pytest.raises(DataError, match="no sample where both are finite"):
+    with pytest.raises(DataError, match="no sample that is not NaN"):
         po.sigma_eps2(y, np.full(5, np.nan), labels)
 
 
