@@ -100,7 +100,8 @@ def arx_regressors(u: np.ndarray, y: np.ndarray, na: int, nb: int) -> Regression
     ucols = [u2[t - k, j] for k in range(nb) for j in range(u2.shape[1])]
     X = np.column_stack(ycols + ucols)
     n_u = u2.shape[1]
-    X_mod = np.column_stack(ycols + ucols[n_u:]) if (na + (nb - 1) * n_u) else np.empty((n, 0))
+    kept = ycols + ucols[n_u:]  # x~(t) (3.13): x(t) without u(t); with nb = 0 there is no u(t) to drop
+    X_mod = np.column_stack(kept) if kept else np.empty((n, 0))
     return Regression(X=X, X_mod=X_mod, Y=y2[t + 1, 0].copy(), t=t)
 
 
