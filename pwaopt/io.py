@@ -372,6 +372,13 @@ def _reject_constant(name: str) -> None:
     raise ValueError(f"holds the non-finite constant {name}, which JSON does not allow")
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if math.isinf(value):
+        raise ValueError(f"holds the number {text}, beyond the range of a 64-bit float")
+    return value
+
+
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
@@ -416,8 +423,8 @@ def read_json(
     FileNotFoundError
         If the file does not exist (the message names it).
     DataError or ``error``
-        If it is a folder, not UTF-8 JSON, holds NaN/Infinity or a repeated
-        key, or lacks ``keys``.
+        If it is a folder, not UTF-8 JSON, holds NaN/Infinity or a number
+        beyond the float range (``1e400``), repeats a key, or lacks ``keys``.
     """
     p = _check_file(check_path_type(path, "path"), error)
     try:
@@ -425,7 +432,8 @@ def read_json(
     except UnicodeDecodeError:
         raise error(f"{p} is not UTF-8 text (expected a {what})") from None
     try:
-        doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+        doc = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
+                         object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as exc:
         raise error(f"{p} is not valid JSON ({what}): {exc.msg} at line {exc.lineno} column {exc.colno}") from None
     except ValueError as exc:

@@ -233,6 +233,11 @@ def test_read_json_of_data_files_keeps_its_contract(tmp_path):
     path.write_text('\ufeff{"A": Infinity}')
     with pytest.raises(DataError, match="non-finite constant Infinity"):
         read_json(path)
+    path.write_text('{"A": [[1e400, 1], [0, -1e999]]}')  # float() would make them inf
+    with pytest.raises(DataError, match="holds the number 1e400, beyond the range of a 64-bit float"):
+        read_json(path)
+    path.write_text('{"A": 1.7e308, "B": 5e-324}')  # the largest and the smallest are numbers
+    assert read_json(path) == {"A": 1.7e308, "B": 5e-324}
     with pytest.raises(DataError, match="is a folder"):
         read_json(tmp_path)
 
