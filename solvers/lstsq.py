@@ -33,14 +33,14 @@ import scipy.linalg
 
 from pwaopt.solvers._errors import RankDeficientError
 
-__all__ = ["LstsqResult", "solve_gram", "solve_grams", "weighted_gram", "weighted_lstsq"]
+__all__ = ["LstsqResult", "check_lstsq_data", "solve_gram", "solve_grams", "weighted_gram", "weighted_lstsq"]
 
 #: Condition number of the equilibrated Gram matrix above which "normal" falls back to QR.
 GRAM_COND_LIMIT = 1e10
 #: Relative size of R's diagonal below which a column counts as dependent.
 RANK_RTOL = 1e-10
-#: The LAPACK Cholesky factorisation and solve of :func:`solve_gram` (float64).
-_POTRF, _POTRS = scipy.linalg.lapack.dpotrf, scipy.linalg.lapack.dpotrs
+#: The LAPACK Cholesky factorisation, solve and condition estimate of :func:`solve_gram` (float64).
+_POTRF, _POTRS, _POCON = scipy.linalg.lapack.dpotrf, scipy.linalg.lapack.dpotrs, scipy.linalg.lapack.dpocon
 
 
 @dataclass(frozen=True)
@@ -113,9 +113,15 @@ def solve_grams(G: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         _check_lapack(info, "POTRF")
         if info > 0:  # a leading minor is not positive definite
             continue
-        # Condition estimate of the equilibrated Gram matrix from its Cholesky factor.
+        # Condition estimate of the equilibrated Gram matrix from its Cholesky factor: the ratio of R's
+        # diagonal (a lower bound, which a Kahan-like R keeps near 1e4 at cond 1e16) and LAPACK's 1-norm
+        # estimate (POCON); the larger decides.
         r = np.abs(np.diag(c))
         cond_gram = (r.max() / r.min()) ** 2 if r.min() > 0 else np.inf
+        if np.isfinite(cond_gram) and cond_gram <= GRAM_COND_LIMIT:
+            rcond, info = _POCON(c, float(np.max(np.sum(np.abs(Gs[i]), axis=0))))
+            _check_lapack(info, "POCON")
+            cond_gram = max(cond_gram, 1.0 / rcond if rcond > 0 else np.inf)
         if not np.isfinite(cond_gram) or cond_gram > GRAM_COND_LIMIT:
             continue
         z, info = _POTRS(c, gs[i], lower=False)
@@ -169,6 +175,31 @@ def _solve_qr(A: np.ndarray, b: np.ndarray, omega: np.ndarray | None) -> LstsqRe
     return LstsqResult(x=x, cond=float(rdiag[0] / rdiag[-1]), method="qr")
 
 
+def check_lstsq_data(
+    A: np.ndarray, b: np.ndarray, omega: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``A`` (n, d), ``b`` (n,) and ``omega`` (n,) or None as float arrays, finite, weights non-negative.
+
+    Raises
+    ------
+    ValueError
+        On a shape mismatch, non-finite data or weights, or a negative weight.
+    """
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if A.ndim != 2 or b.ndim != 1 or A.shape[0] != b.shape[0]:
+        raise ValueError(f"A must be (n, d) and b (n,); got A {A.shape} and b {b.shape}")
+    if omega is not None:
+        omega = np.asarray(omega, dtype=float)
+        if omega.shape != b.shape:
+            raise ValueError(f"omega must have shape {b.shape}, got {omega.shape}")
+        if not np.all(np.isfinite(omega) & (omega >= 0.0)):
+            raise ValueError("omega must be non-negative and finite")
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+        raise ValueError("A and b must be finite")
+    return A, b, omega
+
+
 def weighted_lstsq(
     A: np.ndarray,
     b: np.ndarray,
@@ -201,20 +232,9 @@ def weighted_lstsq(
     RankDeficientError
         When the weighted problem has no unique solution.
     """
-    A = np.asarray(A, dtype=float)
-    b = np.asarray(b, dtype=float)
-    if A.ndim != 2 or b.ndim != 1 or A.shape[0] != b.shape[0]:
-        raise ValueError(f"A must be (n, d) and b (n,); got A {A.shape} and b {b.shape}")
-    if omega is not None:
-        omega = np.asarray(omega, dtype=float)
-        if omega.shape != b.shape:
-            raise ValueError(f"omega must have shape {b.shape}, got {omega.shape}")
-        if not np.all(omega >= 0.0):
-            raise ValueError("omega must be non-negative and finite")
     if method not in ("normal", "qr"):
         raise ValueError(f"method must be 'normal' or 'qr', got {method!r}")
-    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
-        raise ValueError("A and b must be finite")
+    A, b, omega = check_lstsq_data(A, b, omega)
     if A.shape[0] < A.shape[1]:
         raise RankDeficientError(
             f"{A.shape[0]} rows cannot determine {A.shape[1]} unknowns"

@@ -19,7 +19,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from pwaopt.solvers._errors import InfeasibleProblemError, SolverError
-from pwaopt.solvers.lstsq import weighted_gram
+from pwaopt.solvers.lstsq import check_lstsq_data, weighted_gram
 
 __all__ = ["LinearConstraints", "constrained_gram", "constrained_lstsq", "DEFAULT_QP_SOLVER", "solve_qp"]
 
@@ -45,7 +45,8 @@ class LinearConstraints:
     h: np.ndarray | None = None
 
     def check(self, d: int) -> None:
-        """Raise ValueError if a part does not fit a parameter vector of length ``d``."""
+        """Raise ValueError if a part does not fit a parameter vector of length ``d`` or holds NaN
+        (bounds may be infinite, the equality and inequality rows must be finite)."""
         for name in ("lb", "ub"):
             v = getattr(self, name)
             if v is not None and np.shape(v) != (d,):
@@ -59,6 +60,14 @@ class LinearConstraints:
                     raise ValueError(
                         f"{mname} must be (k, {d}) and {vname} (k,), got {M.shape} and {np.shape(v)}"
                     )
+        for name in ("lb", "ub", "A_eq", "b_eq", "G", "h"):
+            v = getattr(self, name)
+            if v is not None and np.any(np.isnan(np.asarray(v, dtype=float))):
+                raise ValueError(f"{name} holds NaN (an open bound is -inf or +inf)")
+        for name in ("A_eq", "b_eq", "G", "h"):
+            v = getattr(self, name)
+            if v is not None and not np.all(np.isfinite(np.asarray(v, dtype=float))):
+                raise ValueError(f"{name} must be finite")
         if self.lb is not None and self.ub is not None and np.any(np.asarray(self.lb) > np.asarray(self.ub)):
             raise InfeasibleProblemError("lb exceeds ub for some parameter")
 
@@ -138,9 +147,8 @@ def constrained_lstsq(
     -------
     ndarray of shape (d,)
     """
-    A = np.asarray(A, dtype=float)
-    b = np.asarray(b, dtype=float)
-    P, g = weighted_gram(A, b, None if omega is None else np.asarray(omega, float))
+    A, b, omega = check_lstsq_data(A, b, omega)
+    P, g = weighted_gram(A, b, omega)
     return constrained_gram(P, g, constraints, solver=solver, initvals=initvals)
 
 

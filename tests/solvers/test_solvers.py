@@ -110,7 +110,20 @@ def test_rank_deficiency_is_reported(A, omega):
         weighted_lstsq(A, np.ones(A.shape[0]), omega)
 
 
+def test_a_kahan_matrix_falls_back_to_qr_and_is_refused():
+    # cond(A) ~ 1e16 while R's diagonal ratio suggests 1e4: the normal equations must not answer
+    n, th = 60, 1.0
+    s, c = np.sin(th), np.cos(th)
+    R = np.diag(s ** np.arange(n)) @ (np.triu(-c * np.ones((n, n)), 1) + np.eye(n))
+    Q, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(200, n)))
+    A = Q @ R
+    with pytest.raises(RankDeficientError, match="rank 59 < 60"):
+        weighted_lstsq(A, A @ np.random.default_rng(1).normal(size=n))
+
+
 def test_bad_arguments():
+    with pytest.raises(ValueError, match="non-negative and finite"):
+        weighted_lstsq(np.eye(3), np.ones(3), np.r_[np.inf, 1.0, 1.0])
     with pytest.raises(ValueError, match="A must be"):
         weighted_lstsq(np.ones(3), np.ones(3))
     with pytest.raises(ValueError, match="non-negative"):
@@ -148,6 +161,16 @@ def test_constrained_lstsq_errors():
         constrained_lstsq(A, b, None, LinearConstraints(lb=np.zeros(3)), solver="no-such-solver")
     with pytest.raises(SolverError, match="weights are zero"):
         constrained_lstsq(A, b, np.zeros(3), LinearConstraints(lb=np.zeros(3)))
+    with pytest.raises(ValueError, match="non-negative"):  # a negative weight is another problem
+        constrained_lstsq(A, b, np.r_[-0.5, 1.0, 1.0], LinearConstraints(lb=np.full(3, -10.0)))
+    with pytest.raises(ValueError, match="finite"):
+        constrained_lstsq(A, np.r_[np.nan, 1.0, 1.0], None, LinearConstraints(lb=np.zeros(3)))
+    with pytest.raises(ValueError, match="lb holds NaN"):
+        constrained_lstsq(A, b, None, LinearConstraints(lb=np.r_[np.nan, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="h must be finite"):
+        constrained_lstsq(A, b, None, LinearConstraints(G=np.ones((1, 3)), h=np.array([np.inf])))
+    np.testing.assert_allclose(constrained_lstsq(A, b, None, LinearConstraints(lb=np.full(3, -np.inf))), b,
+                               atol=1e-8)  # an open bound is -inf
 
 
 # ---- the CasADi solver factory (pwaopt.solvers.plugins)
