@@ -86,33 +86,37 @@ def check_plugin(kind: str, plugin: str) -> None:
         raise SolverError(f"this CasADi build has no {kind} plugin {plugin!r}; choose another solver")
 
 
+def _deep_merge(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` updated by ``update``, sub-dictionaries merged key by key at every depth (neither modified)."""
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
 def _nested(options: Mapping[str, Any]) -> dict[str, Any]:
-    """``options`` with flat keys ``"a.b"`` moved into nested dictionaries ``{"a": {"b": ...}}``."""
+    """``options`` with flat keys ``"a.b.c"`` moved into nested dictionaries ``{"a": {"b": {"c": ...}}}``."""
     out: dict[str, Any] = {}
     for key, value in options.items():
         head, dot, rest = key.partition(".")
         if dot:
-            value, key = {rest: value}, head
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = {**out[key], **_nested(value)}
-        else:
-            out[key] = _nested(value) if isinstance(value, Mapping) and dot else value
+            value, key = _nested({rest: value}), head
+        elif isinstance(value, Mapping):
+            value = _nested(value)
+        out = _deep_merge(out, {key: value})
     return out
 
 
 def merge_options(defaults: Mapping[str, Any], options: Mapping[str, Any] | None) -> dict[str, Any]:
-    """``defaults`` updated by ``options`` (one level of plugin sub-dictionaries merged key by key).
+    """``defaults`` updated by ``options``, plugin sub-dictionaries merged key by key at every depth.
 
-    Both may use flat (``"ipopt.tol"``) or nested (``{"ipopt": {"tol": ...}}``) keys; the
-    result is nested.  Neither argument is modified.
+    Both may use flat (``"ipopt.tol"``, ``"qpsol_options.osqp.eps_abs"``) or nested
+    (``{"ipopt": {"tol": ...}}``) keys; the result is nested.  Neither argument is modified.
     """
-    merged = _nested(defaults)
-    for key, value in _nested(options or {}).items():
-        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
-            merged[key] = {**merged[key], **value}
-        else:
-            merged[key] = value
-    return merged
+    return _deep_merge(_nested(defaults), _nested(options or {}))
 
 
 def _build(kind: str, factory: Any, name: str, plugin: str, problem: Any,

@@ -184,6 +184,10 @@ def test_nlp_solver_merges_house_defaults_under_caller_options():
 
     merged = merge_options(HOUSE_OPTIONS["ipopt"], {"ipopt.max_iter": 5, "ipopt": {"print_level": 3}})
     assert merged == {"print_time": False, "ipopt": {"print_level": 3, "sb": "yes", "max_iter": 5}}
+    # flat keys of any depth, and nested dictionaries, are merged key by key at every level
+    deep = merge_options({"qpsol_options": {"osqp": {"verbose": False}}},
+                         {"qpsol_options.osqp.eps_abs": 1e-9, "qpsol_options.osqp.eps_rel": 1e-8})
+    assert deep == {"qpsol_options": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-8}}}
     x = ca.MX.sym("x", 2)
     S = nlp_solver("t", "ipopt", {"x": x, "f": ca.sumsqr(x - ca.DM([1.0, -2.0]))}, {"ipopt.max_iter": 20})
     np.testing.assert_allclose(np.asarray(S(x0=[0.0, 0.0])["x"]).ravel(), [1.0, -2.0], atol=1e-8)
