@@ -86,7 +86,9 @@ class CascadedTanks:
             arr = getattr(self, name)
             if not isinstance(arr, np.ndarray) or arr.shape != (n,):
                 raise DataError(f"{name} must be an array of shape ({n},)")
+            arr = arr.copy()  # read-only, without freezing the caller's array
             arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
 
 
 def data_search_paths(data_dir: str | os.PathLike[str] | None = None) -> list[Path]:
@@ -194,10 +196,16 @@ def load_cascaded_tanks(
     if not rows:
         raise DataError(f"{file} is empty")
     header = [c.strip() for c in rows[0]]
+    repeated = sorted({c for c in header if header.count(c) > 1 and c in _COLUMNS})
+    if repeated:
+        raise DataError(f"{file} repeats the column(s) {repeated} in its header: which one holds the data?")
     missing = [c for c in _COLUMNS if c not in header]
     if missing:
         raise DataError(f"{file} lacks the column(s) {missing}; its header is {header}")
     body = rows[1:]
+    long = next((i for i, r in enumerate(body) if len(r) > len(header)), None)
+    if long is not None:
+        raise DataError(f"{file}: row {long + 2} has {len(body[long])} cells, more than the header's {len(header)}")
     if len(body) < 2:
         raise DataError(f"{file} needs at least 2 data rows, got {len(body)}")
     cols: dict[str, Any] = {}

@@ -43,6 +43,17 @@ def test_small_csv(tmp_path):
     assert load_cascaded_tanks(tmp_path, sha256=d.sha256).uVal.shape == (3,)
 
 
+def test_the_callers_arrays_stay_writable():
+    from pathlib import Path
+
+    from pwaopt.datasets import CascadedTanks
+
+    u = np.arange(3.0)
+    d = CascadedTanks(uEst=u, yEst=np.zeros(3), uVal=np.zeros(3), yVal=np.zeros(3), ts=4.0, path=Path("x"), sha256="")
+    u[0] = 5.0  # the caller's array is not frozen, and the data set does not change with it
+    assert d.uEst[0] == 0.0 and not d.uEst.flags.writeable
+
+
 def test_wrong_hash(tmp_path):
     f = _write(tmp_path / CASCADED_TANKS_FILE)
     with pytest.raises(DataError, match="SHA-256"):
@@ -58,6 +69,8 @@ def test_wrong_hash(tmp_path):
         ({"ts": ""}, "sampling time"),
         ({"rows": ROWS[:1]}, "at least 2"),
         ({"rows": [(3.2, 1.0, 5.2, float("nan"))] * 3}, "NaN"),
+        ({"header": '"uEst","uEst","yEst","yVal","Ts",'}, r"repeats the column\(s\) \['uEst'\]"),
+        ({"rows": [(3.2, 1.0, 5.2, 4.9, 7.0)] * 3}, "row 2 has 7 cells, more than the header's 6"),
     ],
 )
 def test_corrupt_files(tmp_path, kwargs, match):
