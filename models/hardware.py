@@ -19,6 +19,8 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
+from pwaopt._validation import check_int, check_real
+
 from ._base import CasadiPlant, register
 
 __all__ = ["ArmParameters", "DCMotor", "MotorParameters", "RobotArm"]
@@ -88,6 +90,16 @@ class MotorParameters:
     counts_per_turn: int = 500
     velocity_window: float = 0.001
     ts: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("resistance", "inductance", "torque_constant", "inertia", "amplifier_gain", "max_voltage",
+                     "gear_ratio", "ts"):
+            check_real(getattr(self, name), name, minimum=0.0, strict=True)
+        check_real(self.friction, "friction", minimum=0.0)
+        check_int(self.counts_per_turn, "counts_per_turn", minimum=1)
+        window = check_real(self.velocity_window, "velocity_window", minimum=0.0, strict=True)
+        if window > self.ts:
+            raise ValueError(f"velocity_window must be at most ts = {self.ts}, got {window}")
 
 
 @register("dc-motor")
@@ -203,6 +215,15 @@ class ArmParameters:
     max_voltage: float = 10.0
     ts: float = 0.1
     substeps: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("inertia", "max_voltage", "ts"):
+            check_real(getattr(self, name), name, minimum=0.0, strict=True)
+        for name in ("damping", "mass", "length", "gravity"):
+            check_real(getattr(self, name), name, minimum=0.0)
+        for name in ("motor_gain", "kp", "kd"):
+            check_real(getattr(self, name), name)
+        check_int(self.substeps, "substeps", minimum=1)
 
 
 @register("robot-arm")

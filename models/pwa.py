@@ -10,6 +10,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from pwaopt._validation import check_real
+
 from ._arx import ArxPlant, linear_rhs
 from ._base import register
 
@@ -54,7 +56,7 @@ class PWA1(ArxPlant):
             switching="state",
             n_modes=2,
             region=lambda x: ca.if_else(x[0] < 0, 0, 1),
-            y0=float(y0),
+            y0=check_real(y0, "y0"),
         )
 
 

@@ -39,7 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import check_int, check_real
+from pwaopt._validation import as_array, check_int, check_real
+from pwaopt.exceptions import DataError
 
 __all__ = [
     "NAMED_REFERENCES",
@@ -138,7 +139,10 @@ def motor_chirp(
     ts = check_real(ts, "ts", minimum=0.0, strict=True)
     n_seg = int(round(check_real(seconds_per_frequency, "seconds_per_frequency", minimum=0.0) / ts))
     t = _time(n_seg, 0, ts)
-    return np.concatenate([amplitude * np.sin(2 * np.pi * float(f) * t) for f in frequencies])
+    freqs = as_array(frequencies, "frequencies", ndim=1)
+    if freqs.size == 0:
+        raise DataError("frequencies needs at least one frequency, got none")
+    return np.concatenate([amplitude * np.sin(2 * np.pi * f * t) for f in freqs])
 
 
 def motor_stairs(
@@ -153,7 +157,9 @@ def motor_stairs(
     time is not given in the thesis: we hold each level ``seconds_per_level``
     = 4 s, about ten mechanical time constants, at 50 Hz (2000 samples).
     """
-    lv = np.arange(1, 11) * 0.5 if levels is None else np.asarray(levels, dtype=float)
+    lv = np.arange(1, 11) * 0.5 if levels is None else as_array(levels, "levels", ndim=1)
+    if lv.size == 0:
+        raise DataError("levels needs at least one level, got none")
     ts = check_real(ts, "ts", minimum=0.0, strict=True)
     n_seg = int(round(check_real(seconds_per_level, "seconds_per_level", minimum=0.0) / ts))
     return np.repeat(lv, n_seg)

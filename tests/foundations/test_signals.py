@@ -147,3 +147,16 @@ def test_parse_reference_sine_amplitude_and_period(amp, period, steps):
     assert r.shape == (steps,) and np.all(np.abs(r) <= amp * (1 + 1e-12))
     if steps > period:
         np.testing.assert_allclose(r[period:], r[:-period], atol=1e-9 * amp)
+
+
+def test_motor_inputs_refuse_bad_levels_and_frequencies():
+    from pwaopt.exceptions import DataError
+
+    with pytest.raises(DataError, match="levels holds 1 NaN"):
+        sg.motor_stairs(levels=[np.nan, 1.0])
+    with pytest.raises(DataError, match="levels must be 1-D"):
+        sg.motor_stairs(levels=[[1.0, 2.0], [3.0, 4.0]])
+    with pytest.raises(DataError, match="levels needs at least one level"):
+        sg.motor_stairs(levels=[])
+    with pytest.raises(DataError, match="frequencies needs at least one frequency"):
+        sg.motor_chirp(frequencies=())

@@ -314,3 +314,17 @@ def test_unknown_name_lists_known_names():
     with pytest.raises(TypeError):
         models.get("nl1", gain=2.0)
     assert models.get("pwa1", y0=2.0).initial_state()[0] == 2.0
+
+
+@pytest.mark.parametrize(("name", "params", "message"), [
+    ("pwa1", {"y0": np.nan}, "y0 must be finite"),
+    ("robot-arm", {"ts": -0.1}, "ts must be > 0"),
+    ("robot-arm", {"substeps": 0}, "substeps must be >= 1"),
+    ("robot-arm", {"inertia": 0.0}, "inertia must be > 0"),
+    ("dc-motor", {"counts_per_turn": 0}, "counts_per_turn must be >= 1"),
+    ("dc-motor", {"velocity_window": 0.05}, "velocity_window must be at most ts"),
+    ("dc-motor", {"resistance": np.nan}, "resistance must be finite"),
+])
+def test_plant_parameters_are_checked(name, params, message):
+    with pytest.raises(ValueError, match=message):
+        models.get(name, **params)
