@@ -350,6 +350,8 @@ class OneStepAhead:
             the fallback).
         """
         y, u = self._parse(y_history, u_history)
+        if isinstance(r_next, (bool, np.bool_)):
+            raise DataError(f"r_next must be a number, got {r_next!r}")
         if isinstance(r_next, numbers.Real):
             r = float(r_next)
         else:

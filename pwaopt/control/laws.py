@@ -43,6 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pwaopt._validation import check_real
+
 __all__ = [
     "LawParameters",
     "admissible_box",
@@ -152,6 +154,7 @@ def weighted_one_step_ahead(
     ndarray of shape (n_u,)
         ``u(t) = b e / (b^T b + lambda)``.
     """
+    lam = check_real(lam, "lam", minimum=0.0)
     par = split_theta(np.asarray(theta_s, dtype=float).reshape(1, -1), na, nb, n_u)
     x_mod = _x_mod(y_past, u_past, na, nb, n_u)
     e = float(r_next) - float(par.free_response(x_mod)[0])
@@ -191,7 +194,8 @@ def one_step_cost(
     lam: float = 0.0,
     n_u: int = 1,
 ) -> float:
-    """The cost (4.11) ``(yhat(t+1) - r(t+1))^2 + lambda ||u(t)||^2`` of an input."""
+    """The cost (4.11) ``(yhat(t+1) - r(t+1))^2 + lambda ||u(t)||^2`` of an input (``lam >= 0``)."""
+    lam = check_real(lam, "lam", minimum=0.0)
     par = split_theta(np.asarray(theta_s, dtype=float).reshape(1, -1), na, nb, n_u)
     x_mod = _x_mod(y_past, u_past, na, nb, n_u)
     u = np.asarray(u, dtype=float).reshape(n_u)

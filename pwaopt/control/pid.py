@@ -88,6 +88,8 @@ class PID:
                 raise ValueError(f"u_bounds: lower must be <= upper, got {u_bounds!r}")
             self._lo, self._hi = lo, hi
         self.u_bounds = u_bounds
+        if not isinstance(preview, (bool, np.bool_)):
+            raise TypeError(f"preview must be True or False, got {preview!r}")
         self.preview = bool(preview)
         self.reset()
 

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,6 +95,8 @@ def _check_models(
             raise TypeError(
                 f"models[{key!r}] is symbolic; substitute values with TransitionModel.numeric first"
             )
+        if isinstance(key, (str, bytes)) or not isinstance(key, Sequence):
+            raise TypeError(f"models keys must be switching sequences (tuples of modes), got {key!r}")
         out[tuple(int(k) for k in key)] = tm
     first = next(iter(out.values()))
     p, r, q = first.order, first.n_outputs, first.n_inputs

@@ -518,3 +518,21 @@ def test_method_iv_without_output_lags(solver):
     m0 = make_model(np.array([[1.0, 0.1], [2.0, 0.0]]), (np.array([[0.0], [1.0]]), np.zeros(2)), 0, 1, "standard")
     u = OneStepAhead(m0, "IV", solver, u_bounds=(-5, 5)).step([], [], 1.0)
     assert u == pytest.approx(0.5, abs=1e-6)  # mode 1 (u > 0): 2 u = 1
+
+
+def test_minor_argument_checks_of_the_laws_and_controllers():
+    from pwaopt.control import PID
+
+    theta = np.array([0.5, -0.2, 1.0, 0.8, 0.0])
+    for f in (lambda lam: laws.weighted_one_step_ahead(theta, [0.1, 0.2], [0.0], 1.0, na=2, nb=2, lam=lam),
+              lambda lam: laws.one_step_cost(theta, [0.1, 0.2], [0.0], [1.0], 1.0, na=2, nb=2, lam=lam)):
+        with pytest.raises(ValueError, match="lam"):
+            f(-0.5)
+        with pytest.raises(ValueError, match="lam"):
+            f(float("nan"))
+    with pytest.raises(TypeError, match="preview must be True or False"):
+        PID(1.0, preview="no")
+    TH = np.array([[0.5, -0.2, 1.0, 0.8, 0.0], [0.2, 0.1, 2.0, 0.4, 0.5]])
+    m = make_model(TH, (np.array([[0.0, 0, 0, 0], [1.0, 0, 1, 0]]), np.zeros(2)), 2, 2, "standard")
+    with pytest.raises(DataError, match="r_next must be a number, got True"):
+        OneStepAhead(m, "II").step([0.0, 0.1], [0.0], True)

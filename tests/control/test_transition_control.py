@@ -191,6 +191,8 @@ def test_bad_inputs_give_clear_errors():
     TransitionController({k: tm[k] for k in [(0, 0), (1, 1)]}, use_transitions=False)  # enough
     with pytest.raises(TypeError, match="mapping"):
         TransitionController([tm[(0, 0)]])
+    with pytest.raises(TypeError, match="keys must be switching sequences"):
+        TransitionController({0: tm[(0, 0)]})
     with pytest.raises(TypeError, match="use_transitions"):
         TransitionController(tm, use_transitions=1)
     ctrl = TransitionController(tm)
