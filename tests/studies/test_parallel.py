@@ -25,14 +25,6 @@ def _tables(docs):
             for d in docs}
 
 
-def _slow_first(k):
-    """``k``, after a wait that is longest for the first case (so the cases finish in reverse)."""
-    import time
-
-    time.sleep(0.3 * (3 - k))
-    return k
-
-
 @pytest.fixture(scope="module")
 def sequential(tmp_path_factory):
     out = tmp_path_factory.mktemp("seq")
@@ -117,8 +109,14 @@ def test_dask_backend_gives_the_same_results(sequential, tmp_path):
     try:
         ctx = fw.StudyContext(jobs=2, backend="dask")
         assert ctx.map(_single_start, CASES) == expected
+        def slow_first(k):  # a local function: sent by value (workers cannot import a test module)
+            import time
+
+            time.sleep(0.3 * (3 - k))  # the first case waits longest: the cases finish out of order
+            return k
+
         finished = []
-        assert _parallel.parallel_map(_slow_first, range(4), jobs=2, backend="dask",
+        assert _parallel.parallel_map(slow_first, range(4), jobs=2, backend="dask",
                                       on_result=finished.append) == [0, 1, 2, 3]
         assert sorted(finished) == [0, 1, 2, 3]  # each result handed over once, as it came back
         docs = fw.run_studies(STUDIES, tmp_path, quick=True, jobs=2, backend="dask")
