@@ -295,8 +295,13 @@ def _case(case: tuple[str, int, str, bool]) -> list[dict[str, Any]]:
 
 def worst_reference_fit(y: np.ndarray, runs: list[Any], start: int) -> float:
     """Worst free-run Fit (3.27) of the reference ``runs`` (perturbed true plants) on the record ``y``,
-    from sample ``start`` (the first ``max(na, nb)`` are initial conditions)."""
-    return min(float(po.metrics.fit_percent(y[start:], np.asarray(r)[start:])) for r in runs)
+    from sample ``start`` (the first ``max(na, nb)`` are initial conditions); ``-inf`` for a run that
+    is not finite (diverged), which ``fit_percent`` would otherwise score on its finite samples only."""
+    def fit(run: Any) -> float:
+        r = np.asarray(run, dtype=float)[start:]
+        return float(po.metrics.fit_percent(y[start:], r)) if np.all(np.isfinite(r)) else -np.inf
+
+    return min(fit(r) for r in runs)
 
 
 def _reference_case(case: tuple[str, int, bool]) -> list[dict[str, Any]]:
