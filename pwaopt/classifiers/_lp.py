@@ -367,6 +367,9 @@ def finish_piece(
     """
     if not reduce:
         return H.copy(), h.copy()
+    fixed, value = _flat_coordinates(H, h)
+    if np.any(fixed):  # a flat box (lo_i = hi_i): the piece lives in the other coordinates
+        return _finish_flat_piece(H, h, mean, scale, fixed, value)
     Hz = H * scale
     hz = h - H @ mean
     if interior_radius(Hz, hz, on_failure=np.inf) <= INTERIOR_TOL:
@@ -375,14 +378,63 @@ def finish_piece(
     return Hz / scale, hz + (Hz / scale) @ mean
 
 
+def _flat_coordinates(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coordinates that rows ``x_i <= c`` and ``-x_i <= -c`` fix to ``c`` (a box with ``lo_i = hi_i``)."""
+    d = H.shape[1]
+    fixed, value = np.zeros(d, dtype=bool), np.zeros(d)
+    axis = np.count_nonzero(H, axis=1) == 1
+    for i in range(d):
+        up = axis & (H[:, i] > 0)
+        dn = axis & (H[:, i] < 0)
+        if np.any(up) and np.any(dn):
+            top = np.min(h[up] / H[up, i])
+            bottom = np.max(h[dn] / H[dn, i])
+            if top == bottom:
+                fixed[i], value[i] = True, top
+    return fixed, value
+
+
+def _finish_flat_piece(
+    H: np.ndarray, h: np.ndarray, mean: np.ndarray, scale: np.ndarray, fixed: np.ndarray, value: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`finish_piece` with the ``fixed`` coordinates substituted: interior and reduction in the others,
+    then the rows ``x_i = value_i`` put back (as two inequalities each)."""
+    free = ~fixed
+    Hf, hf = H[:, free], h - H[:, fixed] @ value[fixed]
+    lone = ~np.any(Hf, axis=1)  # rows on the fixed coordinates only: now constants 0 <= hf
+    if np.any(hf[lone] < -INTERIOR_TOL * (1.0 + np.abs(h[lone]))):
+        return None
+    Hf, hf = Hf[~lone], hf[~lone]
+    d, n_free = H.shape[1], int(np.count_nonzero(free))
+    rows, rhs = np.zeros((0, d)), np.zeros(0)
+    if n_free:
+        Hz = Hf * scale[free]
+        hz = hf - Hf @ mean[free]
+        if interior_radius(Hz, hz, on_failure=np.inf) <= INTERIOR_TOL:
+            return None
+        Hz, hz = reduce_rows(Hz, hz)
+        Ho = Hz / scale[free]
+        rows = np.zeros((Ho.shape[0], d))
+        rows[:, free] = Ho
+        rhs = hz + Ho @ mean[free]
+    eye = np.eye(d)[fixed]
+    return np.vstack([rows, eye, -eye]), np.concatenate([rhs, value[fixed], -value[fixed]])
+
+
 def box_rows(bounds: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Rows ``H x <= h`` of the box ``bounds = (lo, hi)`` in ``n`` dimensions (none for ``None``)."""
     if bounds is None:
         return np.zeros((0, n)), np.zeros(0)
     if not isinstance(bounds, (tuple, list)) or len(bounds) != 2:
         raise TypeError(f"bounds must be a pair (lo, hi), got {type(bounds).__name__}")
-    lo = np.broadcast_to(as_array(bounds[0], "bounds[0]", ndim=(0, 1), allow_nonfinite=True), (n,))
-    hi = np.broadcast_to(as_array(bounds[1], "bounds[1]", ndim=(0, 1), allow_nonfinite=True), (n,))
+    ends = []
+    for k in (0, 1):
+        end = as_array(bounds[k], f"bounds[{k}]", ndim=(0, 1), allow_nonfinite=True)
+        if end.size not in (1, n):
+            raise DataError(f"bounds[{k}] must be a number or have {n} entries (one per feature), got shape "
+                            f"{end.shape}")
+        ends.append(np.broadcast_to(end.reshape(-1), (n,)))
+    lo, hi = ends
     if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
         raise DataError(f"bounds must satisfy lo <= hi without NaN, got lo={lo}, hi={hi}")
     eye = np.eye(n)

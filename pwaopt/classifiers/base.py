@@ -83,6 +83,7 @@ from pwaopt.classifiers._decode import decode_fitted
 from pwaopt.classifiers._inputs import check_sample_weight, sklearn_seed
 from pwaopt.classifiers._lp import box_rows
 from pwaopt.exceptions import DataError, ModelFileError, NotFittedError
+from pwaopt.limits import MAX_ABS_VALUE
 
 __all__ = ["EMPTY_SCORE", "FORMAT_VERSION", "Classifier", "sklearn_seed"]
 
@@ -208,7 +209,7 @@ class Classifier(BaseEstimator, ABC):
             silenced: a non-converged classifier is still usable but the user
             should know.
         """
-        X = as_array(X, "X", ndim=2, min_rows=1)
+        X = as_array(X, "X", ndim=2, min_rows=1, max_abs=MAX_ABS_VALUE)
         if X.shape[1] < 1:
             raise DataError(f"X must have at least one column, got shape {X.shape}")
         y = as_array(labels, "labels", ndim=1)
@@ -227,12 +228,15 @@ class Classifier(BaseEstimator, ABC):
 
         mean = X.mean(axis=0)
         std = X.std(axis=0)
-        constant = std <= 10.0 * np.finfo(np.float64).eps * np.maximum(np.abs(mean), 1.0)
+        # relative to the feature's own size: a feature of tiny units still varies (std 1e-16 is no constant)
+        constant = std <= 10.0 * np.finfo(np.float64).eps * np.abs(mean)
         scale = np.where(constant, 1.0, std)
         Z = (X - mean) / scale
         if weight is not None:
             keep = weight > 0
             Z, y, weight = Z[keep], y[keep], weight[keep]
+            if not np.isfinite(weight.mean()):  # weights near 1e308: their sum overflows
+                weight = weight / weight.max()
             weight = weight / weight.mean()
             if np.all(weight == weight[0]):
                 weight = None  # equal weights: exactly the unweighted fit
@@ -356,6 +360,9 @@ class Classifier(BaseEstimator, ABC):
             params["random_state"] = None  # a generator object has no JSON form
         elif rs is not None:
             params["random_state"] = int(rs)
+        for key, value in params.items():  # numpy scalars (n_classes = labels.max() + 1) as plain numbers
+            if isinstance(value, np.generic):
+                params[key] = value.item()
         return params
 
     @classmethod

@@ -28,6 +28,7 @@ from sklearn.neighbors import NearestNeighbors
 
 from pwaopt._validation import as_array, check_int, check_real
 from pwaopt.exceptions import DataError
+from pwaopt.limits import MAX_ABS_VALUE
 
 __all__ = ["clean_labels", "cost_sensitive_labels", "misclassification_costs", "misclassification_weights"]
 
@@ -72,8 +73,9 @@ def misclassification_costs(
     Raises
     ------
     DataError
-        If ``E`` is not 2-D with at least two columns, holds NaN/inf, or is
-        negative with ``squared=True``.
+        If ``E`` is not 2-D with at least one row and two columns, holds
+        NaN/inf or a magnitude beyond :data:`pwaopt.limits.MAX_ABS_VALUE`, or
+        is negative with ``squared=True``.
 
     References
     ----------
@@ -86,7 +88,7 @@ def misclassification_costs(
     predictive control of hybrid systems", *IEEE TAC* 68 (2023) (PARC),
     which fits the partition to the prediction error rather than to labels.
     """
-    E = as_array(E, "E", ndim=2)
+    E = as_array(E, "E", ndim=2, min_rows=1, max_abs=MAX_ABS_VALUE)
     if E.shape[1] < 2:
         raise DataError(
             f"E must hold the errors of at least 2 submodels (T, N >= 2), got shape {E.shape}"
@@ -295,7 +297,10 @@ def cost_sensitive_labels(X: Any, E: Any) -> tuple[np.ndarray, np.ndarray | None
     cost-sensitive two steps"): mean free-run Fit 82.89 % with it, 82.13 %
     with the weights alone, 80.65 % unweighted.
     """
-    E = as_array(E, "E", ndim=2)
+    E = as_array(E, "E", ndim=2, min_rows=1, max_abs=MAX_ABS_VALUE)
+    X = as_array(X, "X", ndim=2, min_rows=1)
+    if X.shape[0] != E.shape[0]:
+        raise DataError(f"X and E must have the same number of rows (samples), got {X.shape[0]} and {E.shape[0]}")
     best = np.argmin(np.abs(E), axis=1)
     if E.shape[1] < 2:
         return best, None

@@ -29,6 +29,7 @@ trained on a weighted bootstrap resample drawn with ``random_state``
 from __future__ import annotations
 
 import inspect
+import numbers
 from collections.abc import Mapping
 from typing import Any
 
@@ -171,6 +172,10 @@ class MLPClassifier(Classifier):
 
     def _check_hyperparameters(self) -> None:
         check_choice(self.activation, "activation", ACTIVATIONS)
+        sizes = self.hidden_layer_sizes
+        if not isinstance(sizes, (tuple, list)) or not sizes or not all(
+                isinstance(n, numbers.Integral) and not isinstance(n, bool) and n >= 1 for n in sizes):
+            raise TypeError(f"hidden_layer_sizes must be a tuple of positive ints (e.g. (20,)), got {sizes!r}")
 
     def _fit_estimator(
         self,

@@ -493,3 +493,45 @@ def test_sklearn_kinds_train_on_one_blas_thread(kind, monkeypatch):
         pytest.skip("needs a BLAS library that can run 2 threads")
     assert all(n == 1 for n in seen[0]) == (kind in {"mlp", "logistic"})
     assert after == before  # the caller's limits are restored
+
+
+def test_audit_edge_cases_of_fitting_and_regions():
+    import json
+
+    from pwaopt.classifiers.costs import cost_sensitive_labels, misclassification_weights
+
+    rng = np.random.default_rng(0)
+    X = np.column_stack([rng.normal(size=60), np.full(60, 2.0)])
+    y = (X[:, 0] > 0).astype(int)
+    box = (X.min(0), X.max(0))  # flat in the constant regressor
+    for kind in ("logistic", "pairwise", "rlp"):
+        c = classifiers.get(kind).fit(X, y, 2)
+        R = c.regions(bounds=box)
+        assert [len(r) for r in R] == [1, 1]
+        for x, m in zip(X, c.predict(X)):  # every point lies in a piece of its mode
+            assert any(np.all(H @ x <= h + 1e-9) for H, h in R[m])
+        with pytest.raises(DataError, match=r"bounds\[0\] must be a number or have 2 entries"):
+            c.regions(bounds=([0, 0, 0], [1, 1, 1]))
+    # a feature in tiny units is a feature, not a constant
+    x1 = rng.normal(size=(100, 1))
+    lab = (x1[:, 0] > 0).astype(int)
+    c = classifiers.get("logistic").fit(x1 * 1e-16, lab, 2)
+    assert np.mean(c.predict(x1 * 1e-16) == lab) > 0.9
+    # weights near the float limit keep their ratios
+    w = np.where(lab == 1, 20.0, 1.0)
+    P = rng.normal(size=(400, 1))
+    share = [classifiers.get("logistic").fit(x1, lab, 2, sample_weight=w * s).predict(P).mean() for s in (1.0, 1e306)]
+    assert share[0] == pytest.approx(share[1])
+    # magnitudes beyond MAX_ABS_VALUE are refused, numpy scalars are saved as numbers
+    with pytest.raises(DataError, match="X"):
+        classifiers.get("logistic").fit(np.array([[1e160], [2e160], [3e160], [4e160]]), [0, 0, 1, 1], 2)
+    json.dumps(classifiers.get("logistic", n_classes=np.int64(2), C=np.float32(2.0)).fit(x1, lab).to_dict())
+    with pytest.raises(TypeError, match="hidden_layer_sizes must be a tuple of positive ints"):
+        classifiers.get("mlp", hidden_layer_sizes=5).fit(x1, lab, 2)
+    # cost-sensitive labels check X even when there is nothing to weigh
+    with pytest.raises(DataError, match="same number of rows"):
+        cost_sensitive_labels(np.zeros((3, 2)), np.ones((5, 1)))
+    with pytest.raises(DataError, match="X holds"):
+        cost_sensitive_labels([[np.nan, 1.0]] * 5, np.ones((5, 1)))
+    with pytest.raises(DataError, match="E"):
+        misclassification_weights(np.zeros((0, 2)))
