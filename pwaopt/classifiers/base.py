@@ -235,7 +235,9 @@ class Classifier(BaseEstimator, ABC):
         if weight is not None:
             keep = weight > 0
             Z, y, weight = Z[keep], y[keep], weight[keep]
-            if not np.isfinite(weight.mean()):  # weights near 1e308: their sum overflows
+            with np.errstate(over="ignore"):
+                overflows = not np.isfinite(weight.mean())
+            if overflows:  # weights near 1e308: their sum overflows
                 weight = weight / weight.max()
             weight = weight / weight.mean()
             if np.all(weight == weight[0]):
