@@ -63,6 +63,7 @@ class PWARXModelBase:
     output_limits: Any
     theta_: np.ndarray
     n_u_: int
+    n_models: int
 
     # ------------------------------------------------------------ checks
     @property
@@ -70,9 +71,24 @@ class PWARXModelBase:
         """``output_limits`` as floats, ``(-inf, inf)`` when there are none."""
         return check_limits(self.output_limits, "output_limits")
 
+    def _structure(self) -> tuple[int, int, int, str]:
+        """``(n_models, na, nb, regressor)`` as the parameters say now."""
+        return int(self.n_models), int(self.na), int(self.nb), str(self.regressor)
+
+    def _record_structure(self) -> None:
+        """Remember the parameters the fitted attributes were made with (called wherever a model is fitted)."""
+        self.fitted_structure_ = self._structure()
+
     def _check_fitted(self) -> None:
         if not hasattr(self, "theta_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet: {self.fitted_by}")
+        fitted = getattr(self, "fitted_structure_", None)
+        if fitted is not None and fitted != self._structure():
+            names = ("n_models", "na", "nb", "regressor")
+            changed = ", ".join(f"{k} {a!r} -> {b!r}" for k, a, b in zip(names, fitted, self._structure()) if a != b)
+            raise NotFittedError(
+                f"this {type(self).__name__} was fitted with other parameters ({changed} since): fit it again, "
+                "or set them back")
 
     def _check_u(self, U: np.ndarray) -> None:
         if U.shape[1] != self.n_u_:

@@ -427,6 +427,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         self.divergence_bound_ = divergence_bound(reg.Y)
         self.n_u_ = int(n_u)
         self.n_iter_ = int(fit.n_iter)
+        self._record_structure()
         if joint is not None and self.stable_margin is None:
             self._guard_free_run(u, y, run_joint)
         return self
@@ -530,6 +531,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         model.divergence_bound_ = check_divergence_bound(divergence_bound)
         model.n_u_ = layout.n_u
         model.n_iter_ = 0
+        model._record_structure()
         return model
 
     # --------------------------------------------------------------- predict

@@ -557,6 +557,7 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     model.safe_margin_ = None
     model.divergence_bound_ = None if bound is None else float(bound)
     model.n_u_ = n_u
+    model._record_structure()
     model.n_iter_ = 0 if fit is None else fit.n_iter
     return model
 

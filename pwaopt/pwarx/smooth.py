@@ -254,6 +254,7 @@ class SmoothPWARX(PWARXModelBase):
         self.nb = layout.nb
         self.n_u_ = layout.n_u
         self.regressor = layout.regressor
+        self._record_structure()
         self.method = method
         self.random_state = json_seed(random_state)  # only an int seed has a JSON form
         limits = check_limits(output_limits, "output_limits")

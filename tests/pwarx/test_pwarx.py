@@ -604,3 +604,24 @@ def test_degenerate_data_warn_in_pwaopts_words_only():
     assert po.exceptions.RankWarning in categories
     assert all(w.category.__module__.startswith("pwaopt") or w.category is ConvergenceWarning for w in caught)
     assert not any("distinct clusters" in str(w.message) for w in caught)
+
+
+def test_a_fitted_model_refuses_parameters_changed_since_its_fit(tmp_path):
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, 200)
+    y = np.zeros(200)
+    for t in range(199):
+        y[t + 1] = (0.5 if y[t] > 0 else -0.3) * y[t] + u[t]
+    m = PWARX(n_models=2, na=1, nb=1, refinement="none", random_state=0).fit(u, y)
+    before = m.predict(u, y)
+    for change in ({"na": 2, "nb": 0}, {"regressor": "modified"}, {"n_models": 3}):
+        m.set_params(**change)
+        for use in (lambda: m.predict(u, y), lambda: m.simulate(u, y[:2]), lambda: m.save(tmp_path / "m.json")):
+            with pytest.raises(NotFittedError, match="fitted with other parameters.*fit it again"):
+                use()
+        m.set_params(n_models=2, na=1, nb=1, regressor="standard")
+        np.testing.assert_array_equal(m.predict(u, y), before)  # set back: the fitted model as it was
+    with pytest.raises(DataError):  # a refit that fails keeps the old attributes, which now refuse
+        m.set_params(n_models=200).fit(u, y)
+    with pytest.raises(NotFittedError, match="n_models 2 -> 200"):
+        m.predict(u, y)
