@@ -166,10 +166,32 @@ class OrderSelection:
 
 
 def _as_int_list(values: int | Iterable[int], name: str, minimum: int) -> list[int]:
-    items = [values] if isinstance(values, (int, np.integer)) else list(values)
+    if isinstance(values, np.ndarray) and values.ndim == 0:
+        values = values.item()
+    if isinstance(values, (int, np.integer)):
+        items = [values]
+    elif isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
+        raise TypeError(f"{name} must be an int or an iterable of ints, got {type(values).__name__}")
+    else:
+        items = list(values)
     if not items:
         raise ValueError(f"{name} must hold at least one value")
     return [check_int(v, name, minimum=minimum) for v in items]
+
+
+def _check_classifier_options(probe: PWARX, params: Mapping[str, Any]) -> None:
+    """Fit ``probe``'s classifier on four points, so that options only its fit checks (scikit-learn's)
+    fail before any case is fitted, as a ValueError or TypeError naming them."""
+    clf = probe._make_classifier(0)
+    Z = np.repeat(np.arange(4.0)[:, None], regressor_layout(1, 1, 1, "standard").n_classifier, axis=1)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            clf.fit(Z, np.array([0, 0, 1, 1]), 2)
+    except (TypeError, ValueError) as exc:
+        kind = ValueError if isinstance(exc, ValueError) else TypeError
+        raise kind(f"classifier {params.get('classifier')!r} with options {params.get('classifier_options')!r}: "
+                   f"{exc}") from None
 
 
 def product_fit(one_step: float, simulation: float) -> float:
@@ -415,6 +437,8 @@ def select_order(
     nas = _as_int_list(na, "na", 0)
     nbs = _as_int_list(nb, "nb", 0)
     base_clf = dict(classifier_options or {})
+    if classifier_grid is not None and not all(isinstance(g, Mapping) for g in classifier_grid):
+        raise TypeError("classifier_grid must be a sequence of dicts of classifier options")
     grid = [dict(base_clf)] if classifier_grid is None else [{**base_clf, **dict(g)} for g in classifier_grid]
     if not grid:
         raise ValueError("classifier_grid must hold at least one entry")
@@ -431,7 +455,7 @@ def select_order(
             case_params = {**params, **(entry or {}), "classifier_options": g or None}
             probe = PWARX(**case_params)
             probe._check_params()  # fail early, before any fit, on bad parameters or classifier options
-            probe._make_classifier(0)
+            _check_classifier_options(probe, case_params)
             if any(_same(case_params, kept) for _, kept, _ in variants):
                 what = (f"classifier options {g!r} (a classifier_grid entry over classifier_options)" if entry is None
                         else f"pwarx_grid entry {entry!r}")

@@ -118,6 +118,25 @@ def test_bad_input_rejected(data):
     y_nan[5] = np.nan
     with pytest.raises(DataError):
         select_order(u, y_nan)
+    for bad in (2.0, None, "2"):
+        with pytest.raises(TypeError, match="n_models must be an int or an iterable of ints"):
+            select_order(u, y, n_models=bad)
+    with pytest.raises(TypeError, match="classifier_grid must be a sequence of dicts"):
+        select_order(u, y, classifier_grid=[1])
+
+
+def test_classifier_options_are_checked_before_any_case(data, monkeypatch):
+    _, u, y, _, _ = data
+    from pwaopt.pwarx import selection
+
+    def no_case(*args, **kwargs):
+        raise AssertionError("a case ran")
+
+    monkeypatch.setattr(selection, "_run_case", no_case)
+    with pytest.raises(ValueError, match="classifier 'mlp' with options .*'alpha'"):
+        select_order(u, y, n_models=[1, 2], classifier="mlp", classifier_options={"alpha": -1.0})
+    with pytest.raises(ValueError, match="activation must be one of"):
+        select_order(u, y, n_models=[1, 2], classifier="mlp", classifier_options={"activation": "bogus"})
 
 
 def test_output_limits_reach_every_candidate(data):
