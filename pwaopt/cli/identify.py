@@ -114,9 +114,12 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise ValueError("--partitions chooses the partition family and needs --select")
     if args.holdout != "last" and not args.select:
         raise ValueError("--holdout sets how --select scores the candidates and needs --select")
-    Ns = int_list(args.models or ("1,2,4" if args.select else "4"), "-N/--models", 1)
-    nas = int_list(args.na or ("1,2,3" if args.select else "2"), "--na", 0)
-    nbs = int_list(args.nb or ("1,2,3" if args.select else "2"), "--nb", 0)
+    def given(value: str | None, default: str) -> str:  # an empty value is an error, not the default
+        return default if value is None else value
+
+    Ns = int_list(given(args.models, "1,2,4" if args.select else "4"), "-N/--models", 1)
+    nas = int_list(given(args.na, "1,2,3" if args.select else "2"), "--na", 0)
+    nbs = int_list(given(args.nb, "1,2,3" if args.select else "2"), "--nb", 0)
     if not args.select and max(len(Ns), len(nas), len(nbs)) > 1:
         raise ValueError("lists of N, na or nb need --select (to choose among them)")
     for flag, value in (("--max-memory", args.max_memory), ("--sweeps", args.sweeps)):

@@ -359,6 +359,8 @@ class PWARX(PWARXModelBase, BaseEstimator):
         """
         self._check_params()
         layout = regressor_layout(self.na, self.nb, 1, self.regressor)
+        if layout.nb and as_signal(u, "u").shape[1] < 1:
+            raise DataError(f"u must have at least one input column (nb = {layout.nb}), got shape {np.shape(u)}")
         reg = arx_regressors(u, y, layout.na, layout.nb)
         n_u = (reg.X.shape[1] - layout.na) // layout.nb if layout.nb else as_signal(u, "u").shape[1]
         layout = regressor_layout(layout.na, layout.nb, n_u, self.regressor)

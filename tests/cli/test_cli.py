@@ -8,6 +8,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pwaopt.cli import main
@@ -64,3 +65,16 @@ def test_demo(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "figure:" in proc.stdout
     assert any(tmp_path.glob("*.png"))
+
+
+@pytest.mark.parametrize("flag", ["-N", "--na", "--nb"])
+def test_an_empty_order_list_is_an_error_not_the_default(tmp_path, capsys, flag):
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, 100)
+    csv = tmp_path / "data.csv"
+    csv.write_text("u,y\n" + "".join(f"{a},{0.5 * a}\n" for a in u))
+    code = main(["identify", str(csv), flag, "", "--refinement", "none", "-o", str(tmp_path / "m.json"),
+                 "--no-figure"])
+    err = capsys.readouterr().err
+    assert code == 2 and "needs at least one value" in err and "Traceback" not in err
+    assert not (tmp_path / "m.json").exists()

@@ -625,3 +625,11 @@ def test_a_fitted_model_refuses_parameters_changed_since_its_fit(tmp_path):
         m.set_params(n_models=200).fit(u, y)
     with pytest.raises(NotFittedError, match="n_models 2 -> 200"):
         m.predict(u, y)
+
+
+def test_negative_seed_and_inputless_u_are_named():
+    u, y = np.zeros(50), np.linspace(0.0, 1.0, 50)
+    with pytest.raises(ValueError, match="random_state must be a non-negative int seed, got -1"):
+        PWARX(n_models=2, na=1, nb=1, random_state=-1).fit(u, y)
+    with pytest.raises(DataError, match=r"u must have at least one input column \(nb = 1\)"):
+        PWARX(n_models=2, na=1, nb=1).fit(np.zeros((50, 0)), y)
