@@ -43,6 +43,7 @@ __all__ = [
     "reflection_from_ar",
     "spectral_radius",
     "stable_weighted_lstsq",
+    "within_radius",
 ]
 
 #: Relative shrink of roots projected onto the stability radius, so that the
@@ -83,9 +84,12 @@ def project_stable(a: Any, margin: float) -> np.ndarray:
         return a.copy()
     roots = np.roots(np.concatenate([[1.0], -a]))
     mod = np.abs(roots)
-    cap = r * (1.0 - _PROJECTION_SHRINK)
-    roots = np.where(mod > cap, roots / np.where(mod > 0, mod, 1.0) * cap, roots)
-    return -np.real(np.poly(roots))[1:]
+
+    def projected(radius: float) -> np.ndarray:
+        cap = radius * (1.0 - _PROJECTION_SHRINK)
+        return -np.real(np.poly(np.where(mod > cap, roots / np.where(mod > 0, mod, 1.0) * cap, roots)))[1:]
+
+    return _certified(projected, margin)  # roots projected together are multiple: rounding must not undo it
 
 
 def reflection_from_ar(a: Any, margin: float) -> np.ndarray:
@@ -128,6 +132,59 @@ def _step_down(a: np.ndarray, margin: float, clip: bool = False) -> np.ndarray |
     return k
 
 
+#: Reflection coefficients of the floating-point step-down this far inside [-1, 1] certify a polynomial
+#: without the exact test (rounding moves them by far less).
+_SAFE_REFLECTION = 1.0 - 1e-6
+#: Relative shrinks of the radius tried, in turn, until the rounded coefficients are certified.
+_CERTIFY_SHRINKS = (0.0, 1e-12, 1e-9, 1e-6, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3)
+
+
+def _inside_exactly(a: np.ndarray, r: float) -> bool:
+    """Whether every root of ``z^n - a_1 z^(n-1) - ... - a_n`` (``a`` as the floats it holds) lies strictly
+    inside the disc of radius ``r``: the step-down recursion in exact rational arithmetic."""
+    from fractions import Fraction
+
+    rr = Fraction(r)
+    c = [-Fraction(float(v)) / rr ** (i + 1) for i, v in enumerate(a)]
+    for m in range(len(c), 0, -1):
+        km = c[m - 1]
+        if not abs(km) < 1:
+            return False
+        if m > 1:
+            prev = c[: m - 1]
+            den = 1 - km * km
+            c = [(prev[i] - km * prev[m - 2 - i]) / den for i in range(m - 1)]
+    return True
+
+
+def within_radius(a: Any, margin: float) -> bool:
+    """Whether the autoregressive part ``a`` has every root strictly inside the disc of radius ``1 - margin``.
+
+    Decided for the floating-point coefficients themselves: by the step-down recursion in floats when
+    its reflection coefficients are clearly inside (``|k| < 1 - 1e-6``), else in exact rational
+    arithmetic.  numpy's roots of near-multiple roots err by about ``eps^(1/n)`` (measured: radius
+    0.8034 by ``np.roots`` for an exact 0.8026), which decides nothing near the circle.
+    """
+    a = np.asarray(a, dtype=float).ravel()
+    if a.size == 0:
+        return True
+    k = _step_down(a, margin)
+    if k is not None and np.all(np.abs(k) < _SAFE_REFLECTION):
+        return True
+    return _inside_exactly(a, 1.0 - margin)
+
+
+def _certified(make: Any, margin: float) -> np.ndarray:
+    """``make(radius)`` at the radius ``1 - margin`` shrunk by the first of :data:`_CERTIFY_SHRINKS` whose
+    rounded coefficients are :func:`within_radius` (the last one tried if none is)."""
+    r = 1.0 - margin
+    for shrink in _CERTIFY_SHRINKS:
+        a = make(r * (1.0 - shrink))
+        if within_radius(a, margin):
+            return a
+    return a
+
+
 def ar_from_reflection(k: Any, margin: float) -> Any:
     """Autoregressive coefficients ``a`` from reflection coefficients ``k`` (step-up recursion).
 
@@ -149,10 +206,13 @@ def ar_from_reflection(k: Any, margin: float) -> Any:
     c: list[Any] = []
     for m in range(n):
         c = [c[i] + kk[m] * c[m - 1 - i] for i in range(m)] + [kk[m]]
-    a = [-(r ** (i + 1)) * c[i] for i in range(n)]
     if symbolic:
+        a = [-(r ** (i + 1)) * c[i] for i in range(n)]
         return ca.vertcat(*a) if a else type(k)(0, 1)
-    return np.array(a, dtype=float)
+    # on the circle (|k| = 1) rounding can put near-multiple roots outside by r eps^(1/n): the radius is
+    # then shrunk until the float coefficients are inside (:func:`within_radius`); elsewhere unchanged
+    return _certified(lambda radius: np.array([-(radius ** (i + 1)) * c[i] for i in range(n)], dtype=float),
+                      margin)
 
 
 def stable_weighted_lstsq(
@@ -191,7 +251,7 @@ def stable_weighted_lstsq(
     sw = np.sqrt(weight)
     A, b = Phi * sw[:, None], Y * sw
     theta_ls = np.linalg.lstsq(A, b, rcond=None)[0]
-    if na == 0 or spectral_radius(theta_ls[:na]) <= 1.0 - margin:
+    if na == 0 or within_radius(theta_ls[:na], margin):
         return theta_ls
     d = Phi.shape[1]
     q = ca.MX.sym("q", d)

@@ -12,7 +12,7 @@ from pwaopt.exceptions import ConvergenceWarning, DataError
 from pwaopt.pwarx import PWARX
 from pwaopt.pwarx.hard import anneal, free_run_modes, refine_hard
 from pwaopt.pwarx.refine import simulation_cost
-from pwaopt.pwarx.stability import spectral_radius
+from pwaopt.pwarx.stability import spectral_radius, within_radius
 
 THETA = np.array([[0.6, 1.0, 0.3], [0.3, 0.7, -0.3]])
 W = np.array([[-3.0], [3.0]])
@@ -128,10 +128,31 @@ def test_step_halving_keeps_the_stability_margin():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         m0 = po.PWARX(n_models=2, na=4, nb=1, classifier="logistic", random_state=0).fit(u, y)
-        res = refine_hard(m0, u, y, stable_margin=0.6, max_iter=30, rounds=4)
+        # at margin 0.6 this record's steps are all taken whole since the AR parts are certified inside the
+        # disc (within_radius, 2026-12-22: other starts); at 0.65 some are halved, which is what is tested
+        res = refine_hard(m0, u, y, stable_margin=0.65, max_iter=30, rounds=4)
     assert res.rejections["training"] > 0  # steps were halved (a radius of 0.4221 > 0.4 ended the run before)
-    assert max(spectral_radius(th[:4]) for th in res.model.theta_) <= 0.4 + 1e-6
+    assert max(spectral_radius(th[:4]) for th in res.model.theta_) <= 0.35 + 1e-6
+    assert all(within_radius(th[:4], 0.65) for th in res.model.theta_)  # the float coefficients, exactly
 
 
 def test_the_module_the_messages_name_is_reachable_from_the_package():
     assert po.pwarx.hard.refine_hard is refine_hard  # an AttributeError after 'import pwaopt' before
+
+
+def test_the_refined_model_keeps_the_given_models_settings():
+    rng = np.random.default_rng(0)
+    T = 400
+    u, y = rng.uniform(-1, 1, T), np.zeros(T)
+    for t in range(T - 1):
+        y[t + 1] = (0.5 * y[t] + u[t] if y[t] > 0 else -0.4 * y[t] + 0.6 * u[t] - 0.2)
+    y += 0.01 * rng.standard_normal(T)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = po.PWARX(n_models=2, na=1, nb=1, method_options={"n_init": 3}, refinement_options={"loss": "squared"},
+                     stable_margin=0.1, random_state=0).fit(u, y)
+        res = refine_hard(m, u[:300], y[:300], validation=(u[300:], y[300:]), rounds=1)
+    given, refined = m.get_params(deep=False), res.model.get_params(deep=False)
+    for key in ("method_options", "refinement", "refinement_options", "stable_margin", "random_state",
+                "output_limits", "n_models", "na", "nb", "regressor"):
+        assert refined[key] == given[key], key

@@ -110,3 +110,41 @@ def test_refine_keeps_every_submodel_stable():
     for m in (res.start, res.model):
         assert max(spectral_radius(th[:1]) for th in m.theta_) <= 0.95 + 1e-9
     assert res.final_cost <= res.initial_cost
+
+
+@pytest.mark.parametrize("n", [3, 6, 8, 10])
+@pytest.mark.parametrize("margin", [0.0, 0.2, 0.5])
+def test_coefficients_on_the_circle_are_rounded_inside(n, margin):
+    # |k| = 1 puts a multiple root on the circle; rounding put it outside by r eps^(1/n) (0.8026 > 0.8)
+    from pwaopt.pwarx.stability import _inside_exactly
+
+    r = 1.0 - margin
+    for k in (np.ones(n), -np.ones(n), np.r_[1.0, -np.ones(n - 1)]):
+        assert _inside_exactly(ar_from_reflection(k, margin), r)
+    assert _inside_exactly(project_stable(-np.poly([1.1] * n)[1:], margin), r)  # 8 roots projected together
+
+
+def test_within_radius_decides_near_the_circle_exactly():
+    from pwaopt.pwarx.stability import within_radius
+
+    a_in = -np.poly([0.8 * (1 - 1e-9)] * 6)[1:]
+    assert within_radius(np.array([0.5]), 0.2) and not within_radius(np.array([0.9]), 0.2)
+    assert within_radius(np.zeros(0), 0.5)
+    assert within_radius(-np.poly([0.5, 0.3])[1:], 0.4) and not within_radius(-np.poly([0.7, 0.3])[1:], 0.4)
+    # the exact test is what decides; np.roots on a 6-fold root errs by about 1e-3
+    assert within_radius(a_in, 0.2) == _exact_inside(a_in, 0.8)
+
+
+def _exact_inside(a, r):
+    from pwaopt.pwarx.stability import _inside_exactly
+
+    return _inside_exactly(np.asarray(a, float), r)
+
+
+def test_interior_reflection_coefficients_map_as_before():
+    k = np.array([0.3, -0.5, 0.2])
+    r = 0.9
+    c = []
+    for m in range(3):  # the step-up recursion written out: the certified map changes nothing inside
+        c = [c[i] + k[m] * c[m - 1 - i] for i in range(m)] + [k[m]]
+    np.testing.assert_array_equal(ar_from_reflection(k, 0.1), np.array([-(r ** (i + 1)) * c[i] for i in range(3)]))
