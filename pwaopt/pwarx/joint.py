@@ -73,7 +73,7 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import Constraint, check_declared, check_real
+from pwaopt._validation import Constraint, check_declared, check_int, check_real
 from pwaopt.classifiers.base import Classifier
 from pwaopt.exceptions import ConvergenceWarning, DataError, SolverError
 from pwaopt.pwarx.joint_descent import (
@@ -181,6 +181,19 @@ class JointResult:
     escapes: int = 0
 
 
+def _check_arrays(Phi: np.ndarray, Y: np.ndarray, C: np.ndarray, theta: np.ndarray) -> None:
+    """A DataError unless ``Phi`` (n, d), ``Y`` (n,), ``C`` (n, n_c) and ``theta`` (N, d) agree and are finite."""
+    if Phi.ndim != 2 or Y.shape[0] != Phi.shape[0] or C.ndim != 2 or C.shape[0] != Phi.shape[0]:
+        raise DataError(
+            f"Phi (n, d), Y (n,) and C (n, n_c) must have the same rows, got {Phi.shape}, {Y.shape}, {C.shape}"
+        )
+    if theta.ndim != 2 or theta.shape[1] != Phi.shape[1] or theta.shape[0] < 1:
+        raise DataError(f"theta must have shape (N, {Phi.shape[1]}) with N >= 1, got {theta.shape}")
+    for name, arr in (("Phi", Phi), ("Y", Y), ("C", C), ("theta", theta)):
+        if not np.all(np.isfinite(arr)):
+            raise DataError(f"{name} holds NaN or infinite values")
+
+
 def _prepare(
     Phi: Any, Y: Any, C: Any, theta: Any, classifier: Classifier | None, make_classifier: Callable[[], Classifier],
     *, loss: str, max_iter: int, tol: float, patience: int, na: int, stable_margin: float | None,
@@ -191,12 +204,12 @@ def _prepare(
     Y = np.asarray(Y, dtype=float).reshape(-1)
     C = np.asarray(C, dtype=float)
     theta = np.array(theta, dtype=float)
-    if Phi.ndim != 2 or Y.shape[0] != Phi.shape[0] or C.ndim != 2 or C.shape[0] != Phi.shape[0]:
-        raise DataError(
-            f"Phi (n, d), Y (n,) and C (n, n_c) must have the same rows, got {Phi.shape}, {Y.shape}, {C.shape}"
-        )
-    if theta.ndim != 2 or theta.shape[1] != Phi.shape[1]:
-        raise DataError(f"theta must have shape (N, {Phi.shape[1]}), got {theta.shape}")
+    _check_arrays(Phi, Y, C, theta)
+    na = check_int(na, "na", minimum=0)
+    if na >= Phi.shape[1]:
+        raise DataError(f"na = {na} autoregressive parameters need more than {na} columns of Phi, got {Phi.shape[1]}")
+    if classifier is not None and getattr(classifier, "n_classes_", theta.shape[0]) != theta.shape[0]:
+        raise DataError(f"the classifier has {classifier.n_classes_} modes but theta has {theta.shape[0]} submodels")
     loss, max_iter, tol, patience, moves, escapes = check_declared(
         JOINT_OPTIONS, loss=loss, max_iter=max_iter, tol=tol, patience=patience, moves=moves, escapes=escapes)
     margin = None if stable_margin is None else check_margin(stable_margin)
@@ -428,6 +441,7 @@ def joint_identify(
     Y = np.asarray(Y, dtype=float).reshape(-1)
     C = np.asarray(C, dtype=float)
     theta = np.array(theta, dtype=float)
+    _check_arrays(Phi, Y, C, theta)
     loss, gammas, escapes = check_declared(JOINT_OPTIONS, loss=loss, cluster_gammas=cluster_gammas,
                                            escapes=escapes)
     threshold = huber_threshold(Y[:, None] - Phi @ theta.T, Y) if loss == "huber" else np.inf

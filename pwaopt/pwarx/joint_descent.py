@@ -224,6 +224,7 @@ class Problem:
         run = Descent((J, theta, clf, modes), [J], [J])
         stall = 0
         for run.n_iter in range(1, self.max_iter + 1):
+            best_before = run.best[0]  # a sweep improves by both of its steps
             theta_new = refit_submodels(Phi, Y, theta, modes, threshold, self.na, self.margin)
             J_sub = cost(Phi, Y, theta_new, modes, threshold)
             if J_sub > J:  # rounding of a rank-poor refit: keep the old submodels
@@ -245,9 +246,9 @@ class Problem:
             run.history.append(J_new)
             logger.debug("joint sweep %d: J %.6g -> %.6g", run.n_iter, J, J_new)
             J = J_new
-            improved = J < run.best[0] * (1.0 - self.tol)
             if J < run.best[0]:
                 run.best = (J, theta, clf, modes)
+            improved = run.best[0] < best_before * (1.0 - self.tol)
             run.best_history.append(run.best[0])
             stall = 0 if improved else stall + 1
             if stall >= self.patience:

@@ -141,6 +141,7 @@ def split_merge_labels(R: np.ndarray, modes: np.ndarray, Z: np.ndarray, merge: i
         return None
     Zs = Z[idx] - Z[idx].mean(axis=0)
     direction = np.linalg.svd(Zs, full_matrices=False)[2][0]
+    direction = direction * np.sign(direction[np.argmax(np.abs(direction))])  # SVD's sign is arbitrary: fix it
     proj = Zs @ direction
     upper = proj > np.median(proj)
     if not np.any(upper) or np.all(upper):

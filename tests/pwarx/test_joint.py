@@ -280,3 +280,50 @@ def test_a_partition_the_classifier_cannot_fit_is_skipped():
 
     with pytest.raises(SolverError, match="every start"):
         joint_identify(Phi, Y, X, THETA, always_broken, random_state=0)
+
+
+def test_a_sweep_that_lowers_j_by_its_submodel_step_is_no_stall():
+    # seed 27 of the audit: the first sweep's submodel refit cut J by 90 %, counted as a stall before
+    rng = np.random.default_rng(27)
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 300, 0.05, 27)
+    theta0 = rng.normal(size=(3, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        res = joint_fit(Phi, Y, X, theta0, None, _logistic, moves="global", escapes=0)
+    best = res.best_history
+    # every sweep but the last lowered the best J by more than tol (1e-2) of it: patience 1 stops after one
+    # that did not
+    drops = best[:-1] - best[1:]
+    assert np.all(drops[:-1] > 1e-2 * best[:-2]) and res.n_iter >= 2
+
+
+def test_split_merge_labels_do_not_depend_on_the_sample_order():
+    from pwaopt.pwarx.joint_moves import split_merge_labels
+
+    rng = np.random.default_rng(0)
+    Z = rng.normal(size=(200, 2))
+    R = rng.random((200, 3))
+    modes = np.argmin(R, axis=1)
+    base = split_merge_labels(R, modes, Z, 0, 1)
+    for k in range(5):
+        p = np.random.default_rng(k).permutation(200)
+        np.testing.assert_array_equal(split_merge_labels(R[p], modes[p], Z[p], 0, 1)[np.argsort(p)], base)
+
+
+def test_joint_fit_and_identify_check_their_arrays():
+    _, _, X, Phi, Y = _pwa_record(THETA, W, 120, 0.01, 0)
+    with pytest.raises(TypeError, match="na"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, na=1.5)
+    with pytest.raises(ValueError, match="na"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, na=-1, stable_margin=0.1)
+    with pytest.raises(DataError, match="na = 5 autoregressive parameters"):
+        joint_fit(Phi, Y, X, THETA, None, _logistic, na=5, stable_margin=0.1)
+    three = classifiers.get("logistic").fit(X, np.arange(X.shape[0]) % 3, 3)
+    with pytest.raises(DataError, match="the classifier has 3 modes but theta has 2"):
+        joint_fit(Phi, Y, X, THETA, three, _logistic)
+    for args, message in (((Phi, Y, X, np.zeros((2, 4))), "theta must have shape"),
+                          ((Phi, Y[:-1], X, THETA), "same rows"),
+                          ((np.where(np.arange(Phi.size).reshape(Phi.shape) == 7, np.nan, Phi), Y, X, THETA),
+                           "Phi holds NaN")):
+        with pytest.raises(DataError, match=message):
+            joint_identify(*args, _logistic)
