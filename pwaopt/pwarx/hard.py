@@ -288,10 +288,12 @@ def _round(model: PWARX, U: np.ndarray, Y: np.ndarray, sigma: np.ndarray, theta_
 def _with_theta(model: PWARX, theta: np.ndarray, classifier: Any = None) -> PWARX:
     """``model`` with submodels ``theta`` (and partition ``classifier``, default its own)."""
     clf = model.classifier_ if classifier is None else classifier
-    return PWARX.from_parts(theta.reshape(model.theta_.shape), clf, model.na, model.nb,
-                            model.regressor, n_u=model.n_u_, method=model.method,
-                            random_state=model.random_state, output_limits=model.output_limits,
-                            divergence_bound=model.divergence_bound_)
+    new = PWARX.from_parts(theta.reshape(model.theta_.shape), clf, model.na, model.nb,
+                           model.regressor, n_u=model.n_u_, method=model.method,
+                           random_state=model.random_state, output_limits=model.output_limits,
+                           divergence_bound=model.divergence_bound_)
+    # the given model's other settings too, so that a clone refits with the same pipeline
+    return new.set_params(**{k: v for k, v in model.get_params(deep=False).items() if k != "classifier"})
 
 
 def _simulated_partition(model: PWARX, U: np.ndarray, Y: np.ndarray) -> Any:
