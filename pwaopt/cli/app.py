@@ -8,6 +8,7 @@ import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from pwaopt.cli.console import show_warning
 from pwaopt.cli.control import cmd_control
@@ -67,16 +68,54 @@ def main(argv: Sequence[str] | None = None) -> int:
     errors = user_errors()
     previous_show = warnings.showwarning
     warnings.showwarning = show_warning
+    stdout = sys.stdout
+    sys.stdout = _ReaderMayLeave(stdout)  # ``pwaopt ... | head``: the command still writes its files
     try:
         return COMMANDS[args.command](args)
-    except BrokenPipeError:  # the reader of stdout went away (``pwaopt ... | head``): not an error
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
     except errors as exc:
         text = " ".join(str(exc).split()) or type(exc).__name__
         print(f"pwaopt {args.command}: error: {text}", file=sys.stderr)
         return 2
     finally:
+        sys.stdout.flush()
+        sys.stdout = stdout
         warnings.showwarning = previous_show
         if quiet:
             progress.set_enabled(previous_switch)
+
+
+class _ReaderMayLeave:
+    """``sys.stdout`` of a command: once its reader has gone (a closed pipe), the rest goes to /dev/null.
+
+    A ``BrokenPipeError`` at a print would otherwise end the command before it commits its outputs
+    (every file lost, exit status 0), or at the interpreter's last flush (exit status 120).
+    """
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self._gone = False
+
+    def _leave(self) -> None:
+        self._gone = True
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), self._stream.fileno())  # the stream's later flushes too
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text: str) -> int:
+        if not self._gone:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._leave()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._gone:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._leave()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)

@@ -638,3 +638,21 @@ def test_refinement_choices_are_pwarxs():
     ide = next(a for a in build_parser()._subparsers._group_actions[0].choices["identify"]._actions
                if "--refinement" in a.option_strings)
     assert tuple(ide.choices) == REFINEMENTS
+
+
+@pytest.mark.parametrize("unbuffered", ["", "1"])
+def test_a_reader_that_leaves_loses_no_output_file(d, tmp_path, unbuffered):
+    # ``pwaopt simulate ... | true``: the pipe is closed before the command prints
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    if unbuffered:
+        env["PYTHONUNBUFFERED"] = unbuffered
+    out = tmp_path / "sim.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "pwaopt.cli", "simulate", str(d / "model.json"),
+                             str(d / "data.csv"), "--no-figure", "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=tmp_path)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0, err
+    assert out.is_file() and "Traceback" not in err and "BrokenPipe" not in err
