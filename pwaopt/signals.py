@@ -41,6 +41,7 @@ import numpy as np
 
 from pwaopt._validation import as_array, check_int, check_real
 from pwaopt.exceptions import DataError
+from pwaopt.limits import MAX_ABS_VALUE
 
 __all__ = [
     "NAMED_REFERENCES",
@@ -364,6 +365,9 @@ def parse_reference(spec: str, steps: int) -> np.ndarray:
         nums = [parse_number(p, f"reference {spec!r}") for p in parts]
     except DataError:
         nums = None
+    if nums is not None and any(abs(v) > MAX_ABS_VALUE for v in nums):
+        raise ValueError(f"reference {spec!r}: its numbers must be at most {MAX_ABS_VALUE:g} in magnitude (as data "
+                         "cells)")
     if kind in ("square", "sine") and nums is not None and len(nums) == 2 and nums[1] >= 2:
         amp, period = nums
         if kind == "square":

@@ -25,7 +25,7 @@ from pwaopt.studies._framework import compare, markdown_table
 import pwaopt as po
 from pwaopt.control import OneStepAhead
 from pwaopt.control.closed_loop import closed_loop
-from pwaopt.output import check_output_folder, save_figure
+from pwaopt.output import check_output, check_output_folder, save_figure
 
 N_MODELS = 4
 N_TRAIN = 2000
@@ -54,6 +54,7 @@ def run_demo(out: Path | str, *, seed: int = 0) -> str:
     from pwaopt.pwarx import PWARX
 
     out = check_output_folder(out, "out")
+    check_output(out / "demo.png", "figure", figure=True)  # before the work, as every output
     start = time.perf_counter()
     plant = po.models.get("nl2")
     lo, hi = plant.default_input_range

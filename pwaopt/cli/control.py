@@ -132,6 +132,9 @@ def cmd_control(args: argparse.Namespace) -> int:
         model = load_model(args.model, kinds=("pwarx",))
         _check_model(args, model)
         plant = models.get(args.plant)
+        if int(model.n_u_) != int(plant.n_u):
+            raise ValueError(f"{args.model.name} has {model.n_u_} input(s) but the plant {args.plant} has {plant.n_u}: "
+                             "control a plant with the model's inputs")
         reference = parse_reference(args.reference, args.steps)
         rows, runs = [], {}
         for method, label, ctrl in _controllers(args, methods, model, plant, reference):

@@ -42,8 +42,9 @@ def int_text(text: str, what: str, minimum: int | None = None, maximum: int | No
 def number_text(text: str, what: str, *, minimum: float | None = None, strict: bool = False) -> float:
     """A finite decimal number parsed as data cells are (:func:`pwaopt.io.parse_number`), with a lower bound."""
     from pwaopt.io import parse_number
+    from pwaopt.limits import MAX_ABS_VALUE
 
-    v = parse_number(text, what)
+    v = parse_number(text, what, max_abs=MAX_ABS_VALUE)  # as data cells: 1e300 is no usable value
     if minimum is not None and (v <= minimum if strict else v < minimum):
         raise ValueError(f"{what} must be {'>' if strict else '>='} {minimum:g}, got {text}")
     return v

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -49,7 +50,15 @@ class RegistryChoices:
 
 
 class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line, like every other error of the CLI."""
+    """An ArgumentParser whose usage errors are one line, like every other error of the CLI.
+
+    Negative numbers in exponent form (``--u-bounds -1e1 1e1``) are values, as ``-10`` is (argparse's own
+    rule knows only ``-10`` and ``-.5`` and took ``-1e1`` for an option).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
     def error(self, message: str) -> Any:  # type: ignore[override]
         text = " ".join(message.split())

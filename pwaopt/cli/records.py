@@ -52,6 +52,8 @@ def read_record(path: Path, u_spec: str, y_spec: str | None, *, min_rows: int = 
     if not u_cols:
         raise ValueError(f"{u_option} needs at least one column")
     roles: dict[str, list[str]] = {u_option: u_cols}
+    if y_spec is not None and not y_spec.strip():
+        raise ValueError(f"{y_option} needs a column (a name or a 0-based number)")
     if y_spec:
         roles[y_option] = [y_spec]
     cols = table.select(roles)
@@ -141,6 +143,8 @@ def command_outputs(args: argparse.Namespace, main: tuple[str, Path], inputs: di
     from pwaopt.output import OutputSet
 
     label, path = main
+    if args.no_figure and args.figure:
+        raise ValueError("--figure and --no-figure contradict each other: give one")
     # no default figure beside a path without a file name ("-o ."): the check below names the folder
     figure = None if args.no_figure or not (args.figure or path.name) else (args.figure or path.with_suffix(".png"))
     return OutputSet({label: path, **(extra or {}), "--figure": figure}, inputs, figures=["--figure"])

@@ -29,8 +29,11 @@ def cmd_simulate_predict(args: argparse.Namespace) -> int:
         n0 = model.n_start
         table = read_csv(args.data, min_rows=n0 + 1)
         y_col = args.y
-        if simulate and y_col is None:
-            y_col = "y" if "y" in table.columns else None
+        if simulate and y_col is None:  # the column y, if the file has one that no --u column takes
+            from pwaopt.io import split_columns
+
+            inputs = {table.index(c) for c in split_columns(args.u) if c in table.columns or str(c).isdigit()}
+            y_col = "y" if "y" in table.columns and table.index("y") not in inputs else None
         rec, _ = read_record(args.data, args.u, y_col, table=table)
         check_inputs(rec, model, args.model)
         y = rec.y

@@ -384,6 +384,9 @@ class RefineProblem:
         # iterates away from diverging runs), and within the output bounds
         span = float(np.ptp(Y)) or 1.0
         s_lo, s_hi = max(float(Y.min()) - span, lo), min(float(Y.max()) + span, hi)
+        if s_lo > s_hi:
+            raise ValueError(f"output_bounds ({lo:g}, {hi:g}) leave no room for outputs within the data's range "
+                             f"widened by its span ({float(Y.min()) - span:g} to {float(Y.max()) + span:g})")
         lbx[n_p + n0 :], ubx[n_p + n0 :] = s_lo, s_hi
         s_start = []
         for a, _ in self._bounds[1:]:

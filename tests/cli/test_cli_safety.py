@@ -656,3 +656,42 @@ def test_a_reader_that_leaves_loses_no_output_file(d, tmp_path, unbuffered):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=300) == 0, err
     assert out.is_file() and "Traceback" not in err and "BrokenPipe" not in err
+
+
+AUDIT_ERRORS = [
+    (("refine", "{d}/model.json", "{d}/data.csv", "--max-iter", "2", "--no-figure", "-o", "{t}/r.json",
+      "--output-bounds", "50", "60"), "leave no room for outputs within the data's range"),
+    (("control", "{d}/model.json", "--plant", "nl2", "--reference", "const:1e200", "--steps", "3", "--no-figure",
+      "-o", "{t}/c.csv"), "its numbers must be at most 1e+100"),
+    (("simulate", "{d}/model.json", "{t}/nou.csv", "--u", "y", "--y-init", "1e300", "--no-figure", "-o",
+      "{t}/s.csv"), "--y-init"),
+    (("control", "{t}/m2.json", "--plant", "nl2", "--reference", "const:1", "--steps", "5", "--no-figure", "-o",
+      "{t}/c.csv"), "has 2 input(s) but the plant nl2 has 1"),
+    (("simulate", "{d}/model.json", "{d}/data.csv", "-o", "{t}/s.csv", "--figure", "{t}/s.png", "--no-figure"),
+     "--figure and --no-figure contradict each other"),
+    (("predict", "{d}/model.json", "{d}/data.csv", "--y", "", "--no-figure", "-o", "{t}/p.csv"),
+     "--y needs a column"),
+    (("demo", "--out", "{t}/dm"), "figure {t}/dm/demo.png is a folder"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), AUDIT_ERRORS)
+def test_audited_user_errors_are_one_line_before_the_work(d, tmp_path, capsys, args, message):
+    (tmp_path / "nou.csv").write_text("y\n" + "".join(f"{v}\n" for v in np.linspace(-1, 1, 30)))
+    (tmp_path / "dm" / "demo.png").mkdir(parents=True)
+    PWARX.from_parts(np.array([[0.5, 0.1, 0.2, 0.0]]), None, 1, 1, "standard", n_u=2).save(tmp_path / "m2.json")
+    before = snapshot(tmp_path)
+    code, _, err = run(capsys, *[a.format(d=d, t=tmp_path) for a in args])
+    one_line_error(code, err, message.format(t=tmp_path))
+    assert snapshot(tmp_path) == before  # nothing written
+
+
+def test_negative_exponents_are_values_and_y_is_not_taken_twice(d, tmp_path, capsys):
+    code, out, err = run(capsys, "control", d / "model.json", "--plant", "nl2", "--reference", "4.21", "--steps", "6",
+                         "--u-bounds", "-1e1", "1e1", "--no-figure", "-o", tmp_path / "c.csv")
+    assert code == 0, err
+    (tmp_path / "nou.csv").write_text("y\n" + "".join(f"{v}\n" for v in np.linspace(-1, 1, 30)))
+    code, out, err = run(capsys, "simulate", d / "model.json", tmp_path / "nou.csv", "--u", "y",
+                         "--y-init=-1e-1,0.2", "--no-figure", "-o", tmp_path / "s.csv")
+    assert code == 0, err  # the input column y is not also taken for the output (it was "chosen twice")
+    assert (tmp_path / "s.csv").read_text().splitlines()[0].split(",")[-1] == "y_simulated"
