@@ -297,5 +297,5 @@ def test_zero_models_are_refused():
         assignment_cost(Phi, Y, np.zeros((0, 2)))
     with pytest.raises(DataError, match="at least one model"):
         SwitchedFit(np.zeros((0, 2)), 0.0, [0.0], 0, True, "x")
-    with pytest.raises(DataError, match="and 2 columns, got shape \(1, 3\)"):
+    with pytest.raises(DataError, match=r"and 2 columns, got shape \(1, 3\)"):
         assignment_cost(Phi, Y, np.zeros((1, 3)))

@@ -31,7 +31,9 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
     },
     # mpc-nl3's model is PWARX's defaults: since the boundary placement and the joint refinement's local moves
     # (2026-12-20) its quick closed loop halves Method IV's variance (2.73x)
-    "mpc-nl3": {"H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails"},
+    # quick: 1.21 since the joint refinement's stopping fix of 2026-12-22 (the identified model changed; 2.73 before);
+    # the full run fails too
+    "mpc-nl3": {"H = 5 halves Method IV's variance": "fails", "H = 5 within 20 % of the oracle": "fails"},
     "mpc-motor": {"H = 5 halves Method IV's variance": "holds", "H = 5 within 20 % of the oracle": "fails"},
     "stability": {"a certificate found and verified": "holds"},
     # bench-mpc: its speed claims and "miqp equals enumerate" (judged on the steps Bonmin proves optimal
@@ -54,9 +56,12 @@ QUICK_VERDICTS: dict[str, dict[str, str]] = {
         "nl2: refine_hard not worse on the test input": "fails",
         "nl3: refine_hard not worse on the test input": "holds",
         "nl2: partition selection not worse than the defaults": "holds",  # the MLP's two steps chosen
-        "nl3: partition selection not worse than the defaults": "holds",  # quick: the defaults chosen (difference 0)
+        # quick, since the joint refinement's stopping fix of 2026-12-22: the pieces chosen (held-out product
+        # 20.94 against the defaults' 19.82 %), and they simulate the test input worse (-12.5 against -3.7 %);
+        # before, the defaults were chosen (difference 0); the full run holds (+24.65)
+        "nl3: partition selection not worse than the defaults": "fails",
         "nl2: partition selection picks the better family": "holds",
-        # quick: the defaults chosen (28.3 %), the three pieces per mode simulate better (48.4 %)
+        # quick: the pieces chosen, the defaults simulate better (see above)
         "nl3: partition selection picks the better family": "fails",
     },
     "bench-method-iv": {"exact never worse": "holds", "exact never misses a mode": "holds"},
