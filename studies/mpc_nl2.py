@@ -87,7 +87,7 @@ def run(ctx: StudyContext) -> StudyResult:
     eq_rows, worst = equivalence_rows(ctx, T)
     rows += eq_rows
     verdicts, notes = tracking_verdicts(summary, 5)
-    verdicts.append(check("H = 1 is Method IV", "H = 1 equals Method IV (exact solver) to solver tolerance over a "
+    verdicts.append(check("H = 1 is Method IV", "H = 1 equals Method IV (its exact and qp solvers) to solver tolerance over a "
                           f"{T}-step closed loop", worst, bound=1e-6, sense="<=", tolerance=0.0, source="study",
                           how="largest |cost (4.11) of H = 1 - cost of Method IV| over the steps and solvers"))
     notes.append("Solvers: enumerate, miqp (Bonmin), the NLPs: quadratic cost; milp (HiGHS): 1-norm cost. "

@@ -12,8 +12,10 @@ every prediction is ``min(10, .)``, still a piecewise-affine model, and the
 two-step fit leaves the targets at 10 V out as censored samples).  The same
 search without the limit is reported beside it.
 
-Every choice is made on the estimation data only, by one rule fixed before
-any validation number was computed (2-fold blocked cross-validation):
+Every choice of a run is made on the estimation data only, by one rule
+(2-fold blocked cross-validation); the rule's candidate grids and settings
+were revised after earlier runs whose validation numbers had been seen
+(the history below says which and when):
 
 * fold A fits on estimation samples 0..767 and scores the free run on
   768..1023, started from the max(na, nb) measured outputs just before 768;
@@ -131,7 +133,8 @@ chooses among all 28; the chosen pipeline is re-identified on the whole
 estimation record and validated once, and the fresh check runs it as chosen.
 
 Fresh check (issue 16, rule frozen before its first run): every chosen
-pipeline, with the settings the cross-validation chose (not chosen again),
+pipeline with the 10 V limit (those without it are not checked fresh), with
+the settings the cross-validation chose (not chosen again),
 is identified on estimation samples 0..511 and scored by its free-run RMS on
 512..767, started from the outputs just before 512.  No earlier version of
 this study scored a free run on 512..767 (earlier held-out parts: 768..1023
@@ -313,7 +316,7 @@ _N_MODELS = (2, 3)
 _TEMPERATURES = (0.3, 1.0)
 #: Output limit (V): the overflow level stated by the data README.
 _OVERFLOW = 10.0
-#: Refinement settings, fixed before any validation number was computed.
+#: Refinement settings (reg was raised from 1e-4 at b709fc9, after validation numbers had been seen: history).
 _REG = 1e-2
 _MAX_ITER = {False: 500, True: 30}
 _SEGMENT_LENGTH = 64
@@ -352,7 +355,8 @@ _PUBLISHED = (
     ("neural state space", 0.33),
     ("grey-box, physical overflow law", 0.18),
 )
-_RULE = ("Rule for every choice (estimation data only, fixed before any validation run): 2-fold blocked "
+_RULE = ("Rule for every choice (estimation data only; the candidate grids and settings were revised after "
+         "earlier runs whose validation numbers had been seen, see the module docstring's history): 2-fold blocked "
          "cross-validation, fold A fits on estimation samples 0..767 and scores the free run on 768..1023 "
          "(started from the outputs just before 768), fold B fits on 256..1023 and scores on 0..255 "
          "(started from its first outputs); each candidate is identified in two steps (for the "
@@ -609,7 +613,8 @@ def run(ctx: StudyContext) -> StudyResult:
         _RULE,
     ]
     if ctx.quick:
-        notes.append("Quick version: one candidate and a short refinement; not the benchmark result.")
+        notes.append(f"Quick version: {len(_candidates(True))} smooth and {len(_hard_candidates(True))} hard "
+                     "candidate(s) and a short refinement; not the benchmark result.")
 
     # ---- selection on the estimation data (2-fold blocked cross-validation)
     sel_rows: list[dict[str, Any]] = []
@@ -654,7 +659,7 @@ def run(ctx: StudyContext) -> StudyResult:
     cv_runs = [v for r in cv for v in r["refined"]] + [v for r in hard_cv for v in r["joint"] + r["hard"]]
     n_finite = sum(np.isfinite(v) for v in cv_runs)
     notes.append(f"Cross-validation free runs finite: {n_finite} of {len(cv_runs)} (refined smooth models and both "
-                 "hard models of every candidate and fold).")
+                 "hard models of every candidate and fold; the smooth starts' runs are in the table, not counted).")
     notes.append(f"Of the {2 * len(cands)} cross-validation refinements, {capped} did not report "
                  f"convergence (iteration cap {max_iter} or another IPOPT status; the 'converged' column): "
                  "their CV scores come from the last iterate.")
@@ -737,7 +742,8 @@ def run(ctx: StudyContext) -> StudyResult:
         check("smooth PWARX <= 0.25 V", f"the refined smooth PWARX validates at most {_SMOOTH_TARGET:g} V ({lim})",
               [smooth_val], bound=_SMOOTH_TARGET, sense="<=", tolerance=0.0, source="study",
               how="free-run validation RMS of the refined SmoothPWARX"),
-        check("CV free runs finite", "every cross-validation candidate's free run is finite",
+        check("CV free runs finite", "every cross-validation candidate's free run (its refined smooth model, its "
+              "hard defaults and refine_hard models) is finite",
               [n_finite / max(len(cv_runs), 1)], bound=1.0, sense=">=", tolerance=0.0, source="study",
               how="share of finite held-out free runs over every candidate and fold"),
     ]
