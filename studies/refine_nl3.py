@@ -28,8 +28,11 @@ the training distribution, seed + 1, outside the training data):
   the test input).
 
 A third record (seed + 2, the training distribution) that no step has seen
-gives the "fresh record" free-run Fit.  The thesis test input is used only
-for the reported numbers.
+gives the "fresh record" free-run Fit.  In a run the thesis test input is
+used only for the reported numbers; but the partition selection's criterion
+("product") and its third family were chosen after their test-input Fits on
+seeds 0-4 had been seen (history below and :mod:`pwaopt.pwarx.selection`),
+so its verdicts at seed 0 are not free of the test input.
 
 Beside the thesis's two steps, the library's defaults (``PWARX(4, na, nb,
 regressor="standard")``: polyhedral regions refined jointly) and the
@@ -251,10 +254,14 @@ def run(ctx: StudyContext) -> StudyResult:
         verdicts += v
         plots[name] = p
     reference = [{"system": name, "model": f"thesis {table}, Classifier I", "N": 4, "one-step Fit (%)": thesis,
+                  # in the one-step column, where the report puts reference values; the source says the reading
                   "source": "thesis (Fit (3.27); the thesis does not say one-step or free run)"}
                  for name, (_, _, thesis, table) in _SYSTEMS.items()]
     notes.append("The early-stopping and fresh records have the training input's distribution (uniform random), not "
                  "the test input's (3.26): a lower error on them need not carry over to the sinusoidal test input.")
+    notes.append("The partition selection's criterion and its third family were chosen after their test-input Fits "
+                 "on seeds 0-4 (this run's seed among them) had been seen: its verdicts are not free of the test "
+                 "input (module docstring).")
     if ctx.quick:
         notes.append("Quick version: fewer samples and iterations; not the study's result.")
     fig = Figure(figsize=(9, 6))
