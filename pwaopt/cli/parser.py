@@ -52,13 +52,16 @@ class RegistryChoices:
 class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line, like every other error of the CLI.
 
-    Negative numbers in exponent form (``--u-bounds -1e1 1e1``) are values, as ``-10`` is (argparse's own
-    rule knows only ``-10`` and ``-.5`` and took ``-1e1`` for an option).
+    Negative numbers in exponent form (``--u-bounds -1e1 1e1``) and comma-separated lists that start with
+    one (``--y-init -1e-1,0.2``) are values, as ``-10`` is (argparse's own rule knows only ``-10`` and
+    ``-.5`` and took the others for options).
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+        number = r"(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
+        # a number, or a comma-separated list of them (--y-init -0.1,0.2), that starts with a minus
+        self._negative_number_matcher = re.compile(rf"^-{number}(,\s*[+-]?{number})*$")
 
     def error(self, message: str) -> Any:  # type: ignore[override]
         text = " ".join(message.split())

@@ -692,6 +692,6 @@ def test_negative_exponents_are_values_and_y_is_not_taken_twice(d, tmp_path, cap
     assert code == 0, err
     (tmp_path / "nou.csv").write_text("y\n" + "".join(f"{v}\n" for v in np.linspace(-1, 1, 30)))
     code, out, err = run(capsys, "simulate", d / "model.json", tmp_path / "nou.csv", "--u", "y",
-                         "--y-init=-1e-1,0.2", "--no-figure", "-o", tmp_path / "s.csv")
+                         "--y-init", "-1e-1,0.2", "--no-figure", "-o", tmp_path / "s.csv")  # a list from a minus
     assert code == 0, err  # the input column y is not also taken for the output (it was "chosen twice")
     assert (tmp_path / "s.csv").read_text().splitlines()[0].split(",")[-1] == "y_simulated"
