@@ -236,10 +236,11 @@ class Classifier(BaseEstimator, ABC):
             keep = weight > 0
             Z, y, weight = Z[keep], y[keep], weight[keep]
             with np.errstate(over="ignore"):
-                overflows = not np.isfinite(weight.mean())
-            if overflows:  # weights near 1e308: their sum overflows
+                w_mean = weight.mean()
+            if not np.isfinite(w_mean):  # weights near 1e308: their sum overflows
                 weight = weight / weight.max()
-            weight = weight / weight.mean()
+                w_mean = weight.mean()
+            weight = weight / w_mean
             if np.all(weight == weight[0]):
                 weight = None  # equal weights: exactly the unweighted fit
         present = np.unique(y)

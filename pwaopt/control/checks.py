@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt._validation import check_int
+from pwaopt._validation import as_array, check_int
 from pwaopt.exceptions import DataError, NotFittedError
 
-__all__ = ["as_box", "check_histories", "check_model", "check_rate"]
+__all__ = ["as_box", "check_histories", "check_model", "check_rate", "sized_vector"]
 
 
 def check_model(model: Any) -> tuple[np.ndarray, Any, int, int, str, int]:
@@ -191,3 +191,14 @@ def check_rate(rate_limit: Any, n_u: int) -> np.ndarray | None:
     if np.any(np.isnan(rate)) or not np.all(rate > 0):
         raise ValueError(f"rate_limit must be positive, got {rate_limit!r}")
     return rate
+
+
+def sized_vector(value: Any, name: str, n: int, what: str, *, scalar_ok: bool = False) -> np.ndarray:
+    """``value`` as a finite vector of ``n`` entries (a number repeated if ``scalar_ok``), or a DataError naming it."""
+    arr = as_array(value, name, ndim=(0, 1)).reshape(-1)
+    if scalar_ok and arr.size == 1:
+        arr = np.repeat(arr, n)
+    if arr.shape != (n,):
+        raise DataError(f"{name} must have one entry per {what} ({n}){' or be a number' if scalar_ok else ''}, "
+                        f"got shape {np.shape(value)}")
+    return arr

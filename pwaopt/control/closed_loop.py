@@ -44,6 +44,7 @@ from pwaopt._validation import (
     mode_sequence,
 )
 from pwaopt._validation import divergence_bound as divergence_rule
+from pwaopt.control.checks import sized_vector
 from pwaopt.exceptions import DataError, DivergenceWarning, SolverError
 from pwaopt.limits import BYTES_PER_STEP, MAX_STEPS
 from pwaopt.plant import is_randomly_switched
@@ -276,11 +277,7 @@ def closed_loop(
     else:
         sig = None
     state_switched = plant.n_modes is not None and not random_switch
-    u0 = as_array(u_init, "u_init", ndim=(0, 1)).reshape(-1)
-    if u0.size == 1:
-        u0 = np.repeat(u0, n_u)
-    if u0.shape != (n_u,):
-        raise DataError(f"u_init must be a scalar or have shape ({n_u},), got {u0.shape}")
+    u0 = sized_vector(u_init, "u_init", n_u, "input", scalar_ok=True)
 
     if reset and callable(getattr(controller, "reset", None)):
         controller.reset()

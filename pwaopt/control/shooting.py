@@ -47,7 +47,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pwaopt._validation import as_array, check_choice, check_int, check_real
+from pwaopt._validation import check_choice, check_int, check_real
 from pwaopt.control._horizon import (
     HardModel,
     Solution,
@@ -57,7 +57,7 @@ from pwaopt.control._horizon import (
     check_y_bounds,
     horizon_reference,
 )
-from pwaopt.control.checks import as_box, check_histories, check_rate
+from pwaopt.control.checks import as_box, check_histories, check_rate, sized_vector
 from pwaopt.exceptions import DataError
 from pwaopt.limits import MAX_HORIZON
 from pwaopt.solvers.plugins import check_plugin, nlp_solver, solver_stats
@@ -320,17 +320,6 @@ class PWARXShooting:
         return Solution(u_plan, f, ok, False, np.inf, status, it, modes)
 
 
-def _sized(value: Any, name: str, n: int, what: str, *, scalar_ok: bool = False) -> np.ndarray:
-    """``value`` as a finite vector of ``n`` entries (a number repeated if ``scalar_ok``), or a DataError naming it."""
-    arr = as_array(value, name, ndim=(0, 1)).reshape(-1)
-    if scalar_ok and arr.size == 1:
-        arr = np.repeat(arr, n)
-    if arr.shape != (n,):
-        raise DataError(f"{name} must have one entry per {what} ({n}){' or be a number' if scalar_ok else ''}, "
-                        f"got shape {np.shape(value)}")
-    return arr
-
-
 class OracleNMPC:
     """Nonlinear MPC on the true plant, with full state knowledge: the upper bound of model-based control.
 
@@ -401,8 +390,8 @@ class OracleNMPC:
         self.y_bounds = check_y_bounds(y_bounds)
         self._preview = None if preview is None else check_preview(preview)
         self._arx = hasattr(plant, "state_na") and getattr(plant, "state_nb", None) is not None
-        self._x0 = plant.initial_state() if x0 is None else _sized(x0, "x0", n_x, "state")
-        self._u_init = _sized(u_init, "u_init", n_u, "input", scalar_ok=True)
+        self._x0 = plant.initial_state() if x0 is None else sized_vector(x0, "x0", n_x, "state")
+        self._u_init = sized_vector(u_init, "u_init", n_u, "input", scalar_ok=True)
         x = ca.SX.sym("x", n_x)
         u = ca.SX.sym("u", n_u)
         pk = ca.SX(0, 1)

@@ -183,7 +183,7 @@ def _check_classifier_options(probe: PWARX, params: Mapping[str, Any]) -> None:
     """Fit ``probe``'s classifier on four points, so that options only its fit checks (scikit-learn's)
     fail before any case is fitted, as a ValueError or TypeError naming them."""
     clf = probe._make_classifier(0)
-    Z = np.repeat(np.arange(4.0)[:, None], regressor_layout(1, 1, 1, "standard").n_classifier, axis=1)
+    Z = np.repeat(np.arange(4.0)[:, None], 2, axis=1)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
