@@ -31,9 +31,12 @@ chosen columns are checked, so unrelated columns may be empty (e.g. the
 from __future__ import annotations
 
 import csv
+import hashlib
+import hmac
 import io
 import json
 import math
+import numbers
 import os
 import re
 from collections.abc import Mapping, Sequence
@@ -43,17 +46,21 @@ from typing import Any
 
 import numpy as np
 
-from pwaopt.exceptions import DataError
+from pwaopt.exceptions import DataError, ModelFileError
 from pwaopt.limits import MAX_ABS_VALUE
 from pwaopt.output import check_path_type, write_text
 
 __all__ = [
     "CsvTable",
+    "canonical",
+    "checksum",
+    "decode_matrix",
     "parse_csv",
     "parse_number",
     "read_csv",
     "read_json",
     "split_columns",
+    "verify_checksum",
     "write_csv",
 ]
 
@@ -249,7 +256,11 @@ class CsvTable:
 
 def _check_file(path: str | os.PathLike[str], error: type[ValueError] = DataError) -> Path:
     p = Path(path)
-    if not p.exists():
+    try:
+        present = p.exists()
+    except (OSError, ValueError) as exc:  # a name longer than the file system allows, a NUL character
+        raise error(f"{p}: {getattr(exc, 'strerror', None) or exc}") from None
+    if not present:
         raise FileNotFoundError(f"{p}: no such file")
     if p.is_dir():
         raise error(f"{p} is a folder, expected a file")
@@ -447,3 +458,48 @@ def read_json(
         if missing:
             raise error(f"{p}: the {what} lacks key(s) {missing}; it has {sorted(doc)}")
     return doc
+
+
+# --------------------------------------------------------------------------- checksums
+def canonical(doc: Mapping[str, Any]) -> bytes:
+    """The canonical bytes of a JSON document (sorted keys, no spaces, ASCII, no NaN): what is checksummed."""
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
+                      allow_nan=False).encode("ascii")
+
+
+def checksum(doc: Mapping[str, Any]) -> str:
+    """SHA-256 (hex) of :func:`canonical` ``doc``: the ``"sha256"`` entry of pwaopt's model files."""
+    return hashlib.sha256(canonical(doc)).hexdigest()
+
+
+def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
+    """Raise ModelFileError unless ``doc["sha256"]`` is the checksum of the rest of ``doc``."""
+    stored = doc["sha256"]
+    try:
+        actual = checksum({k: v for k, v in doc.items() if k != "sha256"})
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError(f"{what} content is not canonical JSON: {exc}") from None
+    if not isinstance(stored, str) or not hmac.compare_digest(stored, actual):
+        raise ModelFileError(
+            f"{what} checksum mismatch: the content was modified after it was saved "
+            "(or the file is corrupted)"
+        )
+
+
+def decode_matrix(value: Any, key: str, shape: tuple[int, int]) -> np.ndarray:
+    """``value`` (a JSON list of rows of numbers) as a finite float matrix of ``shape``, or ModelFileError naming ``key``."""
+    if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
+        raise ModelFileError(f"{key!r} must be a list of rows (shape {shape})")
+    for row in value:
+        for v in row:
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise ModelFileError(f"{key!r} must hold only numbers, found {v!r}")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except ValueError:
+        raise ModelFileError(f"{key!r} is not a rectangular array") from None
+    if arr.shape != shape:
+        raise ModelFileError(f"{key!r} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelFileError(f"{key!r} holds NaN or infinite values")
+    return arr

@@ -21,8 +21,11 @@ holds the models of :func:`~pwaopt.transition.linear.transition_models`::
 
 ``alpha[i]`` (r x r) and ``beta[i]`` (r x q) are the coefficients of
 y(t+i) and u(t+i) in (5.39); symbolic coefficients are written as
-expressions in text.  :func:`read_transition_models` reads numeric files
-back as :class:`~pwaopt.transition.model.TransitionModel`.
+expressions in text.  Since 2026-12-22 a file also carries the SHA-256
+checksum of its canonical form (``"sha256"``, :func:`pwaopt.io.checksum`,
+as the PWARX model files), verified when it is read; files written before
+have none and are read without it.  :func:`read_transition_models` reads
+numeric files back as :class:`~pwaopt.transition.model.TransitionModel`.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from pwaopt.exceptions import DataError, ModelFileError
+from pwaopt.io import checksum, decode_matrix, verify_checksum
 from pwaopt.transition.model import TransitionModel
 
 __all__ = [
@@ -249,7 +253,7 @@ def transition_models_to_dict(models: Mapping[tuple[int, ...], TransitionModel],
         raise DataError("models must hold at least one transition model")
     first = next(iter(models.values()))
     symbolic = first.is_symbolic
-    return {
+    doc = {
         "format": FILE_FORMAT,
         "format_version": FORMAT_VERSION,
         "n_modes": int(n_modes),
@@ -265,6 +269,8 @@ def transition_models_to_dict(models: Mapping[tuple[int, ...], TransitionModel],
             for seq, tm in models.items()
         ],
     }
+    doc["sha256"] = checksum(doc)
+    return doc
 
 
 def transition_models_json(models: Mapping[tuple[int, ...], TransitionModel], *, n_modes: int,
@@ -298,12 +304,21 @@ def transition_models_from_dict(doc: Mapping[str, Any], *, where: str = "") -> d
     pre = f"{where}: " if where else ""
     if not isinstance(doc, Mapping) or doc.get("format") != FILE_FORMAT:
         raise ModelFileError(f"{pre}not a transition models file (no \"format\": \"{FILE_FORMAT}\")")
-    if doc.get("format_version") != FORMAT_VERSION:
+    version = doc.get("format_version")
+    if isinstance(version, bool) or version != FORMAT_VERSION:
         raise ModelFileError(f"{pre}format_version {doc.get('format_version')!r} is not supported "
                              f"(this pwaopt reads version {FORMAT_VERSION})")
     if doc.get("symbolic"):
         raise ModelFileError(f"{pre}symbolic coefficients are stored as text and are not read back: derive them "
                              "again with transition_models(..., symbolic=True)")
+    unknown = sorted(set(doc) - set(_KEYS))
+    if unknown:
+        raise ModelFileError(f"{pre}unknown entries {unknown}; a models file has {list(_KEYS)}")
+    if "sha256" in doc:
+        try:
+            verify_checksum(doc, "transition models file")
+        except ModelFileError as exc:
+            raise ModelFileError(f"{pre}{exc}") from None
     entries = doc.get("models")
     if not isinstance(entries, list) or not entries:
         raise ModelFileError(f"{pre}'models' must be a non-empty list")
@@ -312,8 +327,16 @@ def transition_models_from_dict(doc: Mapping[str, Any], *, where: str = "") -> d
     out: dict[tuple[int, ...], TransitionModel] = {}
     for k, entry in enumerate(entries):
         try:
-            tm = TransitionModel(tuple(entry["sequence"]), [np.array(a, dtype=float) for a in entry["alpha"]],
-                                 [np.array(b, dtype=float) for b in entry["beta"]])
+            # numbers only (no text, no booleans); the sizes are checked against the header below
+            alpha = [decode_matrix(a, f"models[{k}].alpha[{i}]", np.shape(a)) for i, a in enumerate(entry["alpha"])]
+            beta = [decode_matrix(b, f"models[{k}].beta[{i}]", np.shape(b)) for i, b in enumerate(entry["beta"])]
+            sequence = entry["sequence"]
+            if not isinstance(sequence, list) or not all(
+                    isinstance(m, int) and not isinstance(m, bool) for m in sequence):
+                raise TypeError(f"'sequence' must be a list of integer modes, got {sequence!r}")
+            tm = TransitionModel(tuple(sequence), alpha, beta)
+        except ModelFileError as exc:
+            raise ModelFileError(f"{pre}{exc}") from None
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(f"{pre}models[{k}] is malformed: {exc}") from None
         length = length or len(tm.sequence)
@@ -326,6 +349,8 @@ def transition_models_from_dict(doc: Mapping[str, Any], *, where: str = "") -> d
 
 #: The header keys of a models file that every model must agree with.
 _HEADER_KEYS = ("n_modes", "order", "n_inputs", "n_outputs")
+#: Every entry a models file may have.
+_KEYS = ("format", "format_version", *_HEADER_KEYS, "symbolic", "symbols", "equation", "models", "sha256")
 
 
 def _header(doc: Mapping[str, Any], pre: str) -> dict[str, int]:

@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pwaopt.exceptions import DataError, ModelFileError
+from pwaopt.io import checksum
 from pwaopt.transition import transition_models
 from pwaopt.transition.file_format import (
     FILE_FORMAT,
@@ -118,13 +119,39 @@ def test_symbolic_models_are_written_as_text_and_not_read_back(tmp_path):
          r"models\[1\]: its sequence \[0, 1\] must have 3 modes, as the first model's \(order 2"),
         ({"models": [{"sequence": [0, 1.5], "alpha": [[[1.0]]] * 2, "beta": [[[1.0]]] * 2}]},
          r"models\[0\] is malformed"),
+        ({"models": [{"sequence": [0, 1], "alpha": [[["0.5"]], [[1.0]]], "beta": [[[1.0]]] * 2}]},
+         r"'models\[0\].alpha\[0\]' must hold only numbers, found '0.5'"),
+        ({"models": [{"sequence": [0, 1], "alpha": [[[1.0]]] * 2, "beta": [[[True]], [[1.0]]]}]},
+         r"'models\[0\].beta\[0\]' must hold only numbers, found True"),
+        ({"models": [{"sequence": [0, 1], "alpha": [[[1.0], [2.0, 3.0]]] * 2, "beta": [[[1.0]]] * 2}]},
+         r"models\[0\] is malformed"),
+        ({"models": [{"sequence": [True, 1], "alpha": [[[1.0]]] * 2, "beta": [[[1.0]]] * 2}]},
+         r"models\[0\] is malformed: 'sequence' must be a list of integer modes"),
+        ({"format_version": True}, "format_version True is not supported"),
+        ({"comment": "x"}, r"unknown entries \['comment'\]"),
     ],
 )
 def test_bad_models_files_are_refused(tmp_path, change, message):
+    """Each change, with the checksum written again, is refused by the structural checks."""
     tms = transition_models(*[[np.array(m, float) for m in SPEC[k]] for k in ("A", "B")], np.array([[1.0, 0.0]]))
     doc = {**transition_models_to_dict(tms, n_modes=2), **change}
+    doc["sha256"] = checksum({k: v for k, v in doc.items() if k != "sha256"})
     with pytest.raises(ModelFileError, match=message):
         read_transition_models(_write(tmp_path, doc, "m.json"))
+
+
+def test_an_edited_models_file_fails_its_checksum_and_one_without_checksum_is_read(tmp_path):
+    tms = transition_models(*[[np.array(m, float) for m in SPEC[k]] for k in ("A", "B")], np.array([[1.0, 0.0]]))
+    doc = transition_models_to_dict(tms, n_modes=2)
+    edited = json.loads(json.dumps(doc))
+    edited["models"][0]["alpha"][0][0][0] += 1.0
+    with pytest.raises(ModelFileError, match="m.json: transition models file checksum mismatch"):
+        read_transition_models(_write(tmp_path, edited, "m.json"))
+    older = {k: v for k, v in doc.items() if k != "sha256"}  # as written before files carried a checksum
+    back = read_transition_models(_write(tmp_path, older, "old.json"))
+    assert set(back) == set(tms)
+    for seq, tm in tms.items():
+        assert all(np.array_equal(a, b) for a, b in zip(back[seq].alpha, tm.alpha))
 
 
 def test_an_empty_model_set_is_refused():
