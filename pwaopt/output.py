@@ -75,6 +75,8 @@ def check_path_type(path: Any, name: str = "path") -> Path:
         raise TypeError(f"{name} must be a str or os.PathLike of str, got {type(text).__name__}")
     if not text:
         raise OutputPathError(f"{name} is an empty path")
+    if "\0" in text:
+        raise OutputPathError(f"{name} {text!r} contains a NUL character, which no file name can hold")
     return Path(text)
 
 
@@ -145,7 +147,11 @@ def check_output(path: Any, label: str = "output", *, figure: bool = False) -> P
             shown = ", ".join(sorted(formats))
             got = f"'.{suffix}' is not a figure format" if suffix else "has no suffix naming a figure format"
             raise OutputPathError(f"{label} {p}: {got}; use one of {shown}")
-    if p.exists() or p.is_symlink():
+    try:
+        present = p.exists() or p.is_symlink()
+    except OSError as exc:  # e.g. a name longer than the file system allows
+        raise OutputPathError(f"{label} {p}: {exc.strerror}") from None
+    if present:
         try:
             mode = os.stat(p).st_mode
         except OSError as exc:

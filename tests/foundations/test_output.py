@@ -237,3 +237,17 @@ def test_a_long_target_name_still_gets_a_temporary_file(tmp_path, name):
     write_text(tmp_path / name, "x")
     assert [p.name for p in tmp_path.iterdir()] == [name]
     assert (tmp_path / name).read_text() == "x"
+
+
+@pytest.mark.parametrize("name", ["a\0b.json", "x" * 300 + ".json"])
+def test_unusable_names_are_refused_naming_the_path(tmp_path, name):
+    """A NUL character or a name longer than the file system allows: our error with the path, for reads and writes."""
+    from pwaopt.exceptions import DataError
+    from pwaopt.io import read_csv, read_json
+
+    path = str(tmp_path / name)
+    with pytest.raises(OutputPathError, match="NUL character|File name too long"):
+        check_output(path, "-o/--output")
+    for read in (read_json, read_csv):
+        with pytest.raises((OutputPathError, DataError, FileNotFoundError), match="NUL|too long|no such file"):
+            read(path)
