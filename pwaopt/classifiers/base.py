@@ -624,6 +624,7 @@ class Classifier(BaseEstimator, ABC):
             raise ModelFileError(f"unknown {cls.kind!r} hyperparameters {unknown}")
         try:
             obj = cls(**cls._params_from_json(params))
+            obj._check_hyperparameters()  # pwaopt's checks of the settings a refit would use
         except (TypeError, ValueError) as exc:
             raise ModelFileError(f"invalid {cls.kind!r} hyperparameters: {exc}") from None
 

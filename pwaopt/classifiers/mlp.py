@@ -272,6 +272,12 @@ class MLPClassifier(Classifier):
             bs.append(decode_array({f"hidden_biases[{i}]": b}, f"hidden_biases[{i}]", (n_out,)))
             ws.append(W)
             n_in = n_out
+        sizes = tuple(int(W.shape[1]) for W in ws)
+        if ws and (sizes != tuple(self.hidden_layer_sizes) or d["activation"] != self.activation):  # no layers: one mode
+            raise ModelFileError(
+                f"the network ({sizes}, {d['activation']!r}) is not the one its hyperparameters describe "
+                f"(hidden_layer_sizes={tuple(self.hidden_layer_sizes)}, activation={self.activation!r})"
+            )
         self.activation_ = str(d["activation"])
         self.hidden_weights_ = ws
         self.hidden_biases_ = bs

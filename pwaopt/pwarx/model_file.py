@@ -24,8 +24,6 @@ format by :func:`model_class`.
 
 from __future__ import annotations
 
-import hashlib
-import hmac
 import json
 import numbers
 import os
@@ -40,6 +38,7 @@ from pwaopt import classifiers as _classifiers
 from pwaopt._validation import check_limits
 from pwaopt.exceptions import ModelFileError
 from pwaopt.identification import SwitchedFit, as_method
+from pwaopt.io import canonical, checksum, decode_matrix, verify_checksum
 from pwaopt.io import read_json as _read_any_json
 from pwaopt.output import write_text
 from pwaopt.pwarx.layout import regressor_layout
@@ -157,13 +156,16 @@ _TOP_KEYS = ("format", "format_version", "params", "n_u", "theta", "classifier",
 _OPTIONAL_TOP_KEYS = ("divergence_bound",)
 _PARAM_KEYS = ("n_models", "na", "nb", "method", "classifier", "regressor", "method_options",
                "classifier_options", "random_state", "output_limits", "refinement", "refinement_options",
-               "stable_margin")
+               "stable_margin", "classifier_random_state")
 #: Entries of ``params`` a file may lack (files written before they existed, or the value of those
 #: files, which is then not written): the value they stand for.  Files of pwaopt 0.1 hold models of
 #: the thesis's two steps, so a missing ``refinement`` is ``"none"``, not today's default.
 _OPTIONAL_PARAMS: dict[str, Any] = {"output_limits": None, "refinement": "none", "refinement_options": None,
-                                    "stable_margin": None}
+                                    "stable_margin": None, "classifier_random_state": None}
 _FIT_KEYS = ("method", "cost", "cost_history", "n_iter", "converged", "start_costs", "seconds")
+#: Entries of ``fit`` a file may lack: the first step's theta, written only where the refinement changed it
+#: (files without it, and those of pwaopt before 2026-12-22, give ``fit_.theta`` as the model's theta).
+_OPTIONAL_FIT_KEYS = ("theta",)
 
 
 def limits_to_json(limits: Any) -> list[float | None] | None:
@@ -223,33 +225,6 @@ def float_from_json(v: Any, key: str) -> float:
     return float(v)
 
 
-def canonical(doc: Mapping[str, Any]) -> bytes:
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
-                      allow_nan=False).encode("ascii")
-
-
-def checksum(doc: Mapping[str, Any]) -> str:
-    return hashlib.sha256(canonical(doc)).hexdigest()
-
-
-def decode_matrix(value: Any, key: str, shape: tuple[int, int]) -> np.ndarray:
-    if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
-        raise ModelFileError(f"{key!r} must be a list of rows (shape {shape})")
-    for row in value:
-        for v in row:
-            if isinstance(v, bool) or not isinstance(v, numbers.Real):
-                raise ModelFileError(f"{key!r} must hold only numbers, found {v!r}")
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except ValueError:
-        raise ModelFileError(f"{key!r} is not a rectangular array") from None
-    if arr.shape != shape:
-        raise ModelFileError(f"{key!r} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ModelFileError(f"{key!r} holds NaN or infinite values")
-    return arr
-
-
 def json_seed(random_state: Any) -> int | None:
     """``random_state`` if it is an int seed (the only kind with a JSON form), else None."""
     if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):
@@ -293,7 +268,8 @@ def model_from_dict(doc: Any, *, kinds: Collection[str] | None = None) -> Any:
     allowed = _check_kinds(kinds)
     if not isinstance(doc, dict):
         raise ModelFileError(f"a model file must hold a JSON object, got {type(doc).__name__}")
-    fmt = FORMATS.get(doc.get("format"))  # type: ignore[arg-type]
+    name = doc.get("format")
+    fmt = FORMATS.get(name) if isinstance(name, str) else None
     if fmt is None:
         raise ModelFileError(
             f"unknown model file format {doc.get('format')!r}; this pwaopt reads {', '.join(map(repr, FORMATS))}"
@@ -359,27 +335,14 @@ def write_json(doc: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
     write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
-def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
-    """Raise ModelFileError unless ``doc["sha256"]`` is the checksum of the rest of ``doc``."""
-    stored = doc["sha256"]
-    try:
-        actual = checksum({k: v for k, v in doc.items() if k != "sha256"})
-    except (TypeError, ValueError) as exc:
-        raise ModelFileError(f"{what} content is not canonical JSON: {exc}") from None
-    if not isinstance(stored, str) or not hmac.compare_digest(stored, actual):
-        raise ModelFileError(
-            f"{what} checksum mismatch: the content was modified after it was saved "
-            "(or the file is corrupted)"
-        )
-
-
 def _classifier_options(model: PWARX) -> dict[str, Any] | None:
     """``classifier_options`` as saved: a classifier object's own settings under them.
 
     A model built with ``classifier=<object>`` is saved under the object's kind, so
     the object's hyperparameters (all but ``random_state`` and ``n_classes``, which
     the PWARX sets) go into the options, or a refit after loading would use the
-    kind's defaults.
+    kind's defaults; the object's own int ``random_state`` is saved as
+    ``classifier_random_state`` (:func:`_classifier_seed`).
     """
     opts = dict(model.classifier_options or {})
     if isinstance(model.classifier, _classifiers.Classifier):
@@ -389,8 +352,27 @@ def _classifier_options(model: PWARX) -> dict[str, Any] | None:
     return opts or None
 
 
+def _classifier_seed(model: PWARX) -> int | None:
+    """The int ``random_state`` of a classifier object, which a refit uses instead of the model's seed."""
+    if isinstance(model.classifier, _classifiers.Classifier):
+        return json_seed(model.classifier.get_params(deep=False).get("random_state"))
+    return None
+
+
 def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
-    """The JSON document of :meth:`PWARX.save` (with its ``sha256`` checksum) of a fitted model."""
+    """The JSON document of :meth:`PWARX.save` (with its ``sha256`` checksum) of a fitted model.
+
+    Raises
+    ------
+    ModelFileError
+        If the model's parameters were changed after the fit (``set_params``)
+        to values :meth:`PWARX.load` would refuse.
+    """
+    try:
+        model._check_params()
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError(f"the model cannot be saved: its parameters are invalid ({exc}); "
+                             "they were changed after the fit") from None
     method = as_method(model.method, model.method_options)  # a method object: its name and options
     params = {
         "n_models": int(model.n_models),
@@ -411,6 +393,9 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
         params["refinement_options"] = options_to_json(model.refinement_options, "refinement_options")
     if model.stable_margin is not None:
         params["stable_margin"] = float(model.stable_margin)
+    seed = _classifier_seed(model)
+    if seed is not None:
+        params["classifier_random_state"] = seed
     fit = None
     if model.fit_ is not None:
         f = model.fit_
@@ -423,6 +408,8 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
             "start_costs": [float_to_json(c) for c in f.start_costs],
             "seconds": float(f.seconds),
         }
+        if not np.array_equal(f.theta, model.theta_):
+            fit["theta"] = np.asarray(f.theta, dtype=float).tolist()
     from pwaopt import __version__
 
     doc: dict[str, Any] = {
@@ -517,6 +504,16 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
         if not isinstance(limits, list) or len(limits) != 2:
             raise ModelFileError(f"params['output_limits'] must be null or a [lo, hi] list, got {limits!r}")
         limits = tuple(limits)
+    seed = params.pop("classifier_random_state")
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ModelFileError(f"params['classifier_random_state'] must be a non-negative integer, got {seed!r}")
+        try:  # the classifier object of the saved model, with its own seed and settings (see _classifier_options)
+            params["classifier"] = _classifiers.get(params["classifier"], random_state=seed,
+                                                    **params["classifier_options"])
+        except (TypeError, ValueError) as exc:
+            raise ModelFileError(f"invalid classifier settings in the file: {exc}") from None
+        params["classifier_options"] = None
     model = cls(**{**params, "output_limits": limits})
     try:
         model._check_params()
@@ -528,7 +525,7 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     layout = regressor_layout(model.na, model.nb, n_u, model.regressor)
     theta = decode_matrix(doc["theta"], "theta", (model.n_models, layout.n_phi))
     clf = _classifiers.from_dict(doc["classifier"])
-    if clf.kind != model.classifier:
+    if clf.kind != (model.classifier.kind if seed is not None else model.classifier):
         raise ModelFileError(
             f"the classifier is of kind {clf.kind!r} but params say {model.classifier!r}"
         )
@@ -566,8 +563,10 @@ def _fit_from_json(f: Any, theta: np.ndarray) -> SwitchedFit | None:
     """The first-step summary ``fit`` of a model file (``None`` for ``null``)."""
     if f is None:
         return None
-    if not isinstance(f, dict) or sorted(f) != sorted(_FIT_KEYS):
-        raise ModelFileError(f"'fit' must be null or an object with the entries {list(_FIT_KEYS)}")
+    if (not isinstance(f, dict) or any(k not in f for k in _FIT_KEYS)
+            or any(k not in _FIT_KEYS + _OPTIONAL_FIT_KEYS for k in f)):
+        raise ModelFileError(f"'fit' must be null or an object with the entries {list(_FIT_KEYS)} "
+                             f"(and optionally {list(_OPTIONAL_FIT_KEYS)})")
     for key in ("cost_history", "start_costs"):
         if not isinstance(f[key], list):
             raise ModelFileError(f"fit[{key!r}] must be a list")
@@ -576,8 +575,9 @@ def _fit_from_json(f: Any, theta: np.ndarray) -> SwitchedFit | None:
         raise ModelFileError(f"fit['n_iter'] must be a non-negative integer, got {n_iter!r}")
     if not isinstance(f["converged"], bool) or not isinstance(f["method"], str):
         raise ModelFileError("fit['converged'] must be a boolean and fit['method'] a string")
+    first = theta.copy() if "theta" not in f else decode_matrix(f["theta"], "fit['theta']", theta.shape)
     return SwitchedFit(
-        theta=theta.copy(),
+        theta=first,
         cost=float_from_json(f["cost"], "cost"),
         cost_history=np.array([float_from_json(c, "cost_history") for c in f["cost_history"]]),
         n_iter=n_iter,

@@ -14,8 +14,11 @@ tables: :data:`PARAMS` (the model's own scalars), :data:`REFINEMENT_OPTIONS`
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from typing import Any
+
+from sklearn.base import clone
 
 from pwaopt import classifiers as _classifiers
 from pwaopt._validation import check_limits
@@ -51,6 +54,34 @@ def _check_options(opts: Any, name: str) -> None:
         raise TypeError(f"{name} must be a dict or None, got {type(opts).__name__}")
 
 
+def _check_classifier_settings(classifier: str | Classifier, options: Mapping[str, Any] | None) -> None:
+    """The classifier the fit would build (its kind or object with ``options``) and pwaopt's checks of its settings.
+
+    An unknown option or a bad value is refused here, when the model is
+    built or loaded, not at the fit's classifier step.
+    """
+    opts = dict(options or {})
+    try:
+        if isinstance(classifier, Classifier):
+            clf = clone(classifier).set_params(**opts) if opts else classifier
+        else:
+            clf = _classifiers.get(classifier, **opts)
+    except (TypeError, ValueError) as exc:
+        kind = classifier.kind if isinstance(classifier, Classifier) else classifier
+        error = TypeError if isinstance(exc, TypeError) else ValueError
+        raise error(f"classifier_options {sorted(opts)} are not all settings of the {kind!r} "
+                    f"classifier: {exc}") from None
+    clf._check_hyperparameters()
+
+
+def _check_seed(random_state: Any) -> None:
+    """An int ``random_state`` must be a non-negative seed (a Generator or RandomState is checked by its use)."""
+    if isinstance(random_state, bool):
+        raise TypeError("random_state must be None, an int or a numpy Generator, got bool")
+    if isinstance(random_state, numbers.Integral) and random_state < 0:
+        raise ValueError(f"random_state must be a non-negative int seed, got {random_state}")
+
+
 def check_pwarx_params(model: Any) -> None:
     """Check every parameter of a :class:`~pwaopt.pwarx.PWARX` (called by ``fit``, ``from_parts``, ``load``).
 
@@ -80,6 +111,8 @@ def check_pwarx_params(model: Any) -> None:
         )
     if model.classifier_options and "n_classes" in model.classifier_options:
         raise ValueError("classifier_options must not set n_classes: it is n_models")
+    _check_classifier_settings(model.classifier, model.classifier_options)
+    _check_seed(model.random_state)
     check_limits(model.output_limits, "output_limits")
     opts = model.refinement_options
     _check_options(opts, "refinement_options")

@@ -247,3 +247,122 @@ def test_a_deeply_nested_file_is_refused_naming_it(tmp_path):
     path.write_text("[" * 200_000)  # json's RecursionError went up as a traceback
     with pytest.raises(ModelFileError, match="deep.json: the model file is nested too deeply"):
         load_model(path)
+
+
+# ------------------------------------------------------------------ what a file keeps (persistence audit, 2026-12-22)
+@pytest.fixture(scope="module")
+def joint_model() -> tuple[PWARX, np.ndarray, np.ndarray]:
+    """A PWARX whose joint refinement moved theta away from the first step's."""
+    plant = po.models.get("pwa2")
+    u = po.signals.uniform(400, -13.0, 13.0, random_state=1)
+    y = plant.simulate(u) + 0.05 * np.random.default_rng(1).standard_normal(400)
+    model = PWARX(n_models=2, na=2, nb=2, classifier="pairwise", stable_margin=0.05,
+                  refinement_options={"max_iter": 3}, random_state=0).fit(u, y)
+    assert not np.array_equal(model.fit_.theta, model.theta_)
+    return model, u, y
+
+
+def test_the_first_steps_theta_survives_a_round_trip(tmp_path, joint_model):
+    model = joint_model[0]
+    model.save(tmp_path / "m.json")
+    back = PWARX.load(tmp_path / "m.json")
+    np.testing.assert_array_equal(back.fit_.theta, model.fit_.theta)
+    np.testing.assert_array_equal(back.theta_, model.theta_)
+    two_step = PWARX(n_models=2, na=2, nb=2, classifier="logistic", refinement="none", random_state=0).fit(
+        *joint_model[1:])
+    assert "theta" not in two_step.to_dict()["fit"]  # written only where the refinement moved theta
+
+
+def test_the_hard_limit_of_a_smooth_model_keeps_the_pipeline(tmp_path, joint_model):
+    model = joint_model[0]
+    want = {k: model.get_params()[k] for k in ("refinement", "refinement_options", "stable_margin", "classifier")}
+    smooth = SmoothPWARX.from_pwarx(model, 0.5)
+    smooth.save(tmp_path / "s.json")
+    for hard in (smooth.to_pwarx(), SmoothPWARX.load(tmp_path / "s.json").to_pwarx(),
+                 smooth.with_temperature(0.2).to_pwarx()):
+        assert {k: hard.get_params()[k] for k in want} == want
+    with pytest.raises(ValueError, match="not PWARX parameters"):
+        SmoothPWARX(smooth.theta_, smooth.classifier_, 2, 2, pwarx_params={"bogus": 1})
+
+
+def test_a_classifier_objects_own_seed_is_saved_for_a_refit(tmp_path):
+    plant = po.models.get("pwa2")
+    u = po.signals.uniform(300, -13.0, 13.0, random_state=0)
+    y = plant.simulate(u)
+    clf = po.classifiers.get("mlp", hidden_layer_sizes=(5,), max_iter=50, random_state=123)
+    model = PWARX(n_models=2, na=2, nb=2, classifier=clf, refinement="none", random_state=0)
+    with pytest.warns(Warning):  # the small network stops at its iteration limit
+        model.fit(u, y)
+    model.save(tmp_path / "m.json")
+    back = PWARX.load(tmp_path / "m.json")
+    assert back.to_dict()["params"]["classifier_random_state"] == 123
+    with pytest.warns(Warning):
+        a = clone_fit(model, u, y)
+    with pytest.warns(Warning):
+        b = clone_fit(back, u, y)
+    np.testing.assert_array_equal(a.classifier_.score_weights_, b.classifier_.score_weights_)
+
+
+def clone_fit(model: PWARX, u: np.ndarray, y: np.ndarray) -> PWARX:
+    from sklearn.base import clone
+
+    return clone(model).fit(u, y)
+
+
+@pytest.mark.parametrize(("change", "error", "match"), [
+    ({"refinement": "none"}, ModelFileError, "cannot be saved: its parameters are invalid.*refinement='joint'"),
+    ({"classifier_options": {"bogus": 1}}, ModelFileError, "cannot be saved.*bogus"),
+    ({"random_state": -5}, ModelFileError, "cannot be saved.*non-negative"),
+])
+def test_save_refuses_parameters_that_load_would_refuse(tmp_path, joint_model, change, error, match):
+    from sklearn.base import clone
+
+    model = clone(joint_model[0])
+    model.__dict__.update({k: v for k, v in joint_model[0].__dict__.items() if k.endswith("_")})
+    model.set_params(**change)
+    with pytest.raises(error, match=match):
+        model.save(tmp_path / "m.json")
+    assert not (tmp_path / "m.json").exists()
+
+
+@pytest.mark.parametrize("fmt", [["pwaopt.PWARX"], {"a": 1}, 3])
+def test_a_format_that_is_not_text_is_refused(tmp_path, files, fmt):
+    doc = json.loads(files["hard"].read_text())
+    doc["format"] = fmt
+    _rewrite(files["hard"], doc)
+    with pytest.raises(ModelFileError, match="unknown model file format"):
+        load_model(files["hard"])
+
+
+@pytest.mark.parametrize(("edit", "match"), [
+    (lambda d: d["params"]["classifier_options"].update(bogus=1), "bogus"),
+    (lambda d: d["params"].update(random_state=-5), "non-negative"),
+    (lambda d: d["params"].update(classifier_random_state=-1), "classifier_random_state"),
+])
+def test_settings_a_refit_would_refuse_are_refused_at_load(files, edit, match):
+    doc = json.loads(files["hard"].read_text())
+    edit(doc)
+    _rewrite(files["hard"], doc)
+    with pytest.raises(ModelFileError, match=match):
+        load_model(files["hard"])
+
+
+def test_an_mlp_whose_layers_disagree_with_its_hyperparameters_is_refused(tmp_path):
+    plant = po.models.get("pwa2")
+    u = po.signals.uniform(300, -13.0, 13.0, random_state=0)
+    with pytest.warns(Warning):
+        model = PWARX(n_models=2, na=2, nb=2, classifier="mlp", classifier_options={"hidden_layer_sizes": [4],
+                      "max_iter": 30}, refinement="none", random_state=0).fit(u, plant.simulate(u))
+    doc = model.to_dict()
+    doc["classifier"]["params"]["hidden_layer_sizes"] = [5]
+    _rewrite(tmp_path / "m.json", doc)
+    with pytest.raises(ModelFileError, match=r"network \(\(4,\), 'tanh'\) is not the one"):
+        PWARX.load(tmp_path / "m.json")
+
+
+def test_softmax_weights_stay_finite_at_a_subnormal_temperature():
+    from pwaopt.pwarx.smooth import softmax_weights
+
+    np.testing.assert_array_equal(softmax_weights([[1.0, 2.0], [3.0, 3.0], [1e300, -1e300]], 1e-310),
+                                  [[0.0, 1.0], [0.5, 0.5], [1.0, 0.0]])
+    np.testing.assert_allclose(softmax_weights([[0.0, np.log(3.0)]], 1.0), [[0.25, 0.75]])
