@@ -292,8 +292,9 @@ def _with_theta(model: PWARX, theta: np.ndarray, classifier: Any = None) -> PWAR
                            model.regressor, n_u=model.n_u_, method=model.method,
                            random_state=model.random_state, output_limits=model.output_limits,
                            divergence_bound=model.divergence_bound_)
-    # the given model's other settings too, so that a clone refits with the same pipeline
-    return new.set_params(**{k: v for k, v in model.get_params(deep=False).items() if k != "classifier"})
+    # the given model's settings too (a classifier object's own with them), so that a clone refits with the
+    # same pipeline
+    return new.set_params(**model.get_params(deep=False))
 
 
 def _simulated_partition(model: PWARX, U: np.ndarray, Y: np.ndarray) -> Any:

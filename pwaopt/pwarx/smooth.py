@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import logging
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import casadi as ca
@@ -94,8 +94,12 @@ def softmax_weights(scores: Any, temperature: float) -> np.ndarray:
     ndarray of the shape of ``scores``, rows summing to one.
     """
     tau = check_real(temperature, "temperature", minimum=0.0, strict=True)
-    s = np.asarray(scores, dtype=np.float64) / tau
-    s = s - s.max(axis=-1, keepdims=True)
+    raw = np.asarray(scores, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        s = raw / tau
+        s = s - s.max(axis=-1, keepdims=True)
+        if np.isnan(s).any():  # scores / tau beyond the float range (a tiny tau): the differences first
+            s = (raw - raw.max(axis=-1, keepdims=True)) / tau
     e = np.exp(s)
     return e / e.sum(axis=-1, keepdims=True)
 
@@ -181,6 +185,18 @@ def _classifier_with(clf: Classifier, values: list[np.ndarray]) -> Classifier:
     return _classifiers.from_dict(d)
 
 
+def _check_pwarx_params(params: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """A copy of ``pwarx_params``, whose keys must be parameters of :class:`~pwaopt.PWARX`."""
+    if params is None:
+        return None
+    if not isinstance(params, Mapping):
+        raise TypeError(f"pwarx_params must be a mapping of PWARX parameters or None, got {type(params).__name__}")
+    unknown = sorted(set(params) - set(PWARX._get_param_names()))
+    if unknown:
+        raise ValueError(f"pwarx_params has keys that are not PWARX parameters: {unknown}")
+    return dict(params)
+
+
 # --------------------------------------------------------------------- the model
 @model_class(SMOOTH_FILE_FORMAT)
 class SmoothPWARX(PWARXModelBase):
@@ -218,6 +234,11 @@ class SmoothPWARX(PWARXModelBase):
     divergence_bound : float, optional
         ``|y|`` beyond which a free run counts as diverged, as
         :attr:`pwaopt.PWARX.divergence_bound_` (:meth:`from_pwarx` copies it).
+    pwarx_params : mapping, optional
+        The ``get_params()`` of the hard model it came from (:meth:`from_pwarx`
+        records them), given back by :meth:`to_pwarx`, so that a clone of the
+        hard limit refits with that model's pipeline (refinement, options,
+        margin); kept in the model file with the hard limit's document.
 
     Attributes
     ----------
@@ -241,6 +262,7 @@ class SmoothPWARX(PWARXModelBase):
         random_state: Any = None,
         output_limits: tuple[float | None, float | None] | None = None,
         divergence_bound: float | None = None,
+        pwarx_params: Mapping[str, Any] | None = None,
     ) -> None:
         layout = regressor_layout(na, nb, n_u, regressor)
         th = check_theta(theta, layout)
@@ -260,6 +282,7 @@ class SmoothPWARX(PWARXModelBase):
         limits = check_limits(output_limits, "output_limits")
         self.output_limits = None if output_limits is None else limits
         self.divergence_bound_ = check_divergence_bound(divergence_bound)
+        self.pwarx_params = _check_pwarx_params(pwarx_params)
 
     def __repr__(self) -> str:
         return (
@@ -305,6 +328,7 @@ class SmoothPWARX(PWARXModelBase):
             random_state=model.random_state,
             output_limits=model.output_limits,
             divergence_bound=model.divergence_bound_,
+            pwarx_params=model.get_params(deep=False),
         )
 
     def to_pwarx(self) -> PWARX:
@@ -313,9 +337,11 @@ class SmoothPWARX(PWARXModelBase):
         Returns
         -------
         PWARX
-            Built with :meth:`PWARX.from_parts` (``fit_`` and ``labels_`` are None).
+            Built with :meth:`PWARX.from_parts` (``fit_`` and ``labels_`` are
+            None), with the settings of the hard model it came from
+            (``pwarx_params``) where they are known.
         """
-        return PWARX.from_parts(
+        hard = PWARX.from_parts(
             self.theta_.copy(),
             _classifiers.from_dict(self.classifier_.to_dict()),
             self.na,
@@ -327,6 +353,7 @@ class SmoothPWARX(PWARXModelBase):
             output_limits=self.output_limits,
             divergence_bound=self.divergence_bound_,
         )
+        return hard.set_params(**self.pwarx_params) if self.pwarx_params else hard
 
     def with_temperature(self, temperature: float) -> SmoothPWARX:
         """A copy at another temperature."""
@@ -386,6 +413,7 @@ class SmoothPWARX(PWARXModelBase):
             temperature=self.temperature if temperature is None else temperature,
             n_u=self.n_u_, method=self.method, random_state=self.random_state,
             output_limits=self.output_limits, divergence_bound=self.divergence_bound_,
+            pwarx_params=self.pwarx_params,
         )
 
     # ------------------------------------------------------------ numpy evaluation
