@@ -221,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     ref.add_argument("--patience", type=POSITIVE_INT, default=None, metavar="P",
                      help="with a validation record: stop after P iterations without a held-out improvement "
                      "(default: run to --max-iter, still returning the best iterate)")
+    ref.add_argument("--max-work", type=float_type(0.0, strict=True), default=None, metavar="W",
+                     help="largest work of one IPOPT iteration (CasADi instructions per step x steps x Jacobian "
+                     "sweeps) accepted before any work (default: 1e8, about two minutes per refinement)")
     ref.add_argument("-o", "--output", type=Path, default=None, metavar="OUT.json",
                      help="refined SmoothPWARX model to write (default: MODEL-refined.json beside MODEL)")
     ref.add_argument("--hard", type=Path, default=None, metavar="OUT_HARD.json",

@@ -45,7 +45,8 @@ def cmd_refine(args: argparse.Namespace) -> int:
         with busy(f"refining on {est.n} samples (IPOPT, at most {args.max_iter} iterations)"):
             res = refine(model, est.u, est.y, temperature=args.temperature, segments=args.segments, reg=args.reg,
                          output_bounds=bounds, max_iter=args.max_iter, hessian=args.hessian,
-                         validation=None if val is None else (val.u, val.y), patience=args.patience)
+                         validation=None if val is None else (val.u, val.y), patience=args.patience,
+                         max_work=args.max_work)
         refined, start = res.model, res.start
         hard_before, hard_after = start.to_pwarx(), res.pwarx
         kind = "SmoothPWARX" if isinstance(model, SmoothPWARX) else "PWARX"

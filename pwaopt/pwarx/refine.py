@@ -190,6 +190,7 @@ def refine(
     validation: tuple[Any, Any] | None = None,
     patience: int | None = None,
     stable_margin: float | None = None,
+    max_work: float | None = None,
 ) -> RefineResult:
     """Refine a PWARX model by minimising its free-run simulation error (module docstring).
 
@@ -252,6 +253,11 @@ def refine(
         [-1, 1] (:class:`pwaopt.pwarx.stability.StableParameters`).  A start
         outside that set is first projected onto it (roots moved onto the
         radius), and that projected model is the ``start`` of the result.
+    max_work : float, optional
+        Largest accepted work of one IPOPT iteration (CasADi instructions per
+        model step x simulated steps x Jacobian sweeps); default
+        :data:`MAX_REFINE_WORK` (1e8, about two minutes per refinement of the
+        default length on a 2-core machine).
 
     Returns
     -------
@@ -268,9 +274,9 @@ def refine(
         On bad options (non-positive temperature, segments out of range,
         ``lo >= hi``, unknown Hessian).
     SizeLimitError
-        When one IPOPT iteration would exceed :data:`MAX_REFINE_WORK` (an
-        RBF-SVM gate evaluates every support vector at every step; an MLP
-        gate on thousands of samples); the message names the faster options.
+        When one IPOPT iteration would exceed ``max_work`` (an RBF-SVM gate
+        evaluates every support vector at every step; an MLP gate on
+        thousands of samples); the message names the faster options.
 
     Warns
     -----
@@ -287,7 +293,8 @@ def refine(
     problem = RefineProblem(smooth, u, y, segments=segments, reg=reg, output_bounds=output_bounds,
                             max_iter=max_iter, tol=tol, refine_gate=refine_gate, refine_initial=refine_initial,
                             hessian=hessian, validation=validation, patience=patience,
-                            stable_margin=stable_margin, max_work=MAX_REFINE_WORK)
+                            stable_margin=stable_margin,
+                            max_work=MAX_REFINE_WORK if max_work is None else max_work)
     rng = as_generator(random_state)
     runs: list[RefineRun] = []
     for run in range(n_starts):

@@ -131,7 +131,8 @@ def _check_work(smooth: SmoothPWARX, step: ca.Function, n_steps: int, n_p: int, 
     check_limit(work, limit, f"refine: one iteration over {n_steps} steps through a "
                 f"{smooth.classifier_.kind!r} gate ({step.n_instructions()} CasADi instructions per step, {n_p} "
                 f"parameters, {n_g} constraints)",
-                "pwaopt.pwarx.refine.MAX_REFINE_WORK; faster: pwaopt.pwarx.hard.refine_hard (the hard model, "
+                "refine(..., max_work=W) or 'pwaopt refine --max-work W' if the machine has the time for it; "
+                "faster: pwaopt.pwarx.hard.refine_hard (the hard model, "
                 "partition fixed, any classifier), a polyhedral classifier ('pairwise', 'rlp', 'logistic'), "
                 "or a shorter record")
 
@@ -261,7 +262,8 @@ class RefineProblem:
         self.p_start = self.start.parameters()
         self.n_p = self.p_start.size
         self._bounds = segment_bounds(self.Y.shape[0] - self.n0, self.segments)
-        self._graph = self._build_graph(MAX_REFINE_WORK if max_work is None else float(max_work))
+        limit = MAX_REFINE_WORK if max_work is None else check_real(max_work, "max_work", minimum=0.0, strict=True)
+        self._graph = self._build_graph(limit)
         self.initial_cost = simulation_cost(self.start, self.U, self.Y)
         self._heldout = None if self._validation is None else heldout_cost_function(self.start, *self._validation)
         self._monitor = None if self._validation is None else self._make_monitor()

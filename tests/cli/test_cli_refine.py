@@ -155,7 +155,7 @@ def test_refine_help_lists_its_options():
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())
     for opt in ("--u", "--y", "--validation", "--temperature", "--reg", "--segments", "--max-iter", "--hessian",
-                "--output-bounds", "--patience", "-o", "--hard", "--figure", "refined.json"):
+                "--output-bounds", "--patience", "--max-work", "-o", "--hard", "--figure", "refined.json"):
         assert opt in text, opt
 
 
@@ -178,6 +178,9 @@ def test_refine_help_lists_its_options():
         (("refine", "{d}/model.json", "{d}/data.csv", "--max-iter", "0"), "argument --max-iter: must be at least 1"),
         (("refine", "{d}/model.json", "{d}/data.csv", "--reg", "-1"), "reg"),
         (("identify", "{d}/data.csv", "--output-limits", "nan", "1"), "--output-limits"),
+        (("refine", "{d}/model.json", "{d}/data.csv", "--max-work", "0"), "argument --max-work: must be > 0"),
+        (("refine", "{d}/model.json", "{d}/data.csv", "--max-work", "100"),
+         "exceeds the limit of 100; raise it with refine(..., max_work=W) or 'pwaopt refine --max-work W'"),
     ],
 )
 def test_bad_input_is_one_line(session, args, message):

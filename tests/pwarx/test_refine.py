@@ -205,3 +205,10 @@ def test_refine_refuses_a_gate_too_slow_to_simulate(record, monkeypatch):
     monkeypatch.setattr(refine_module, "MAX_REFINE_WORK", 100.0)
     with pytest.raises(SizeLimitError, match="refine_hard"):
         refine(true, u, y, max_iter=1)
+    with warnings.catch_warnings():  # one iteration does not converge: only the refusal is tested here
+        warnings.simplefilter("ignore")
+        refine(true, u, y, max_iter=1, max_work=1e12)  # the caller's own limit instead of the default
+    with pytest.raises(SizeLimitError, match=r"limit of 1,000; raise it with refine\(\.\.\., max_work=W\)"):
+        refine(true, u, y, max_iter=1, max_work=1e3)
+    with pytest.raises(ValueError, match="max_work"):
+        refine(true, u, y, max_iter=1, max_work=0.0)
