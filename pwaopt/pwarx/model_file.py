@@ -494,6 +494,7 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
     for key in ("method_options", "classifier_options"):
         if not isinstance(params[key], dict):
             raise ModelFileError(f"params[{key!r}] must be a JSON object")
+        params[key] = params[key] or None  # written as {} for None, the parameters' default
     if params["refinement_options"] is not None and not isinstance(params["refinement_options"], dict):
         raise ModelFileError("params['refinement_options'] must be a JSON object or absent")
     rs = params["random_state"]

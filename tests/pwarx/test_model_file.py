@@ -89,7 +89,7 @@ def test_method_object_is_recorded_by_name_and_options(files, fitted):
     back = load_model(files["hard"])
     assert back.method == "lhm" and back.method_options == {"n_init": 2}
     assert back.get_params(deep=False) == {**fitted.get_params(deep=False), "method": "lhm",
-                                           "method_options": {"n_init": 2}, "classifier_options": {}}
+                                           "method_options": {"n_init": 2}}  # classifier_options None, as given
 
 
 def test_classifier_object_settings_survive_a_refit_after_loading(tmp_path):

@@ -317,7 +317,7 @@ def test_save_load_round_trip(tmp_path, pwa2_data, pwa2_model):
     path = tmp_path / "model.json"
     pwa2_model.save(path)
     m2 = PWARX.load(path)
-    assert m2.get_params() == {**pwa2_model.get_params(), "method_options": {}, "classifier_options": {}}
+    assert m2.get_params() == pwa2_model.get_params()  # None options stay None (they were {} before 2026-12-22)
     np.testing.assert_array_equal(m2.theta_, pwa2_model.theta_)
     np.testing.assert_array_equal(m2.predict(u_test, y_test), pwa2_model.predict(u_test, y_test))
     np.testing.assert_array_equal(m2.simulate(u_test, y_test[:4]), pwa2_model.simulate(u_test, y_test[:4]))
