@@ -256,6 +256,8 @@ def check_y_bounds(y_bounds: Any) -> tuple[float, float] | None:
         raise DataError("y_bounds holds NaN")
     if lo > hi:
         raise ValueError(f"y_bounds: lower must be <= upper, got {lo} and {hi}")
+    if lo == np.inf or hi == -np.inf:
+        raise ValueError(f"y_bounds: no output lies in ({lo}, {hi}); use -inf / inf for a side without a bound")
     return lo, hi
 
 

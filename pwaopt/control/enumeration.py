@@ -14,8 +14,15 @@ The QPs are solved by DAQP (dual active set, exact) through one CasADi
 ``conic`` per depth, evaluated through preallocated buffers (a few
 microseconds per QP); every answer is checked (primal feasibility and the
 KKT conditions) and re-solved with HiGHS's active-set QP solver when the
-check fails.  A small ridge (:data:`RIDGE`) keeps the Hessians positive
-definite, as DAQP needs.  A ``time_limit`` stops the search; the incumbent
+check fails, and also before a node is called infeasible: with the default
+weights (lambda = rho = 0) the node Hessians are singular up to the ridge,
+and DAQP's answers of feasible nodes then violate a constraint by 1e-7 to
+0.03 (measured 2026-12-22; with n_u = 2 the cost sees one direction of the
+two inputs); pruning them dropped the optimum while the step still claimed
+``optimal=True`` (a 36 times costlier plan, feasible problems called
+infeasible).  So no node is pruned as infeasible on DAQP's word alone.  A
+small ridge (:data:`RIDGE`) keeps the Hessians positive definite, as DAQP
+needs.  A ``time_limit`` stops the search; the incumbent
 is then returned with ``optimal=False`` and its gap to the open nodes' bounds.
 """
 
@@ -189,7 +196,7 @@ class EnumerateBackend:
             uba[r: r + G.shape[0]] = rb
             x, cost = lv.solve()
             stats["n"] += 1
-            if x is not None and not lv.verified(x):
+            if x is None or not lv.verified(x):  # infeasible on DAQP's word, or an unverified answer
                 stats["checked"] += 1
                 x, cost = self._backup_solve(k, lv)
             if x is None:

@@ -278,7 +278,7 @@ class MixedIntegerBackend:
         elif self.mi_solver == "cbc":
             copts = {"loglevel": 0, "logLevel": 0}
             if time_limit is not None:
-                copts["maxSeconds"] = float(time_limit)
+                copts["MaximumSeconds"] = float(time_limit)  # CBC's name ("maxSeconds" was ignored, 2026-12-22)
             copts.update(options.pop("cbc", {}))
             self._solver = conic_solver("mpc_milp", "cbc", {"h": self.sp_h, "a": self.sp_a},
                                         {"discrete": self.discrete, "cbc": copts, "error_on_fail": False, **options})
@@ -433,6 +433,9 @@ class MixedIntegerBackend:
             status = str(stats.get("return_status", ""))
             success = bool(stats.get("success", False))
             gap = float(stats.get("mip_gap", 0.0 if success else np.inf))
+            if (not success and self.mi_solver == "highs" and status == "Time limit reached"
+                    and np.isfinite(gap) and np.all(np.isfinite(x))):
+                success = True  # the incumbent, with HiGHS's (relative) gap, as the time limit promises
             if self.mi_solver == "cbc":
                 success = success and "infeasible" not in str(stats.get("secondary_return_status", "")).lower()
                 gap = 0.0 if success else np.inf

@@ -160,6 +160,24 @@ class PredictiveStep:
     fallback: str | None = None
 
 
+def _check_output_limits(model: Any, y_bounds: tuple[float, float] | None) -> None:
+    """Refuse a model whose ``output_limits`` a plan could reach: the plans use the affine submodels.
+
+    Inside the limits the saturated and the affine predictions agree, so
+    ``y_bounds`` within the limits make every feasible plan the model's own.
+    """
+    lo, hi = getattr(model, "limits", (-np.inf, np.inf))
+    if lo == -np.inf and hi == np.inf:
+        return
+    ylo, yhi = (-np.inf, np.inf) if y_bounds is None else y_bounds
+    if ylo < lo or yhi > hi:
+        raise ValueError(
+            f"the model saturates its output (output_limits={model.output_limits}), which the predictive "
+            "controller does not model (its plans use the affine submodels, whose later predictions would "
+            f"differ from the model's); give y_bounds within the limits ({lo:g}, {hi:g}), where the two agree"
+        )
+
+
 class PredictiveControl:
     """Receding-horizon control of a PWARX model (module docstring).
 
@@ -290,6 +308,7 @@ class PredictiveControl:
         self._rate = check_rate(rate_limit, n_u)
         self.rate_limit = None if self._rate is None else self._rate.copy()
         self.y_bounds = check_y_bounds(y_bounds)
+        _check_output_limits(hard, self.y_bounds)
         self._preview = None if preview is None else check_preview(preview)
         if self.solver in _EXACT and not (np.all(np.isfinite(self._u_lo)) and np.all(np.isfinite(self._u_hi))):
             raise ValueError(
@@ -332,7 +351,7 @@ class PredictiveControl:
                 self.hm, smooth, self.horizon, self.solver, gating=self.gating, q=self.q, lam=self.lam,
                 rho=self.rho, u_bounds=(self._u_lo, self._u_hi), rate=self._rate, y_bounds=self.y_bounds,
                 margin=self.margin, time_limit=self.time_limit, max_iter=self.max_iter, options=opts)
-        self._fallback_ctrl = self._build_fallback(hard)
+        self._fallback_ctrl = None if self.fallback == "hold" else self._build_fallback(hard)
         #: Whether the solver's model is the smooth one (NLP solvers, smooth gating), else the hard model.
         self._smooth_predictions = self.smooth_model is not None and self.solver in _NLP and self.gating == "smooth"
         self._smooth_fn = self.smooth_model.to_casadi() if self._smooth_predictions else None
@@ -351,6 +370,7 @@ class PredictiveControl:
         return cost
 
     def _build_fallback(self, hard: Any) -> OneStepAhead:
+        """The one-step controller of the fallbacks other than ``"hold"``."""
         method = "V" if self.hm.regressor == "modified" else "IV"
         if self.n_u == 1:
             osolver = "exact"
@@ -358,8 +378,12 @@ class PredictiveControl:
             osolver = "qp"
         else:
             osolver = "ipopt"
-        return OneStepAhead(hard, method=method, solver=osolver, lam=self.lam, margin=self.margin,
-                            u_bounds=self.u_bounds, rate_limit=self.rate_limit)
+        try:
+            return OneStepAhead(hard, method=method, solver=osolver, lam=self.lam, margin=self.margin,
+                                u_bounds=self.u_bounds, rate_limit=self.rate_limit)
+        except ValueError as exc:
+            raise ValueError(f"fallback={self.fallback!r} steps with Method {method} when a plan fails, which cannot "
+                             f"be built here ({exc}); give finite u_bounds, or fallback='hold'") from None
 
     def reset(self) -> None:
         """Forget the past: warm starts, the step counter of the preview, the last step."""
@@ -368,7 +392,8 @@ class PredictiveControl:
         self._t = 0
         self._d = 0.0
         self.last_step: PredictiveStep | None = None
-        self._fallback_ctrl.reset()
+        if self._fallback_ctrl is not None:
+            self._fallback_ctrl.reset()
         if hasattr(self._backend, "reset"):
             self._backend.reset()
 
@@ -476,12 +501,17 @@ class PredictiveControl:
         if ok:
             plan = np.clip(sol.u_plan, ulo, uhi)
             plan_y, plan_modes = self._predict(data, plan)
-            if sol.modes is not None and not self._smooth_predictions:
-                plan_modes = np.asarray(sol.modes, dtype=int)
+            cost, optimal, gap = float(sol.cost), bool(sol.optimal), float(sol.gap)
+            if (sol.modes is not None and not self._smooth_predictions
+                    and not np.array_equal(np.asarray(sol.modes, dtype=int), plan_modes)):
+                # a plan on a region boundary (possible with margin=0): the solver assumed a mode the classifier
+                # does not give there, so its cost is not the model's; the model's own cost is reported
+                sol.status += " (the solver's modes are not the classifier's on a region boundary)"
+                cost, optimal, gap = self.objective(data, plan), False, np.inf
             self._plan = plan
             self._plan_pieces = getattr(sol, "pieces", None)
-            return PredictiveStep(plan[0].copy(), int(plan_modes[0]), True, float(sol.cost), plan, plan_y,
-                                  plan_modes, bool(sol.success), bool(sol.optimal), float(sol.gap), sol.status,
+            return PredictiveStep(plan[0].copy(), int(plan_modes[0]), True, cost, plan, plan_y,
+                                  plan_modes, bool(sol.success), optimal, gap, sol.status,
                                   seconds, int(sol.n_solves), None)
         logger.debug("predictive step failed (%s): fallback %s", sol.status, self.fallback)
         u0 = self._fallback_input(data, y, u)
@@ -506,6 +536,7 @@ class PredictiveControl:
             return np.clip(data.u_prev, lo, hi)
         if self.fallback == "hold":
             return np.clip(np.zeros(self.n_u), lo, hi)
+        assert self._fallback_ctrl is not None  # built for every fallback but "hold", handled above
         self._fallback_ctrl.step(y, u[:, 0] if self.n_u == 1 else u, float(data.ref[0]))
         return np.clip(np.asarray(self._fallback_ctrl.last_step.u, dtype=float).reshape(self.n_u), lo, hi)
 

@@ -424,3 +424,106 @@ def test_plan_cost_and_oracle_input_checks():
         OracleNMPC(plant, horizon=2, n_starts=1, u_init=np.nan)
     with pytest.raises(DataError, match=r"x0 must have one entry per state \(3\)"):
         OracleNMPC(plant, horizon=2, n_starts=1, x0=np.zeros(4))
+
+
+# ------------------------------------------------------------------ the predictive-control audit (2026-12-22)
+def _audit_model() -> tuple[po.PWARX, np.ndarray, np.ndarray, np.ndarray]:
+    """A two-mode model and a step where DAQP's answers of feasible nodes miss FEAS_TOL (default weights)."""
+    theta = np.array([[0.2189769952721798, 0.1408562476864118, 0.8719018080885874, 1.2800354743479372,
+                       0.04463477611557087],
+                      [-0.03755054122895346, -0.29492933725251386, -1.1141684483636585, -1.243576300483575,
+                       0.462109328514403]])
+    W = np.array([[0.12055844108065161, -0.9238759714091122, 0.01023034178744886, 0.49015712595508387],
+                  [-0.1205584410806515, 0.9238759714091123, -0.01023034178744886, -0.4901571259550838]])
+    b = np.array([-0.10998297558693604, 0.10998297558693604])
+    m = po.PWARX.from_parts(theta, (W, b), 2, 2, "standard")
+    return (m, np.array([0.3489579951695582, 0.06673370269082152]), np.array([0.0860165762814676]),
+            np.array([-0.18661098343326896, -0.4308741796590595, -0.6277041146797173]))
+
+
+def test_enumerate_does_not_prune_a_feasible_node_on_daqps_near_miss():
+    m, y, u, r = _audit_model()
+    costs = {}
+    for solver in ("enumerate", "miqp"):
+        c = PredictiveControl(m, horizon=3, solver=solver, u_bounds=(-1, 1), rate_limit=0.3)
+        c.step(y, u, r)
+        assert c.last_step.feasible and c.last_step.optimal
+        costs[solver] = c.last_step.cost
+    assert costs["enumerate"] == pytest.approx(costs["miqp"], abs=1e-6)  # 4.245 against 0.1172 before
+
+
+def test_enumerate_agrees_with_milp_feasibility_for_two_inputs():
+    """n_u = 2, lam = 0: the cost sees one direction of u, DAQP's answers miss feasibility; none is lost."""
+    for trial in range(12):
+        rng = np.random.default_rng(trial)
+        n = int(rng.integers(2, 4))
+        theta = np.c_[rng.uniform(-0.6, 0.6, (n, 1)), rng.uniform(-1.5, 1.5, (n, 2)), rng.uniform(-0.5, 0.5, (n, 1))]
+        m = po.PWARX.from_parts(theta, (rng.normal(size=(n, 3)), rng.normal(size=n) * 0.3), 1, 1, "standard", n_u=2)
+        h = int(rng.integers(1, 4))
+        y0, up, r = rng.uniform(-1, 1), rng.uniform(-0.5, 0.5, 2), rng.uniform(-1, 1, h)
+        kw = {"u_bounds": (-1, 1), "rate_limit": 0.4}
+        e = PredictiveControl(m, horizon=h, solver="enumerate", **kw)
+        e.step([y0], up[None, :], r)
+        q = PredictiveControl(m, horizon=h, solver="miqp", **kw)
+        q.step([y0], up[None, :], r)
+        assert e.last_step.feasible == q.last_step.feasible, trial
+        if q.last_step.feasible and q.last_step.optimal:
+            assert e.last_step.cost <= e.plan_cost([y0], up[None, :], q.last_step.plan_u, r) + 1e-6, trial
+
+
+def test_a_plan_on_a_region_boundary_reports_the_models_cost_at_margin_zero():
+    """margin 0: the solvers may assume the other mode at a tie; the step reports the classifier's mode and cost."""
+    theta = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 2.0]])  # mode 0 for u < 0: y+ = u; mode 1: y+ = u + 2
+    m = po.PWARX.from_parts(theta, (np.array([[0.0, -1.0], [0.0, 1.0]]), np.zeros(2)), 1, 1, "standard")
+    for solver in ("enumerate", "miqp"):
+        c = PredictiveControl(m, horizon=1, solver=solver, u_bounds=(-1, 1), margin=0.0)
+        u = c.step([0.0], [], 1.5)
+        s = c.last_step
+        mode = m.mode(np.array([0.0, u]))
+        assert s.plan_modes[0] == mode
+        assert s.plan_y[0] == pytest.approx(float(m.predict_from_regressors(np.array([[0.0, u]]))[0]))
+        assert s.cost == pytest.approx(c.plan_cost([0.0], [], s.plan_u, [1.5]))
+        if mode == 0 and u == 0.0:
+            assert not s.optimal and "not the classifier's" in s.status
+
+
+def test_y_bounds_that_no_output_meets_are_refused(model):
+    for bounds in ((np.inf, np.inf), (-np.inf, -np.inf)):
+        with pytest.raises(ValueError, match="no output lies in"):
+            PredictiveControl(model, horizon=2, solver="enumerate", u_bounds=UB, y_bounds=bounds)
+
+
+def test_a_saturating_model_needs_y_bounds_within_its_limits():
+    theta = np.array([[0.5, 1.0, 0.0], [0.5, 1.0, 0.2]])
+    m = po.PWARX.from_parts(theta, (np.array([[0.0, -1.0], [0.0, 1.0]]), np.zeros(2)), 1, 1, "standard",
+                            output_limits=(None, 1.0))
+    with pytest.raises(ValueError, match=r"saturates its output .* give y_bounds within the limits"):
+        PredictiveControl(m, horizon=2, solver="enumerate", u_bounds=(-1, 1))
+    c = PredictiveControl(m, horizon=2, solver="enumerate", u_bounds=(-1, 1), y_bounds=(-5.0, 1.0))
+    c.step([0.0], [0.0], 2.0)
+    assert np.all(c.last_step.plan_y <= 1.0 + 1e-9)
+
+
+def test_hold_fallback_needs_no_method_iv():
+    theta = np.array([[0.5, 1.0, 0.0], [0.5, 1.0, 0.2]])
+    m = po.PWARX.from_parts(theta, (np.array([[0.0, -1.0], [0.0, 1.0]]), np.zeros(2)), 1, 1, "standard")
+    with pytest.raises(ValueError, match="give finite u_bounds, or fallback='hold'"):
+        PredictiveControl(m, horizon=2, solver="ipopt", gating="hard")
+    c = PredictiveControl(m, horizon=2, solver="ipopt", gating="hard", fallback="hold")
+    assert np.isfinite(c.step([0.0], [0.0], 0.5))
+    c.reset()
+
+
+@pytest.mark.parametrize("mi_solver", ["highs", "cbc"])
+def test_mixed_integer_time_limits_are_kept(model, mi_solver, capfd):
+    """CBC takes the time limit (it answered 'No match for maxSeconds' and ignored it); a HiGHS incumbent at
+    the time limit is applied with its gap (it fell back)."""
+    ctrl = PredictiveControl(model, horizon=10, solver="milp", mi_solver=mi_solver, u_bounds=UB, rate_limit=DU,
+                             time_limit=0.05, fallback="hold")
+    ctrl.step(np.array([0.3, 0.1]), np.array([0.2]), 4.0)
+    assert "No match" not in capfd.readouterr().out
+    s = ctrl.last_step
+    if s.feasible:
+        assert s.fallback is None and (s.optimal or s.gap > 0)
+    else:
+        assert s.fallback == "hold"
