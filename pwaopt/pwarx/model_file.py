@@ -352,10 +352,23 @@ def _classifier_options(model: PWARX) -> dict[str, Any] | None:
     return opts or None
 
 
+def _saved_seed(random_state: Any, name: str) -> int | None:
+    """``random_state`` as saved: an int seed; any other seed (a Generator) is left out with a warning."""
+    seed = json_seed(random_state)
+    if seed is None and random_state is not None:
+        warnings.warn(
+            f"{name} is a {type(random_state).__name__}, which has no JSON form: it is left out of the saved "
+            "file (the fitted model is saved in full; only a refit would draw other random numbers)",
+            UserWarning,
+            stacklevel=4,
+        )
+    return seed
+
+
 def _classifier_seed(model: PWARX) -> int | None:
     """The int ``random_state`` of a classifier object, which a refit uses instead of the model's seed."""
     if isinstance(model.classifier, _classifiers.Classifier):
-        return json_seed(model.classifier.get_params(deep=False).get("random_state"))
+        return _saved_seed(model.classifier.get_params(deep=False).get("random_state"), "the classifier's random_state")
     return None
 
 
@@ -383,7 +396,7 @@ def pwarx_to_dict(model: PWARX) -> dict[str, Any]:
         "regressor": str(model.regressor),
         "method_options": options_to_json(method.options, "method_options"),
         "classifier_options": options_to_json(_classifier_options(model), "classifier_options"),
-        "random_state": json_seed(model.random_state),
+        "random_state": _saved_seed(model.random_state, "random_state"),
     }
     if model.output_limits is not None:  # written only when set: files without limits stay readable by
         params["output_limits"] = limits_to_json(model.output_limits)  # pwaopt versions before it

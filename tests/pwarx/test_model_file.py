@@ -366,3 +366,13 @@ def test_softmax_weights_stay_finite_at_a_subnormal_temperature():
     np.testing.assert_array_equal(softmax_weights([[1.0, 2.0], [3.0, 3.0], [1e300, -1e300]], 1e-310),
                                   [[0.0, 1.0], [0.5, 0.5], [1.0, 0.0]])
     np.testing.assert_allclose(softmax_weights([[0.0, np.log(3.0)]], 1.0), [[0.25, 0.75]])
+
+
+def test_a_generator_seed_is_left_out_of_the_file_with_a_warning(tmp_path):
+    plant = po.models.get("pwa2")
+    u = po.signals.uniform(300, -13.0, 13.0, random_state=0)
+    model = PWARX(n_models=2, na=2, nb=2, classifier="logistic", refinement="none", method=po.LHM(max_iter=300),
+                  random_state=np.random.default_rng(0)).fit(u, plant.simulate(u))
+    with pytest.warns(UserWarning, match="random_state is a Generator, which has no JSON form"):
+        model.save(tmp_path / "m.json")
+    assert PWARX.load(tmp_path / "m.json").random_state is None
