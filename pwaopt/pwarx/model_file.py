@@ -195,18 +195,19 @@ def to_json_value(value: Any, where: str) -> Any:
     raise TypeError(f"{where} of type {type(value).__name__} has no JSON form")
 
 
+def _warn_left_out(what: str, refit: str, stacklevel: int) -> None:
+    """Warn that ``what`` has no JSON form and is not saved (``refit``: what a refit would then do)."""
+    warnings.warn(f"{what}: it is left out of the saved file (the fitted model is saved in full; only a refit "
+                  f"would {refit})", UserWarning, stacklevel=stacklevel + 1)
+
+
 def options_to_json(options: Mapping[str, Any] | None, name: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in (options or {}).items():
         try:
             out[str(key)] = to_json_value(value, f"{name}[{key!r}]")
         except TypeError as exc:
-            warnings.warn(
-                f"{exc}: it is left out of the saved file (the fitted model is saved in full; "
-                "only a refit would miss it)",
-                UserWarning,
-                stacklevel=3,
-            )
+            _warn_left_out(str(exc), "miss it", 3)
     return out
 
 
@@ -356,12 +357,8 @@ def _saved_seed(random_state: Any, name: str) -> int | None:
     """``random_state`` as saved: an int seed; any other seed (a Generator) is left out with a warning."""
     seed = json_seed(random_state)
     if seed is None and random_state is not None:
-        warnings.warn(
-            f"{name} is a {type(random_state).__name__}, which has no JSON form: it is left out of the saved "
-            "file (the fitted model is saved in full; only a refit would draw other random numbers)",
-            UserWarning,
-            stacklevel=4,
-        )
+        _warn_left_out(f"{name} is a {type(random_state).__name__}, which has no JSON form", "draw other random numbers",
+                       4)
     return seed
 
 
