@@ -80,7 +80,7 @@ def _controllers(args: argparse.Namespace, methods: list[str], model: Any, plant
     solver = args.solver or PREDICTIVE_DEFAULT
     kw = {"lam": args.lam, "rho": args.rho, "u_bounds": u_bounds, "rate_limit": args.rate_limit,
           "y_bounds": None if args.y_bounds is None else tuple(args.y_bounds), "preview": reference,
-          "max_horizon": args.max_horizon}
+          "max_horizon": args.max_horizon, "max_memory": args.max_memory * 1e9}
     out = [(f"H{args.horizon}", f"H = {args.horizon} ({solver})",
             PredictiveControl(model, horizon=args.horizon, solver=solver, time_limit=args.time_limit, **kw))]
     if args.oracle:

@@ -287,6 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "one-step methods; the reference is previewed")
     ctl.add_argument("--max-horizon", type=POSITIVE_INT, default=MAX_HORIZON, metavar="H",
                      help=f"longest horizon accepted (default: {MAX_HORIZON}; the problem grows with the horizon)")
+    ctl.add_argument("--max-memory", type=float_type(0.0, strict=True), default=MAX_MEMORY / 1e9, metavar="GB",
+                     help="limit of the enumeration's memory estimate, in GB (default: "
+                     f"{MAX_MEMORY / 1e9:g}; its dense QPs grow with the cube of the horizon)")
     ctl.add_argument("--rate-limit", type=float_type(0.0, strict=True), default=None, metavar="DU",
                      help="maximum |u(t) - u(t-1)| (both kinds of controller)")
     ctl.add_argument("--y-bounds", type=float_type(), nargs=2, default=None, metavar=("LO", "HI"),

@@ -24,6 +24,9 @@ infeasible).  So no node is pruned as infeasible on DAQP's word alone.  A
 small ridge (:data:`RIDGE`) keeps the Hessians positive definite, as DAQP
 needs.  A ``time_limit`` stops the search; the incumbent
 is then returned with ``optimal=False`` and its gap to the open nodes' bounds.
+The per-depth QPs are dense, about H^3 / 3 numbers in all: a horizon whose
+estimate (:func:`levels_memory`) exceeds ``max_memory`` is refused before
+any allocation (measured: H = 300 took 1.1 GB).
 """
 
 from __future__ import annotations
@@ -35,10 +38,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pwaopt._validation import check_limit
 from pwaopt.control._horizon import HardModel, Solution, StepData, polyhedral_pieces
+from pwaopt.limits import MAX_MEMORY
 from pwaopt.solvers.plugins import conic_solver, solver_stats
 
-__all__ = ["COST_TOL", "FEAS_TOL", "RIDGE", "EnumerateBackend"]
+__all__ = ["BYTES_PER_ENTRY", "COST_TOL", "FEAS_TOL", "RIDGE", "EnumerateBackend", "levels_memory"]
 
 logger = logging.getLogger(__name__)
 
@@ -48,6 +53,19 @@ COST_TOL: float = 1e-9
 FEAS_TOL: float = 1e-7
 #: Ridge added to the QP Hessians (DAQP needs them positive definite).
 RIDGE: float = 1e-10
+#: Bytes held per float of the levels' dense QP arrays (numpy's copy and the QP solver's), measured on a
+#: two-mode model at H = 200 (253 MB resident for 82 MB of numpy arrays): about 3 copies; 4 stated.
+BYTES_PER_ENTRY = 4 * 8
+
+
+def levels_memory(horizon: int, n_u: int, n_region_rows: int, y_bounds: bool) -> float:
+    """Estimated bytes of the enumeration's per-depth QPs (dense, so about H^3 / 3 entries in all)."""
+    total = 0
+    for k in range(horizon):
+        n = (k + 1) * n_u
+        m = n + (k + 1 if y_bounds else 0) + (k + 1) * n_region_rows
+        total += n * n + m * n + 4 * (n + m)
+    return float(total * BYTES_PER_ENTRY)
 
 
 class EnumerateBackend:
@@ -59,7 +77,7 @@ class EnumerateBackend:
 
     def __init__(self, hm: HardModel, horizon: int, *, q: float, lam: float, rho: float,
                  rate: np.ndarray | None, y_bounds: tuple[float, float] | None, margin: float,
-                 time_limit: float | None, qp_solver: str = "daqp") -> None:
+                 time_limit: float | None, qp_solver: str = "daqp", max_memory: float = MAX_MEMORY) -> None:
         self.hm, self.H = hm, horizon
         self.q, self.lam, self.rho, self.rate, self.y_bounds, self.margin = q, lam, rho, rate, y_bounds, margin
         self.time_limit = time_limit
@@ -68,6 +86,10 @@ class EnumerateBackend:
         n_u = hm.n_u
         self.nU = horizon * n_u
         self.qp_solver = qp_solver
+        check_limit(levels_memory(horizon, n_u, self.mmax, y_bounds is not None), max_memory,
+                    f"solver='enumerate' at horizon {horizon} (its dense QPs per depth grow with H^3)",
+                    "max_memory (bytes; pwaopt control --max-memory GB), or use solver='milp'/'miqp' (sparse) or a "
+                    "shorter horizon,", unit="bytes")
         self._levels = []
         for k in range(horizon):
             n = (k + 1) * n_u

@@ -73,7 +73,7 @@ from typing import Any
 import numpy as np
 
 from pwaopt._validation import as_array, check_choice, check_int, check_real
-from pwaopt.limits import MAX_HORIZON
+from pwaopt.limits import MAX_HORIZON, MAX_MEMORY
 from pwaopt.control._horizon import (
     HardModel,
     Solution,
@@ -235,6 +235,9 @@ class PredictiveControl:
     max_horizon : int, default :data:`pwaopt.limits.MAX_HORIZON`
         Largest ``horizon`` accepted (a SizeLimitError names it): the
         problems grow with H.
+    max_memory : float, default :data:`pwaopt.limits.MAX_MEMORY`
+        Limit (bytes) of ``solver="enumerate"``'s memory estimate (its dense
+        QPs grow with H^3; :func:`pwaopt.control.enumeration.levels_memory`).
 
     Raises
     ------
@@ -247,7 +250,8 @@ class PredictiveControl:
         bounds for an exact solver, lower > upper bounds, non-positive rate
         limits.
     SizeLimitError
-        If ``horizon`` exceeds ``max_horizon``.
+        If ``horizon`` exceeds ``max_horizon``, or the enumeration's memory
+        estimate ``max_memory``.
     """
 
     def __init__(
@@ -276,6 +280,7 @@ class PredictiveControl:
         disturbance: str = "none",
         disturbance_gain: float = 1.0,
         max_horizon: int = MAX_HORIZON,
+        max_memory: float = MAX_MEMORY,
     ) -> None:
         from pwaopt.pwarx import SmoothPWARX
 
@@ -338,7 +343,8 @@ class PredictiveControl:
             self.mi_solver = None
             self._backend = EnumerateBackend(
                 self.hm, self.horizon, q=self.q, lam=self.lam, rho=self.rho, rate=self._rate,
-                y_bounds=self.y_bounds, margin=self.margin, time_limit=self.time_limit, qp_solver=qp_solver)
+                y_bounds=self.y_bounds, margin=self.margin, time_limit=self.time_limit, qp_solver=qp_solver,
+                max_memory=check_real(max_memory, "max_memory", minimum=0.0, strict=True))
         else:
             from pwaopt.control.shooting import PWARXShooting
 

@@ -290,6 +290,9 @@ def test_identify_bad_csv(capsys, tmp_path, name):
          "--horizon 5000 exceeds the limit 1000 (the problem grows with the horizon): raise it with --max-horizon"),
         (("control", "{d}/model.json", "--plant", "nl2", "--reference", "4.21", "--horizon", "3", "--max-horizon", "2"),
          "--horizon 3 exceeds the limit 2"),
+        (("control", "{d}/model.json", "--plant", "nl2", "--reference", "4.21", "--horizon", "30", "--u-bounds", "-2",
+          "2", "--max-memory", "1e-6"), "exceeds the limit of 1 kB; raise it with max_memory (bytes; pwaopt control "
+         "--max-memory GB)"),
         (("control", "{d}/svm.json", "--plant", "nl2", "--reference", "4.21", "--horizon", "3", "--solver", "milp",
           "--u-bounds", "-2", "2"), "--solver milp needs a model whose classifier has polyhedral regions; svm.json's"),
         (("transition", "{d}/nope.json"), "nope.json: no such file"),

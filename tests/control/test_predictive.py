@@ -527,3 +527,17 @@ def test_mixed_integer_time_limits_are_kept(model, mi_solver, capfd):
         assert s.fallback is None and (s.optimal or s.gap > 0)
     else:
         assert s.fallback == "hold"
+
+
+def test_an_enumeration_beyond_its_memory_estimate_is_refused_before_allocating():
+    from pwaopt.control.enumeration import levels_memory
+    from pwaopt.exceptions import SizeLimitError
+
+    theta = np.array([[0.5, 1.0, 0.0], [0.5, 1.0, 0.2]])
+    m = po.PWARX.from_parts(theta, (np.array([[0.0, -1.0], [0.0, 1.0]]), np.zeros(2)), 1, 1, "standard")
+    assert levels_memory(300, 1, 1, True) == pytest.approx(1.18e9, rel=0.01)  # 1.1 GB resident, measured
+    with pytest.raises(SizeLimitError, match=r"horizon 1000 .* exceeds the limit of 4 GB; raise it with max_memory"):
+        PredictiveControl(m, horizon=1000, solver="enumerate", u_bounds=(-1, 1))
+    with pytest.raises(SizeLimitError, match="horizon 20"):
+        PredictiveControl(m, horizon=20, solver="enumerate", u_bounds=(-1, 1), max_memory=1e3)
+    PredictiveControl(m, horizon=1000, solver="milp", u_bounds=(-1, 1))  # sparse: no such estimate
