@@ -541,3 +541,14 @@ def test_an_enumeration_beyond_its_memory_estimate_is_refused_before_allocating(
     with pytest.raises(SizeLimitError, match="horizon 20"):
         PredictiveControl(m, horizon=20, solver="enumerate", u_bounds=(-1, 1), max_memory=1e3)
     PredictiveControl(m, horizon=1000, solver="milp", u_bounds=(-1, 1))  # sparse: no such estimate
+
+
+def test_a_preview_longer_than_the_run_is_named_at_the_last_step():
+    theta = np.array([[0.5, 1.0, 0.0], [0.5, 1.0, 0.2]])
+    m = po.PWARX.from_parts(theta, (np.array([[0.0, -1.0], [0.0, 1.0]]), np.zeros(2)), 1, 1, "standard")
+    ref = np.sin(np.arange(20) / 3)
+    ctrl = PredictiveControl(m, horizon=3, solver="enumerate", u_bounds=(-1, 1), preview=ref)
+    for t in range(9):
+        ctrl.step([0.0], [0.0], ref[t + 1])
+    with pytest.raises(DataError, match=r"repeats r\(9\), as closed_loop's last step does, but the preview goes on"):
+        ctrl.step([0.0], [0.0], ref[9])
