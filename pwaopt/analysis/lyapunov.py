@@ -36,9 +36,17 @@ trusting it: the multipliers are clipped to be non-negative and every
 LMI block is recomputed with half the margin, ``eps / 2``, and its extreme
 eigenvalue checked (numpy ``eigvalsh``); and trajectories from sampled
 initial states are simulated and V must decrease by at least
-``eps / 2 |z|^2`` at every step.  Only a candidate that passes both is a
+``eps / 2 |z|^2`` at every step (within 1e-9 of V, with no absolute floor,
+and a step whose required decrease is below that resolution fails), with
+initial states also in every bounded cell; a sampled state or successor in
+no cell fails the check (the LMIs say nothing outside the cells, which
+must cover the state space).  Only a candidate that passes both is a
 certificate (``result.certified``); otherwise the result says why it was
-not found or not verified.
+not found or not verified.  The transition LPs work on rows of unit norm
+and drop a pair only where HiGHS proves it infeasible.  (Each of these was
+a false certificate found by an audit on 2026-12-22: cells that do not
+cover their successors, a second fixed point 1e-5 from the equilibrium,
+rows of 1e15 whose LP failed.)
 """
 
 from __future__ import annotations
@@ -130,24 +138,60 @@ def _cell_rows(system: PWASystem, i: int, domain: tuple[np.ndarray, np.ndarray] 
     return G, g
 
 
+def _unit_rows(G: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The same set ``G z <= g`` with rows of unit norm (HiGHS fails on rows of 1e15 where 1 would do)."""
+    norms = np.linalg.norm(G, axis=1)
+    norms = np.where(norms > 0.0, norms, 1.0)
+    return G / norms[:, None], g / norms
+
+
+def _sample_box(system: PWASystem, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """``[-radius, radius]^n`` grown to hold every bounded extent of the cells (one LP per cell and side).
+
+    So that the sampled check also starts in the cells away from the
+    equilibrium (a cell that a bounded box around 0 would never visit).
+    """
+    from scipy.optimize import linprog
+
+    n = system.n_states
+    lo, hi = np.full(n, -radius), np.full(n, radius)
+    for G, g in (_unit_rows(G, g) for G, g in zip(system.G, system.g)):
+        for k in range(n):
+            for sign in (1.0, -1.0):
+                c = np.zeros(n)
+                c[k] = sign
+                res = linprog(c, A_ub=G, b_ub=g, bounds=[(None, None)] * n, method="highs")
+                if res.status == 0:
+                    if sign > 0:
+                        lo[k] = min(lo[k], float(res.fun))
+                    else:
+                        hi[k] = max(hi[k], -float(res.fun))
+    return lo, hi
+
+
 def _contains_origin(g: np.ndarray) -> bool:
     return bool(np.all(g >= -ZERO_TOL))
 
 
 def transitions(system: PWASystem, domain: tuple[np.ndarray, np.ndarray] | None = None) -> list[tuple[int, int]]:
-    """Pairs (i, j) such that some z in cell i has A_i z + a_i in cell j (one LP each, HiGHS)."""
+    """Pairs (i, j) such that some z in cell i has A_i z + a_i in cell j (one LP each, HiGHS).
+
+    A pair is left out only where HiGHS proves the LP infeasible; an LP it
+    cannot solve (a numerical failure) keeps the pair, which adds a decrease
+    condition and never a false certificate.
+    """
     from scipy.optimize import linprog
 
     n = system.n_states
     out = []
     for i in range(system.n_cells):
-        Gi, gi = _cell_rows(system, i, domain)
+        Gi, gi = _unit_rows(*_cell_rows(system, i, domain))
         for j in range(system.n_cells):
-            Gj, gj = _cell_rows(system, j, domain)
-            A_ub = np.vstack((Gi, Gj @ system.A[i]))
-            b_ub = np.concatenate((gi, gj - Gj @ system.a[i])) + 1e-9 * (1.0 + np.abs(np.concatenate((gi, gj))))
+            Gj, gj = _unit_rows(*_cell_rows(system, j, domain))
+            A_ub, b_ub = _unit_rows(np.vstack((Gi, Gj @ system.A[i])), np.concatenate((gi, gj - Gj @ system.a[i])))
+            b_ub = b_ub + 1e-9 * (1.0 + np.abs(b_ub))
             res = linprog(np.zeros(n), A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * n, method="highs")
-            if res.status == 0:
+            if res.status != 2:  # 2: proven infeasible
                 out.append((i, j))
     return out
 
@@ -185,8 +229,10 @@ def lyapunov(
     eps : float, default 1.0
         Margin of the LMIs (scale).
     domain : (lower, upper), optional
-        Box of shifted states to which the cells are restricted (a local
-        result: decrease is certified inside the box only).
+        Box of shifted states, around the equilibrium, to which the cells
+        are restricted: a local result, V decreases along every step that
+        stays in the box (not an invariance of the box: a trajectory that
+        leaves it is not covered, and the status says so).
     solver : str, optional
         A cvxpy solver name; default Clarabel, else SCS.
     n_trajectories, n_steps : int, default 40, 60
@@ -249,6 +295,8 @@ def lyapunov(
             raise DataError(f"domain: {exc} (the box needs {n} finite lower and upper bounds)") from None
         if np.any(dom[0] >= dom[1]):
             raise ValueError(f"domain: lower must be < upper, got {domain!r}")
+        if not (np.all(dom[0] < 0.0) and np.all(dom[1] > 0.0)):
+            raise ValueError(f"domain: the box of shifted states must hold the equilibrium (0) inside, got {domain!r}")
     pairs = transitions(system, dom)
     cells = [_cell_rows(system, i, dom) for i in range(nc)]
     origin = [_contains_origin(system.g[i]) and float(np.max(np.abs(system.a[i]), initial=0.0)) <= 1e-9 * (
@@ -368,33 +416,42 @@ def lyapunov(
         lo, hi = dom
     else:
         R = float(sample_radius) if sample_radius is not None else max(1.0, float(np.max(np.abs(system.equilibrium))))
-        lo, hi = -np.full(n, R), np.full(n, R)
-    steps = viol = 0
+        lo, hi = _sample_box(system, R)
+    steps = viol = uncovered = 0
+    # at the equilibrium up to rounding (of the sampled scale) a trajectory has arrived: no decrease is
+    # left to check (a cell's affine term of 1e-16 would otherwise be a second fixed point there)
+    arrived = 1e-12 * max(1.0, float(np.max(np.abs(lo))), float(np.max(np.abs(hi))))
     for _ in range(n_trajectories):
         z = rng.uniform(lo, hi)
         for _ in range(n_steps):
+            if float(np.max(np.abs(z))) <= arrived:
+                break
             i = system.cell_of(z)
             if i < 0:
+                uncovered += 1
                 break
             z1, _ = system.step(z)
             if dom is not None and (np.any(z1 < lo) or np.any(z1 > hi)):
                 break
             j = system.cell_of(z1)
             if j < 0:
+                uncovered += 1
                 break
             zb, zb1 = np.append(z, 1.0), np.append(z1, 1.0)
             v, v1 = float(zb @ P[i] @ zb), float(zb1 @ P[j] @ zb1)
             nz = float(z @ z)
-            tol = 1e-9 * (1.0 + abs(v))
+            tol = 1e-9 * (abs(v) + abs(v1))  # relative only: the margin eps/2 |z|^2 may be tiny near 0
             steps += 1
-            if v1 - v > -half * nz + tol or v < half * nz - tol:
+            # a required decrease below V's rounding cannot be verified (a cell with an affine V near 0)
+            if v1 - v > -half * nz + tol or v < half * nz - tol or half * nz <= tol:
                 viol += 1
             z = z1
-            if nz < 1e-16:
-                break
-    verified = eig_ok and viol == 0
+    verified = eig_ok and viol == 0 and uncovered == 0
     if verified:
-        msg = "verified"
+        msg = "verified" + ("" if dom is None else " (decrease along the steps that stay in the domain box)")
+    elif eig_ok and uncovered:
+        msg = (f"found by {used} but not verified: {uncovered} sampled state(s) or successor(s) lie in no cell "
+               "(a PWASystem's cells must cover the state space; the LMIs say nothing there)")
     elif not eig_ok:
         msg = (f"found by {used} but not verified: LMI eigenvalue check failed (min positivity {min_pos:.3g}, "
                f"max decrease {max_dec:.3g})")

@@ -80,8 +80,13 @@ class PWASystem:
         n_cells, n = A.shape[0], A.shape[1]
         if a.shape != (n_cells, n):
             raise DataError(f"a must have shape ({n_cells}, {n}), got {a.shape}")
-        G = tuple(np.asarray(Gi, dtype=float).reshape(-1, n) for Gi in self.G)
+        G = tuple(np.asarray(Gi, dtype=float) for Gi in self.G)
+        if any(Gi.ndim != 2 or Gi.shape[1] != n for Gi in G):
+            raise DataError(f"every cell's G must be a matrix of {n} columns (rows G_i z <= g_i), got shapes "
+                            f"{[Gi.shape for Gi in G]}")
         g = tuple(np.asarray(gi, dtype=float).reshape(-1) for gi in self.g)
+        if n_cells < 1:
+            raise DataError("a PWA system needs at least one cell")
         if len(G) != n_cells or len(g) != n_cells or any(Gi.shape[0] != gi.size for Gi, gi in zip(G, g)):
             raise DataError("G and g must hold one (m_i, n) matrix and (m_i,) vector per cell")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(a))):
@@ -187,6 +192,20 @@ def _equilibrium(A: list, a: list, G: list, g: list) -> np.ndarray:
     )
 
 
+def _hard_affine(model: Any) -> Any:
+    """``model``, refused if the PWA system of its submodels and regions would not be the model itself."""
+    from pwaopt.pwarx.smooth import SmoothPWARX
+
+    if isinstance(model, SmoothPWARX):
+        raise TypeError("the analysis is of hard PWA systems: a SmoothPWARX mixes its submodels; analyse its "
+                        "hard limit (model.to_pwarx()) and say so")
+    limits = getattr(model, "output_limits", None)
+    if limits is not None and any(v is not None and np.isfinite(v) for v in limits):
+        raise ValueError(f"the model saturates its output (output_limits={limits}), which its PWA system of "
+                         "affine submodels does not: the analysis would be of another model")
+    return model
+
+
 def model_system(model: Any, u: float | Any = 0.0) -> PWASystem:
     """The PWARX model under a constant input, as a PWA system in ``z = [y(t), ..., y(t-na+1)]``.
 
@@ -204,7 +223,7 @@ def model_system(model: Any, u: float | Any = 0.0) -> PWASystem:
     ValueError
         If ``na == 0`` or no mode has a fixed point in its own region.
     """
-    theta, classifier, na, nb, regressor, n_u = check_model(model)
+    theta, classifier, na, nb, regressor, n_u = check_model(_hard_affine(model))
     if na < 1:
         raise ValueError("model_system needs na >= 1 (the outputs are the state)")
     u_arr = as_array(u, "u", ndim=(0, 1))
@@ -260,7 +279,7 @@ def closed_loop_system(model: Any, reference: float, lam: float = 0.0) -> PWASys
         :func:`model_system` or a Classifier II model), several inputs, or no
         equilibrium.
     """
-    theta, classifier, na, nb, regressor, n_u = check_model(model)
+    theta, classifier, na, nb, regressor, n_u = check_model(_hard_affine(model))
     if regressor != "modified":
         raise ValueError(
             "closed_loop_system needs a Classifier II model (regressor='modified', Method V): with "

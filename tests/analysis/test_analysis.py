@@ -200,3 +200,80 @@ def test_pwa_system_refuses_bad_modes_equilibria_and_runs():
         sys_.simulate([np.nan, 0.0], 3)
     Z, cells = sys_.simulate([1.0, 0.0], 0)
     assert Z.shape == (1, 2) and cells.tolist() == [1]  # z_1 >= 0: cell 1
+
+
+# ------------------------------------------------------------------ false certificates (stability audit, 2026-12-22)
+def _one_d(A, a, G, g):
+    from pwaopt.analysis.systems import PWASystem
+
+    return PWASystem(np.array(A, float).reshape(-1, 1, 1), np.array(a, float).reshape(-1, 1),
+                     tuple(np.array(Gi, float).reshape(-1, 1) for Gi in G), tuple(np.array(gi, float) for gi in g),
+                     np.arange(len(A)), np.zeros(1))
+
+
+@pytest.mark.parametrize("kind", ["common", "piecewise"])
+def test_cells_that_do_not_cover_the_successors_are_not_certified(kind):
+    """|z| <= 1 with z+ = z/2, and 2 <= z <= 3 with z+ = z + 10, which leaves every cell: no certificate."""
+    pytest.importorskip("cvxpy")
+    from pwaopt.analysis import lyapunov
+
+    s = _one_d([0.5, 1.0], [0.0, 10.0], ([1.0, -1.0], [1.0, -1.0]), ([1.0, 1.0], [3.0, -2.0]))
+    r = lyapunov(s, kind)
+    assert not r.certified and "lie in no cell" in r.status
+
+
+@pytest.mark.parametrize("kind", ["common", "piecewise"])
+def test_a_second_fixed_point_at_a_tiny_distance_is_not_certified(kind):
+    """z+ = z/2 + delta/2 for z >= delta/2: a fixed point at delta = 1e-5, where V cannot decrease."""
+    pytest.importorskip("cvxpy")
+    from pwaopt.analysis import lyapunov
+
+    d = 1e-5
+    s = _one_d([0.5, 0.5], [0.0, 0.5 * d], ([1.0], [-1.0]), ([d / 2], [-d / 2]))
+    assert s.simulate([1.0], 80)[0][-1, 0] == pytest.approx(d)
+    assert not lyapunov(s, kind).certified
+
+
+def test_a_badly_scaled_cell_keeps_its_transitions():
+    """Rows of 1e15 (HiGHS's 'model error' was read as no transition, and z >= 10, z+ = 2 z was certified)."""
+    pytest.importorskip("cvxpy")
+    from pwaopt.analysis import lyapunov, transitions
+
+    k = 1e15
+    s = _one_d([0.5, 2.0], [0.0, 0.0], ([k], [-k]), ([10 * k], [-10 * k]))
+    assert (1, 1) in transitions(s)
+    assert not lyapunov(s, "piecewise").certified
+
+
+def test_a_domain_must_hold_the_equilibrium_and_the_result_says_it_is_local():
+    pytest.importorskip("cvxpy")
+    from pwaopt.analysis import lyapunov
+
+    s = _one_d([0.5, 3.0], [0.0, 0.0], ([1.0], [-1.0]), ([1.0], [-1.0]))  # z+ = z/2 for z <= 1, else 3 z
+    with pytest.raises(ValueError, match="must hold the equilibrium"):
+        lyapunov(s, "piecewise", domain=([1.0], [1.9]))
+    r = lyapunov(s, "piecewise", domain=([-0.9], [0.9]))
+    if r.certified:
+        assert "steps that stay in the domain box" in r.status
+
+
+def test_cells_of_the_wrong_shape_are_refused():
+    from pwaopt.analysis.systems import PWASystem
+    from pwaopt.exceptions import DataError
+
+    with pytest.raises(DataError, match="a matrix of 2 columns"):
+        PWASystem(np.stack([0.5 * np.eye(2)]), np.zeros((1, 2)), (np.ones((1, 4)),), (np.ones(2),), np.array([0]),
+                  np.zeros(2))
+
+
+def test_smooth_and_saturated_models_are_not_analysed_as_their_affine_pwa_system():
+    from pwaopt.analysis.systems import model_system
+    from pwaopt.pwarx import PWARX, SmoothPWARX
+
+    theta = np.array([[0.5, 1.0, 0.0], [0.5, 1.0, 0.2]])
+    W, b = np.array([[0.0, -1.0], [0.0, 1.0]]), np.zeros(2)
+    hard = PWARX.from_parts(theta, (W, b), 1, 1, "standard")
+    with pytest.raises(TypeError, match="SmoothPWARX mixes its submodels"):
+        model_system(SmoothPWARX.from_pwarx(hard, 1.0))
+    with pytest.raises(ValueError, match="saturates its output"):
+        model_system(PWARX.from_parts(theta, (W, b), 1, 1, "standard", output_limits=(None, 2.0)))
