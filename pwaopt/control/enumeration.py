@@ -14,13 +14,17 @@ The QPs are solved by DAQP (dual active set, exact) through one CasADi
 ``conic`` per depth, evaluated through preallocated buffers (a few
 microseconds per QP); every answer is checked (primal feasibility and the
 KKT conditions) and re-solved with HiGHS's active-set QP solver when the
-check fails, and also before a node is called infeasible: with the default
-weights (lambda = rho = 0) the node Hessians are singular up to the ridge,
-and DAQP's answers of feasible nodes then violate a constraint by 1e-7 to
-0.03 (measured 2026-12-22; with n_u = 2 the cost sees one direction of the
-two inputs); pruning them dropped the optimum while the step still claimed
-``optimal=True`` (a 36 times costlier plan, feasible problems called
-infeasible).  So no node is pruned as infeasible on DAQP's word alone.  A
+check fails, and also before a node is called infeasible where DAQP's word
+is not enough (measured 2026-12-22; pruning such nodes dropped the optimum
+while the step still claimed ``optimal=True``: a 36 times costlier plan,
+feasible problems called infeasible): an answer that misses the feasibility
+tolerance by little (within :data:`NEAR_TOL`; with the default weights
+lambda = rho = 0 DAQP's answers of feasible nodes missed by 2-4e-7, those of
+infeasible nodes by 0.1-50), and every infeasible answer when the Hessians
+are singular up to the ridge (lambda = rho = 0 with several inputs: the cost
+sees fewer directions than there are inputs; misses of feasible nodes up to
+0.03).  Re-solving every infeasible node made closed loops 1.8-2.7 times
+slower, with no node found feasible where the Hessian is regular.  A
 small ridge (:data:`RIDGE`) keeps the Hessians positive definite, as DAQP
 needs.  A ``time_limit`` stops the search; the incumbent
 is then returned with ``optimal=False`` and its gap to the open nodes' bounds.
@@ -43,7 +47,7 @@ from pwaopt.control._horizon import HardModel, Solution, StepData, polyhedral_pi
 from pwaopt.limits import MAX_MEMORY
 from pwaopt.solvers.plugins import conic_solver, solver_stats
 
-__all__ = ["BYTES_PER_ENTRY", "COST_TOL", "FEAS_TOL", "RIDGE", "EnumerateBackend", "levels_memory"]
+__all__ = ["BYTES_PER_ENTRY", "COST_TOL", "FEAS_TOL", "NEAR_TOL", "RIDGE", "EnumerateBackend", "levels_memory"]
 
 logger = logging.getLogger(__name__)
 
@@ -51,6 +55,8 @@ logger = logging.getLogger(__name__)
 COST_TOL: float = 1e-9
 #: Constraint violation accepted from a QP answer.
 FEAS_TOL: float = 1e-7
+#: Relative violation below which DAQP's infeasible-looking answer is re-solved by HiGHS (module docstring).
+NEAR_TOL: float = 1e-4
 #: Ridge added to the QP Hessians (DAQP needs them positive definite).
 RIDGE: float = 1e-10
 #: Bytes held per float of the levels' dense QP arrays (numpy's copy and the QP solver's), measured on a
@@ -59,7 +65,25 @@ BYTES_PER_ENTRY = 4 * 8
 
 
 def levels_memory(horizon: int, n_u: int, n_region_rows: int, y_bounds: bool) -> float:
-    """Estimated bytes of the enumeration's per-depth QPs (dense, so about H^3 / 3 entries in all)."""
+    """Estimated bytes of the enumeration's per-depth QPs (dense: about H^3 / 3 entries in all).
+
+    Parameters
+    ----------
+    horizon : int
+        H; depth k has ``(k + 1) n_u`` variables.
+    n_u : int
+        Inputs.
+    n_region_rows : int
+        The largest number of rows of a region piece.
+    y_bounds : bool
+        Whether output bounds add a row per step.
+
+    Returns
+    -------
+    float
+        :data:`BYTES_PER_ENTRY` times the entries of every depth's Hessian,
+        constraint matrix and vectors.
+    """
     total = 0
     for k in range(horizon):
         n = (k + 1) * n_u
@@ -86,6 +110,8 @@ class EnumerateBackend:
         n_u = hm.n_u
         self.nU = horizon * n_u
         self.qp_solver = qp_solver
+        #: Node Hessians singular up to the ridge: no input weight and several inputs (module docstring).
+        self._singular = lam == 0.0 and rho == 0.0 and n_u > 1
         check_limit(levels_memory(horizon, n_u, self.mmax, y_bounds is not None), max_memory,
                     f"solver='enumerate' at horizon {horizon} (its dense QPs per depth grow with H^3)",
                     "max_memory (bytes; pwaopt control --max-memory GB), or use solver='milp'/'miqp' (sparse) or a "
@@ -218,7 +244,7 @@ class EnumerateBackend:
             uba[r: r + G.shape[0]] = rb
             x, cost = lv.solve()
             stats["n"] += 1
-            if x is None or not lv.verified(x):  # infeasible on DAQP's word, or an unverified answer
+            if (x is None and (self._singular or lv.feasible(lv.x, NEAR_TOL))) or (x is not None and not lv.verified(x)):
                 stats["checked"] += 1
                 x, cost = self._backup_solve(k, lv)
             if x is None:
@@ -316,9 +342,12 @@ class _QPLevel:
             return None, np.inf
         return x.copy(), float(self.cost[0])
 
-    def feasible(self, x: np.ndarray) -> bool:
+    def feasible(self, x: np.ndarray, tol: float = FEAS_TOL) -> bool:
+        """Whether ``x`` meets the level's constraints within ``tol`` (relative to ``1 + max |x|``)."""
+        if not np.all(np.isfinite(x)):
+            return False
         ax = self.A @ x
-        tol = FEAS_TOL * (1.0 + np.max(np.abs(x), initial=0.0))
+        tol = tol * (1.0 + np.max(np.abs(x), initial=0.0))
         return bool(np.all(ax >= self.lba - tol) and np.all(ax <= self.uba + tol)
                     and np.all(x >= self.lbx - tol) and np.all(x <= self.ubx + tol))
 

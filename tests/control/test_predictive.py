@@ -529,6 +529,25 @@ def test_mixed_integer_time_limits_are_kept(model, mi_solver, capfd):
         assert s.fallback == "hold"
 
 
+def test_a_highs_incumbent_at_the_time_limit_is_applied_with_its_gap(model, monkeypatch):
+    """HiGHS's own report of a time limit with an incumbent (forced here, so the test does not hang on the clock)."""
+    import pwaopt.control.mixed_integer as mi
+
+    real = mi.solver_stats
+
+    def at_time_limit(solver):
+        stats = dict(real(solver))
+        if "mip_gap" in stats or stats.get("return_status") in ("Optimal", "Time limit reached"):
+            stats.update(return_status="Time limit reached", success=False, mip_gap=0.25)
+        return stats
+
+    monkeypatch.setattr(mi, "solver_stats", at_time_limit)
+    ctrl = PredictiveControl(model, horizon=3, solver="milp", u_bounds=UB, rate_limit=DU, fallback="hold")
+    ctrl.step(np.array([0.3, 0.1]), np.array([0.2]), 1.0)
+    s = ctrl.last_step
+    assert s.feasible and s.fallback is None and not s.optimal and s.gap == pytest.approx(0.25)
+
+
 def test_an_enumeration_beyond_its_memory_estimate_is_refused_before_allocating():
     from pwaopt.control.enumeration import levels_memory
     from pwaopt.exceptions import SizeLimitError
@@ -550,5 +569,5 @@ def test_a_preview_longer_than_the_run_is_named_at_the_last_step():
     ctrl = PredictiveControl(m, horizon=3, solver="enumerate", u_bounds=(-1, 1), preview=ref)
     for t in range(9):
         ctrl.step([0.0], [0.0], ref[t + 1])
-    with pytest.raises(DataError, match=r"repeats r\(9\), as closed_loop's last step does, but the preview goes on"):
+    with pytest.raises(DataError, match=r"repeats r\(9\): either the run ends here"):
         ctrl.step([0.0], [0.0], ref[9])
