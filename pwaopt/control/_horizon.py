@@ -299,8 +299,9 @@ def horizon_reference(r_next: Any, horizon: int, t: int, preview: np.ndarray | N
                             f"= {r[0]!r}: give the run's whole reference as preview")
         if 0 <= t < preview.size and abs(preview[t] - r[0]) <= 1e-9 * max(1.0, abs(r[0])):
             raise DataError(
-                f"r_next={float(r[0])!r} repeats r({t}), as closed_loop's last step does, but the preview goes on "
-                f"({preview.size} samples, the run ends at {t + 1}): give the run's own reference as preview"
+                f"r_next={float(r[0])!r} repeats r({t}): either the run ends here (closed_loop's last step repeats "
+                f"r(T-1)) while the preview goes on ({preview.size} samples: give the run's own reference as "
+                "preview), or the caller is one step late (call reset() before a new run)"
             )
         raise DataError(
             f"r_next={r[0]!r} does not match preview[{int(idx[0])}]={out[0]!r}: the preview is out of "

@@ -249,6 +249,10 @@ class PredictiveControl:
         On unknown choices, a cost the solver does not take, infinite input
         bounds for an exact solver, lower > upper bounds, non-positive rate
         limits.
+        Also: ``y_bounds`` that no output meets; a model with
+        ``output_limits`` for the exact solvers or hard gating (their plans
+        use the affine submodels) unless ``y_bounds`` lie inside the limits;
+        a fallback other than ``"hold"`` whose Method IV cannot be built.
     SizeLimitError
         If ``horizon`` exceeds ``max_horizon``, or the enumeration's memory
         estimate ``max_memory``.
@@ -313,7 +317,8 @@ class PredictiveControl:
         self._rate = check_rate(rate_limit, n_u)
         self.rate_limit = None if self._rate is None else self._rate.copy()
         self.y_bounds = check_y_bounds(y_bounds)
-        _check_output_limits(hard, self.y_bounds)
+        if self.solver in _EXACT or self.gating == "hard":  # the smooth NLP's graph saturates as the model does
+            _check_output_limits(hard, self.y_bounds)
         self._preview = None if preview is None else check_preview(preview)
         if self.solver in _EXACT and not (np.all(np.isfinite(self._u_lo)) and np.all(np.isfinite(self._u_hi))):
             raise ValueError(
