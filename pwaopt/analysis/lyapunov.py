@@ -146,27 +146,31 @@ def _unit_rows(G: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _sample_box(system: PWASystem, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """``[-radius, radius]^n`` grown to hold every bounded extent of the cells (one LP per cell and side).
-
-    So that the sampled check also starts in the cells away from the
-    equilibrium (a cell that a bounded box around 0 would never visit).
-    """
-    from scipy.optimize import linprog
+    """``[-radius, radius]^n`` grown to hold every bounded extent of the cells (one LP per cell and side)."""
+    from pwaopt.classifiers._lp import max_linear
 
     n = system.n_states
     lo, hi = np.full(n, -radius), np.full(n, radius)
     for G, g in (_unit_rows(G, g) for G, g in zip(system.G, system.g)):
-        for k in range(n):
-            for sign in (1.0, -1.0):
-                c = np.zeros(n)
-                c[k] = sign
-                res = linprog(c, A_ub=G, b_ub=g, bounds=[(None, None)] * n, method="highs")
-                if res.status == 0:
-                    if sign > 0:
-                        lo[k] = min(lo[k], float(res.fun))
-                    else:
-                        hi[k] = max(hi[k], -float(res.fun))
+        for k, e in enumerate(np.eye(n)):
+            top, bottom = max_linear(e, G, g, on_failure=np.inf), -max_linear(-e, G, g, on_failure=np.inf)
+            if np.isfinite(top):
+                hi[k] = max(hi[k], top)
+            if np.isfinite(bottom):
+                lo[k] = min(lo[k], bottom)
     return lo, hi
+
+
+def _cell_starts(system: PWASystem) -> list[np.ndarray]:
+    """One initial state in every cell with an interior: its Chebyshev centre (ball radius capped at 1)."""
+    from pwaopt.classifiers._lp import chebyshev
+
+    starts = []
+    for G, g in (_unit_rows(G, g) for G, g in zip(system.G, system.g)):
+        radius, centre = chebyshev(G, g, on_failure=0.0)
+        if centre is not None and radius > 0.0:
+            starts.append(np.asarray(centre, dtype=float))
+    return starts
 
 
 def _contains_origin(g: np.ndarray) -> bool:
@@ -257,7 +261,7 @@ def lyapunov(
         classifier has no polyhedral regions.
     ValueError
         On bad options (a non-positive ``eps`` or ``sample_radius``, a
-        ``domain`` that is not a finite box with lower < upper, a solver that
+        ``domain`` that is not a finite box with lower < 0 < upper, a solver that
         cvxpy does not have), and for a PWARX model whose zero-input system
         has no equilibrium (:func:`~pwaopt.analysis.systems.model_system`:
         then there is no point to certify; give a PWASystem of another input).
@@ -421,8 +425,10 @@ def lyapunov(
     # at the equilibrium up to rounding (of the sampled scale) a trajectory has arrived: no decrease is
     # left to check (a cell's affine term of 1e-16 would otherwise be a second fixed point there)
     arrived = 1e-12 * max(1.0, float(np.max(np.abs(lo))), float(np.max(np.abs(hi))))
-    for _ in range(n_trajectories):
-        z = rng.uniform(lo, hi)
+    starts = [rng.uniform(lo, hi) for _ in range(n_trajectories)]
+    if dom is None:  # with a domain box the cells are the box's parts, and its samples cover it
+        starts += _cell_starts(system)
+    for z in starts:
         for _ in range(n_steps):
             if float(np.max(np.abs(z))) <= arrived:
                 break

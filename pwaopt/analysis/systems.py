@@ -219,9 +219,11 @@ def model_system(model: Any, u: float | Any = 0.0) -> PWASystem:
     Raises
     ------
     TypeError
-        If the classifier has no polyhedral regions.
+        If the classifier has no polyhedral regions, or the model is a
+        SmoothPWARX (its gate mixes the submodels).
     ValueError
-        If ``na == 0`` or no mode has a fixed point in its own region.
+        If ``na == 0``, no mode has a fixed point in its own region, or the
+        model has ``output_limits`` (its saturation is not in the system).
     """
     theta, classifier, na, nb, regressor, n_u = check_model(_hard_affine(model))
     if na < 1:
@@ -274,10 +276,12 @@ def closed_loop_system(model: Any, reference: float, lam: float = 0.0) -> PWASys
 
     Raises
     ------
+    TypeError
+        For a SmoothPWARX (as :func:`model_system`).
     ValueError
         For a Classifier I model (the mode then depends on u(t): use
-        :func:`model_system` or a Classifier II model), several inputs, or no
-        equilibrium.
+        :func:`model_system` or a Classifier II model), several inputs, no
+        equilibrium, or ``output_limits`` (as :func:`model_system`).
     """
     theta, classifier, na, nb, regressor, n_u = check_model(_hard_affine(model))
     if regressor != "modified":

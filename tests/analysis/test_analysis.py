@@ -277,3 +277,13 @@ def test_smooth_and_saturated_models_are_not_analysed_as_their_affine_pwa_system
         model_system(SmoothPWARX.from_pwarx(hard, 1.0))
     with pytest.raises(ValueError, match="saturates its output"):
         model_system(PWARX.from_parts(theta, (W, b), 1, 1, "standard", output_limits=(None, 2.0)))
+
+
+def test_the_sampled_check_starts_in_a_small_cell_far_from_the_equilibrium():
+    """z <= 50: z+ = z/2; 100 <= z <= 100.01: z+ = z + 1000, into no cell. Uniform starts would miss that cell."""
+    pytest.importorskip("cvxpy")
+    from pwaopt.analysis import lyapunov
+
+    s = _one_d([0.5, 1.0], [0.0, 1000.0], ([1.0], [1.0, -1.0]), ([50.0], [100.01, -100.0]))
+    r = lyapunov(s, "piecewise")
+    assert not r.certified and "lie in no cell" in r.status
