@@ -255,7 +255,7 @@ class CsvTable:
 
 
 def _check_file(path: str | os.PathLike[str], error: type[ValueError] = DataError) -> Path:
-    p = Path(path)
+    p = check_path_type(path, "path")  # a str or PathLike, not empty, no NUL character
     try:
         present = p.exists()
     except (OSError, ValueError) as exc:  # a name longer than the file system allows, a NUL character
@@ -437,7 +437,7 @@ def read_json(
         If it is a folder, not UTF-8 JSON, holds NaN/Infinity or a number
         beyond the float range (``1e400``), repeats a key, or lacks ``keys``.
     """
-    p = _check_file(check_path_type(path, "path"), error)
+    p = _check_file(path, error)
     try:
         text = p.read_bytes().decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -462,18 +462,59 @@ def read_json(
 
 # --------------------------------------------------------------------------- checksums
 def canonical(doc: Mapping[str, Any]) -> bytes:
-    """The canonical bytes of a JSON document (sorted keys, no spaces, ASCII, no NaN): what is checksummed."""
+    """The canonical bytes of a JSON document: what is checksummed.
+
+    Parameters
+    ----------
+    doc : mapping
+        A JSON-serialisable document.
+
+    Returns
+    -------
+    bytes
+        ``json.dumps`` with sorted keys, no spaces, ASCII only.
+
+    Raises
+    ------
+    ValueError
+        If ``doc`` holds NaN or an infinity (not JSON).
+    """
     return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
                       allow_nan=False).encode("ascii")
 
 
 def checksum(doc: Mapping[str, Any]) -> str:
-    """SHA-256 (hex) of :func:`canonical` ``doc``: the ``"sha256"`` entry of pwaopt's model files."""
+    """SHA-256 of the canonical form of ``doc``: the ``"sha256"`` entry of pwaopt's model files.
+
+    Parameters
+    ----------
+    doc : mapping
+        The document without its ``"sha256"`` entry.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits of ``sha256(canonical(doc))``.
+    """
     return hashlib.sha256(canonical(doc)).hexdigest()
 
 
 def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
-    """Raise ModelFileError unless ``doc["sha256"]`` is the checksum of the rest of ``doc``."""
+    """Check the ``"sha256"`` entry of a model-file document against the rest of it.
+
+    Parameters
+    ----------
+    doc : mapping
+        A parsed document with a ``"sha256"`` entry.
+    what : str
+        The file's kind, for messages (e.g. ``"PWARX model file"``).
+
+    Raises
+    ------
+    ModelFileError
+        If the content is not canonical JSON or the checksum differs (the
+        file was edited or damaged after it was written).
+    """
     stored = doc["sha256"]
     try:
         actual = checksum({k: v for k, v in doc.items() if k != "sha256"})
@@ -487,7 +528,27 @@ def verify_checksum(doc: Mapping[str, Any], what: str) -> None:
 
 
 def decode_matrix(value: Any, key: str, shape: tuple[int, int]) -> np.ndarray:
-    """``value`` (a JSON list of rows of numbers) as a finite float matrix of ``shape``, or ModelFileError naming ``key``."""
+    """A JSON list of rows of numbers as a finite float matrix.
+
+    Parameters
+    ----------
+    value : object
+        The parsed entry.
+    key : str
+        Its name, for messages.
+    shape : (int, int)
+        The required shape.
+
+    Returns
+    -------
+    ndarray of shape ``shape``
+
+    Raises
+    ------
+    ModelFileError
+        If it is not a list of lists of numbers (text and booleans are
+        refused), is ragged, has another shape or holds NaN or infinities.
+    """
     if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
         raise ModelFileError(f"{key!r} must be a list of rows (shape {shape})")
     for row in value:

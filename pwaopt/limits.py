@@ -12,7 +12,9 @@ limit                         guards                                      raise 
 :data:`MAX_SEQUENCES`         N**p transition models derived in one call  ``transition_models(max_sequences=)``,
                                                                           ``pwaopt transition --max-sequences``
 :data:`MAX_MEMORY`            memory estimate of an LGM/LHM fit (bytes)   ``lgm(max_memory=)``,
-                                                                          ``pwaopt identify --max-memory``
+                                                                          ``pwaopt identify --max-memory``;
+                              and of the predictive enumeration's dense   ``PredictiveControl(max_memory=)``,
+                              QPs (bytes)                                 ``pwaopt control --max-memory``
 :data:`MAX_HORIZON`           prediction horizon of predictive control    ``PredictiveControl(max_horizon=)``,
                                                                           ``OracleNMPC(max_horizon=)``,
                                                                           ``pwaopt control --max-horizon``
@@ -20,6 +22,11 @@ limit                         guards                                      raise 
 :data:`DIVERGENCE_FACTOR`     the divergence rule's bound, as a multiple  ``closed_loop(divergence_bound=)``
                               of the data's largest magnitude
 ============================  ==========================================  ===============================
+
+One limit lives beside the code it guards: the work of one IPOPT iteration
+of ``pwaopt.pwarx.refine`` (``MAX_REFINE_WORK`` in
+:mod:`pwaopt.pwarx.refine_problem`; ``refine(max_work=)``,
+``pwaopt refine --max-work``).
 """
 
 __all__ = ["BYTES_PER_STEP", "DIVERGENCE_FACTOR", "MAX_ABS_VALUE", "MAX_HORIZON", "MAX_MEMORY", "MAX_SEQUENCES",

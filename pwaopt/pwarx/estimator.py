@@ -59,7 +59,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from sklearn.base import BaseEstimator, clone
+from sklearn.base import BaseEstimator
 
 from pwaopt import classifiers as _classifiers
 from pwaopt._validation import (
@@ -85,7 +85,7 @@ from pwaopt.pwarx.kernels import (
 )
 from pwaopt.pwarx.layout import regressor_layout
 from pwaopt.pwarx.model_file import FILE_FORMAT, model_class, pwarx_from_dict
-from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params
+from pwaopt.pwarx.params import DEFAULT_CLASSIFIER, REFINEMENTS, check_pwarx_params, make_classifier
 from pwaopt.regressors import add_constant, arx_regressors, first_index
 
 __all__ = ["DEFAULT_CLASSIFIER", "PWARX", "REFINEMENTS", "SAFE_MARGIN", "SCORE_KINDS"]
@@ -313,15 +313,7 @@ class PWARX(PWARXModelBase, BaseEstimator):
         check_pwarx_params(self)
 
     def _make_classifier(self, seed: int) -> Classifier:
-        opts = dict(self.classifier_options or {})
-        if isinstance(self.classifier, Classifier):
-            clf = clone(self.classifier)
-            if opts:
-                clf.set_params(**opts)
-            if "random_state" in clf.get_params(deep=False) and clf.get_params()["random_state"] is None:
-                clf.set_params(random_state=seed)
-            return clf
-        return _classifiers.get(self.classifier, random_state=seed, **opts)
+        return make_classifier(self.classifier, self.classifier_options, seed)
 
     # --------------------------------------------------------------------- fit
     def fit(self, u: Any, y: Any) -> PWARX:

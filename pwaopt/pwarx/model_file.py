@@ -521,7 +521,7 @@ def pwarx_from_dict(cls: type[PWARX], doc: Any) -> PWARX:
             raise ModelFileError(f"params['classifier_random_state'] must be a non-negative integer, got {seed!r}")
         try:  # the classifier object of the saved model, with its own seed and settings (see _classifier_options)
             params["classifier"] = _classifiers.get(params["classifier"], random_state=seed,
-                                                    **params["classifier_options"])
+                                                    **(params["classifier_options"] or {}))
         except (TypeError, ValueError) as exc:
             raise ModelFileError(f"invalid classifier settings in the file: {exc}") from None
         params["classifier_options"] = None

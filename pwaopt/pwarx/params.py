@@ -28,7 +28,7 @@ from pwaopt.pwarx.joint import JOINT_OPTIONS
 from pwaopt.pwarx.layout import regressor_layout
 
 __all__ = ["DEFAULT_CLASSIFIER", "PARAMS", "REFINEMENTS", "REFINEMENT_KEYS", "REFINEMENT_OPTIONS",
-           "check_pwarx_params"]
+           "check_pwarx_params", "make_classifier"]
 
 #: ``refinement`` choices: the thesis's two steps alone, with the cost-sensitive region fit
 #: (:func:`~pwaopt.classifiers.cost_sensitive_labels`), or followed by :func:`~pwaopt.pwarx.joint.joint_identify`.
@@ -54,22 +54,36 @@ def _check_options(opts: Any, name: str) -> None:
         raise TypeError(f"{name} must be a dict or None, got {type(opts).__name__}")
 
 
+def make_classifier(classifier: str | Classifier, options: Mapping[str, Any] | None, seed: Any) -> Classifier:
+    """The unfitted classifier of a PWARX's ``classifier`` and ``classifier_options``.
+
+    A kind name is built with ``options`` and ``random_state=seed``; an
+    object is cloned, given ``options``, and seeded with ``seed`` only when
+    it has no seed of its own.
+    """
+    opts = dict(options or {})
+    if isinstance(classifier, Classifier):
+        clf = clone(classifier)
+        if opts:
+            clf.set_params(**opts)
+        if "random_state" in clf.get_params(deep=False) and clf.get_params()["random_state"] is None:
+            clf.set_params(random_state=seed)
+        return clf
+    return _classifiers.get(classifier, random_state=seed, **opts)
+
+
 def _check_classifier_settings(classifier: str | Classifier, options: Mapping[str, Any] | None) -> None:
-    """The classifier the fit would build (its kind or object with ``options``) and pwaopt's checks of its settings.
+    """The classifier the fit would build (:func:`make_classifier`) and pwaopt's checks of its settings.
 
     An unknown option or a bad value is refused here, when the model is
     built or loaded, not at the fit's classifier step.
     """
-    opts = dict(options or {})
     try:
-        if isinstance(classifier, Classifier):
-            clf = clone(classifier).set_params(**opts) if opts else classifier
-        else:
-            clf = _classifiers.get(classifier, **opts)
+        clf = make_classifier(classifier, options, None)
     except (TypeError, ValueError) as exc:
         kind = classifier.kind if isinstance(classifier, Classifier) else classifier
         error = TypeError if isinstance(exc, TypeError) else ValueError
-        raise error(f"classifier_options {sorted(opts)} are not all settings of the {kind!r} "
+        raise error(f"classifier_options {sorted(options or {})} are not all settings of the {kind!r} "
                     f"classifier: {exc}") from None
     clf._check_hyperparameters()
 

@@ -248,6 +248,7 @@ def test_unusable_names_are_refused_naming_the_path(tmp_path, name):
     path = str(tmp_path / name)
     with pytest.raises(OutputPathError, match="NUL character|File name too long"):
         check_output(path, "-o/--output")
+    error, match = (OutputPathError, "NUL character") if "\0" in name else (DataError, "File name too long")
     for read in (read_json, read_csv):
-        with pytest.raises((OutputPathError, DataError, FileNotFoundError), match="NUL|too long|no such file"):
+        with pytest.raises(error, match=match):
             read(path)
