@@ -253,8 +253,7 @@ def test_a_domain_must_hold_the_equilibrium_and_the_result_says_it_is_local():
     with pytest.raises(ValueError, match="must hold the equilibrium"):
         lyapunov(s, "piecewise", domain=([1.0], [1.9]))
     r = lyapunov(s, "piecewise", domain=([-0.9], [0.9]))
-    if r.certified:
-        assert "steps that stay in the domain box" in r.status
+    assert r.certified and "steps that stay in the domain box" in r.status
 
 
 def test_cells_of_the_wrong_shape_are_refused():

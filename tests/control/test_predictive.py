@@ -483,8 +483,8 @@ def test_a_plan_on_a_region_boundary_reports_the_models_cost_at_margin_zero():
         assert s.plan_modes[0] == mode
         assert s.plan_y[0] == pytest.approx(float(m.predict_from_regressors(np.array([[0.0, u]]))[0]))
         assert s.cost == pytest.approx(c.plan_cost([0.0], [], s.plan_u, [1.5]))
-        if mode == 0 and u == 0.0:
-            assert not s.optimal and "not the classifier's" in s.status
+        # the solvers' optimum sits on the boundary u = 0 assuming mode 1; the classifier gives mode 0 there
+        assert u == 0.0 and mode == 0 and not s.optimal and "not the classifier's" in s.status
 
 
 def test_y_bounds_that_no_output_meets_are_refused(model):
