@@ -155,6 +155,14 @@ def check_choice(value: Any, name: str, choices: tuple[str, ...]) -> str:
 RandomStateLike = "int | numpy.random.Generator | numpy.random.RandomState | None"
 
 
+def check_seed(random_state: Any) -> None:
+    """Refuse a bool or a negative int ``random_state`` (other kinds are checked by :func:`as_generator`)."""
+    if isinstance(random_state, bool):
+        raise TypeError("random_state must be None, an int or a numpy Generator, got bool")
+    if isinstance(random_state, numbers.Integral) and random_state < 0:
+        raise ValueError(f"random_state must be a non-negative int seed, got {random_state}")
+
+
 def as_generator(random_state: Any) -> np.random.Generator:
     """Return a :class:`numpy.random.Generator` for ``random_state``.
 
@@ -163,10 +171,7 @@ def as_generator(random_state: Any) -> np.random.Generator:
     used to seed a new generator.
     """
     if random_state is None or isinstance(random_state, (numbers.Integral, np.random.SeedSequence)):
-        if isinstance(random_state, bool):
-            raise TypeError("random_state must be None, an int or a numpy Generator, got bool")
-        if isinstance(random_state, numbers.Integral) and random_state < 0:
-            raise ValueError(f"random_state must be a non-negative int seed, got {random_state}")
+        check_seed(random_state)
         return np.random.default_rng(random_state)
     if isinstance(random_state, np.random.Generator):
         return random_state

@@ -258,8 +258,8 @@ def _check_file(path: str | os.PathLike[str], error: type[ValueError] = DataErro
     p = check_path_type(path, "path")  # a str or PathLike, not empty, no NUL character
     try:
         present = p.exists()
-    except (OSError, ValueError) as exc:  # a name longer than the file system allows, a NUL character
-        raise error(f"{p}: {getattr(exc, 'strerror', None) or exc}") from None
+    except OSError as exc:  # a name longer than the file system allows
+        raise error(f"{p}: {exc.strerror}") from None
     if not present:
         raise FileNotFoundError(f"{p}: no such file")
     if p.is_dir():

@@ -338,7 +338,7 @@ class _QPLevel:
     def solve(self) -> tuple[np.ndarray | None, float]:
         self._eval()
         x = self.x
-        if not (np.all(np.isfinite(x)) and self.feasible(x)):
+        if not self.feasible(x):  # also refuses a non-finite answer
             return None, np.inf
         return x.copy(), float(self.cost[0])
 

@@ -14,14 +14,13 @@ tables: :data:`PARAMS` (the model's own scalars), :data:`REFINEMENT_OPTIONS`
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Mapping
 from typing import Any
 
 from sklearn.base import clone
 
 from pwaopt import classifiers as _classifiers
-from pwaopt._validation import check_limits
+from pwaopt._validation import check_limits, check_seed
 from pwaopt.classifiers.base import Classifier
 from pwaopt.identification.methods import Constraint, as_method, check_params
 from pwaopt.pwarx.joint import JOINT_OPTIONS
@@ -88,14 +87,6 @@ def _check_classifier_settings(classifier: str | Classifier, options: Mapping[st
     clf._check_hyperparameters()
 
 
-def _check_seed(random_state: Any) -> None:
-    """An int ``random_state`` must be a non-negative seed (a Generator or RandomState is checked by its use)."""
-    if isinstance(random_state, bool):
-        raise TypeError("random_state must be None, an int or a numpy Generator, got bool")
-    if isinstance(random_state, numbers.Integral) and random_state < 0:
-        raise ValueError(f"random_state must be a non-negative int seed, got {random_state}")
-
-
 def check_pwarx_params(model: Any) -> None:
     """Check every parameter of a :class:`~pwaopt.pwarx.PWARX` (called by ``fit``, ``from_parts``, ``load``).
 
@@ -126,7 +117,7 @@ def check_pwarx_params(model: Any) -> None:
     if model.classifier_options and "n_classes" in model.classifier_options:
         raise ValueError("classifier_options must not set n_classes: it is n_models")
     _check_classifier_settings(model.classifier, model.classifier_options)
-    _check_seed(model.random_state)
+    check_seed(model.random_state)
     check_limits(model.output_limits, "output_limits")
     opts = model.refinement_options
     _check_options(opts, "refinement_options")
